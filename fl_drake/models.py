@@ -1,0 +1,367 @@
+"""Model files of fl_drake and the functions that add them to a MultibodyPlant.
+
+Two robots ship with the package, both written from published numbers (see
+``shared/reference/robot-parameters.md`` in the project) with primitive geometry only, so they load offline:
+
+* ``models/iiwa7/iiwa7.urdf`` -- KUKA LBR iiwa 7 R800, 7 actuated revolute joints (Drake iiwa7 parameter set).
+* ``models/pendubot/pendubot.urdf`` -- a Pendubot (actuated shoulder, passive elbow) generated from
+  :class:`PendubotParameters` by :func:`pendubot_urdf`.
+
+``models/package.xml`` names the package ``fl_drake_models`` so that users can refer to the files as
+``package://fl_drake_models/iiwa7/iiwa7.urdf`` after :func:`register_model_package`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+
+__all__ = [
+    "IIWA7_URDF",
+    "MODELS_DIR",
+    "MODEL_PACKAGE_NAME",
+    "PACKAGE_XML",
+    "PENDUBOT_URDF",
+    "IIWA7_END_EFFECTOR_FRAME",
+    "PendubotParameters",
+    "RobotSummary",
+    "add_iiwa7",
+    "add_pendubot",
+    "pendubot_urdf",
+    "register_model_package",
+    "robot_summaries",
+    "summarize_robot",
+]
+
+
+def _find_models_dir() -> Path:
+    """Locate the model files: inside an installed wheel, else the source checkout's ``models/``."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "_model_files", here.parent / "models"):
+        if (candidate / "package.xml").is_file():
+            return candidate
+    raise FileNotFoundError(
+        "fl_drake model files not found: looked for package.xml in "
+        f"{here / '_model_files'} and {here.parent / 'models'}"
+    )
+
+
+MODELS_DIR: Path = _find_models_dir()
+"""Directory that holds ``package.xml`` and the robot folders."""
+PACKAGE_XML: Path = MODELS_DIR / "package.xml"
+MODEL_PACKAGE_NAME: str = "fl_drake_models"
+IIWA7_URDF: Path = MODELS_DIR / "iiwa7" / "iiwa7.urdf"
+PENDUBOT_URDF: Path = MODELS_DIR / "pendubot" / "pendubot.urdf"
+IIWA7_END_EFFECTOR_FRAME: str = "iiwa_link_ee"
+
+
+def register_model_package(parser: Parser) -> None:
+    """Make ``package://fl_drake_models/...`` resolvable for ``parser``.
+
+    Parameters
+    ----------
+    parser : pydrake.multibody.parsing.Parser
+        The parser whose package map gains the ``fl_drake_models`` package (idempotent).
+    """
+    package_map = parser.package_map()
+    if not package_map.Contains(MODEL_PACKAGE_NAME):
+        package_map.AddPackageXml(str(PACKAGE_XML))
+
+
+def _load_file(plant: MultibodyPlant, path: Path | str, model_name: str | None) -> ModelInstanceIndex:
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"model file: expected an existing URDF/SDF file, received {str(path)!r} (not found)")
+    parser = Parser(plant, model_name) if model_name else Parser(plant)
+    register_model_package(parser)
+    (instance,) = parser.AddModels(str(path))
+    return instance
+
+
+def add_iiwa7(plant: MultibodyPlant, path: Path | str | None = None, weld_base: bool = True) -> ModelInstanceIndex:
+    """Add the KUKA LBR iiwa 7 R800 to ``plant`` and weld ``iiwa_link_0`` to the world.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        An unfinalized plant.
+    path : path-like, optional
+        Model file to load instead of :data:`IIWA7_URDF` (same link names expected when ``weld_base``).
+    weld_base : bool
+        Weld ``iiwa_link_0`` to the world frame at the origin.
+
+    Returns
+    -------
+    ModelInstanceIndex
+        The new model instance (7 positions, 7 velocities, 7 actuators).
+    """
+    instance = _load_file(plant, IIWA7_URDF if path is None else path, None)
+    if weld_base:
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", instance))
+    return instance
+
+
+@dataclass(frozen=True)
+class PendubotParameters:
+    """Physical parameters of a Pendubot (two links in a vertical plane, shoulder actuated, elbow passive).
+
+    Conventions: q = 0 hangs straight down, q2 is measured relative to link 1, both joints rotate about the
+    same horizontal axis (the world y axis).
+
+    The defaults are the uniform-rod Pendubot of PILCO (Deisenroth & Rasmussen, ``scenarios/pendubot`` of
+    ``pilco-matlab``; Deisenroth, *Efficient RL using Gaussian Processes*, KIT 2010, App. C), tabulated in the
+    project's ``robot-parameters.md`` section 2.c: two 0.5 kg, 0.5 m uniform rods, a 3.5 N·m shoulder limit.
+    Holding link 1 horizontal needs (m1·lc1 + m2·l1)·g = 3.68 N·m, so the swing-up must pump energy: it is feasible
+    but not a plain lift. A small viscous damping (5e-3 N·m·s/rad) stands for bearing losses (PILCO uses 0).
+
+    Attributes
+    ----------
+    m1, m2 : float
+        Link masses [kg].
+    l1, l2 : float
+        Link lengths [m] (l1 = shoulder-to-elbow distance; l2 = elbow to the tip).
+    lc1, lc2 : float
+        Joint-to-centre-of-mass distances along each link [m].
+    I1, I2 : float
+        Rotational inertia of each link about its centre of mass, around the joint axis [kg·m²].
+    b1, b2 : float
+        Viscous joint damping [N·m·s/rad] (in the model file, so it belongs to the nominal model).
+    torque_limit : float
+        Shoulder torque limit [N·m].
+    gravity : float
+        Gravitational acceleration [m/s²], acting along -z.
+    """
+
+    m1: float = 0.5
+    m2: float = 0.5
+    l1: float = 0.5
+    l2: float = 0.5
+    lc1: float = 0.25
+    lc2: float = 0.25
+    I1: float = 0.5 * 0.5**2 / 12.0
+    I2: float = 0.5 * 0.5**2 / 12.0
+    b1: float = 5e-3
+    b2: float = 5e-3
+    torque_limit: float = 3.5
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+                raise ValueError(f"PendubotParameters.{field.name}: expected a real number, received {value!r}")
+            object.__setattr__(self, field.name, float(value))
+        for name in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "torque_limit"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"PendubotParameters.{name}: expected a finite value > 0, received {value!r}")
+        for name in ("b1", "b2", "gravity"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"PendubotParameters.{name}: expected a finite value >= 0, received {value!r}")
+
+    def as_dict(self) -> dict[str, float]:
+        """Return the parameters as a plain dict (for reports and JSON)."""
+        return asdict(self)
+
+
+def pendubot_urdf(params: PendubotParameters | None = None) -> str:
+    """Return the URDF text of a Pendubot with the given parameters.
+
+    Links hang along -z at q = 0; both revolute joints turn about +y; the shoulder has a transmission (actuated,
+    effort limit ``torque_limit``), the elbow none (passive). Out-of-plane inertias equal the in-plane one, which
+    keeps every perturbed tensor physically valid. A frame ``tip`` sits at the end of link 2.
+
+    Parameters
+    ----------
+    params : PendubotParameters, optional
+        Defaults to ``PendubotParameters()``.
+
+    Returns
+    -------
+    str
+        The URDF document.
+    """
+    p = PendubotParameters() if params is None else params
+
+    def link(name: str, mass: float, lc: float, inertia: float, length: float, rgba: str) -> str:
+        return f"""  <link name="{name}">
+    <inertial>
+      <origin xyz="0 0 {-lc!r}" rpy="0 0 0"/>
+      <mass value="{mass!r}"/>
+      <inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 {-length / 2!r}" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.015" length="{length!r}"/></geometry>
+      <material name="{name}_color"><color rgba="{rgba}"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.025" length="0.04"/></geometry>
+      <material name="{name}_axis_color"><color rgba="0.2 0.2 0.2 1"/></material>
+    </visual>
+  </link>
+"""
+
+    return f"""<?xml version="1.0"?>
+<!-- Pendubot for fl_drake, generated by fl_drake.models.pendubot_urdf from {p!r} -->
+<robot name="pendubot">
+  <link name="base">
+    <visual>
+      <origin xyz="0 -0.05 0" rpy="0 0 0"/>
+      <geometry><box size="0.08 0.04 0.08"/></geometry>
+      <material name="base_color"><color rgba="0.3 0.3 0.3 1"/></material>
+    </visual>
+  </link>
+{link("link1", p.m1, p.lc1, p.I1, p.l1, "1.0 0.45 0.0 1")}\
+{link("link2", p.m2, p.lc2, p.I2, p.l2, "0.1 0.4 0.9 1")}  <link name="tip"/>
+  <joint name="shoulder" type="continuous">
+    <parent link="base"/>
+    <child link="link1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="{p.torque_limit!r}"/>
+    <dynamics damping="{p.b1!r}"/>
+  </joint>
+  <joint name="elbow" type="continuous">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0 0 {-p.l1!r}" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <dynamics damping="{p.b2!r}"/>
+  </joint>
+  <joint name="tip_weld" type="fixed">
+    <parent link="link2"/>
+    <child link="tip"/>
+    <origin xyz="0 0 {-p.l2!r}" rpy="0 0 0"/>
+  </joint>
+  <transmission name="shoulder_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="shoulder"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="shoulder_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+</robot>
+"""
+
+
+def add_pendubot(plant: MultibodyPlant, params: PendubotParameters | None = None) -> ModelInstanceIndex:
+    """Add a Pendubot to ``plant``, weld its base to the world and set the plant's gravity to ``params.gravity``.
+
+    With ``params=None`` the shipped :data:`PENDUBOT_URDF` (the defaults) is loaded; otherwise the URDF is
+    generated from ``params``.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        An unfinalized plant. Its uniform gravity field is set to (0, 0, -params.gravity) m/s².
+    params : PendubotParameters, optional
+        Physical parameters; defaults to ``PendubotParameters()``.
+
+    Returns
+    -------
+    ModelInstanceIndex
+        The new model instance (2 positions: shoulder, elbow; 1 actuator: shoulder).
+    """
+    if params is None:
+        instance = _load_file(plant, PENDUBOT_URDF, None)
+        gravity = PendubotParameters().gravity
+    else:
+        if not isinstance(params, PendubotParameters):
+            raise ValueError(f"params: expected PendubotParameters or None, received {type(params).__name__}")
+        parser = Parser(plant)
+        register_model_package(parser)
+        (instance,) = parser.AddModelsFromString(pendubot_urdf(params), "urdf")
+        gravity = params.gravity
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity])
+    return instance
+
+
+@dataclass(frozen=True)
+class RobotSummary:
+    """Summary of a finalized plant's robot, for tables.
+
+    Attributes
+    ----------
+    name : str
+        Model name.
+    num_dofs : int
+        Number of generalized velocities.
+    actuated_joints : tuple[str, ...]
+        Names of the joints that carry an actuator.
+    passive_joints : tuple[str, ...]
+        Names of the moving joints without an actuator.
+    total_mass : float
+        Mass of all bodies of the model, including a base welded to the world [kg].
+    moving_mass : float
+        Mass of the bodies that are not welded to the world [kg].
+    joint_names : tuple[str, ...]
+        Names of the moving joints, in generalized-velocity order.
+    position_limits : tuple[tuple[float, float], ...]
+        (lower, upper) per dof [rad]; infinite for continuous joints.
+    velocity_limits : tuple[float, ...]
+        Per dof [rad/s].
+    torque_limits : tuple[float, ...]
+        Effort limit per actuator [N·m].
+    """
+
+    name: str
+    num_dofs: int
+    actuated_joints: tuple[str, ...]
+    passive_joints: tuple[str, ...]
+    total_mass: float
+    moving_mass: float
+    joint_names: tuple[str, ...]
+    position_limits: tuple[tuple[float, float], ...]
+    velocity_limits: tuple[float, ...]
+    torque_limits: tuple[float, ...]
+
+
+def summarize_robot(plant: MultibodyPlant, instance: ModelInstanceIndex) -> RobotSummary:
+    """Summarize one model instance of a finalized plant (see :class:`RobotSummary`)."""
+    context = plant.CreateDefaultContext()
+    bodies = [plant.get_body(b) for b in plant.GetBodyIndices(instance)]
+    mass = float(sum(body.get_mass(context) for body in bodies))
+    moving_mass = float(sum(body.get_mass(context) for body in bodies if not plant.IsAnchored(body)))
+    actuated, torque_limits = [], []
+    for index in plant.GetJointActuatorIndices(instance):
+        actuator = plant.get_joint_actuator(index)
+        actuated.append(actuator.joint().name())
+        torque_limits.append(float(actuator.effort_limit()))
+    moving = [plant.get_joint(j) for j in plant.GetJointIndices(instance) if plant.get_joint(j).num_velocities() > 0]
+    passive = [j.name() for j in moving if j.name() not in actuated]
+    moving.sort(key=lambda joint: joint.velocity_start())
+    lower = [float(plant.GetPositionLowerLimits()[j.position_start()]) for j in moving]
+    upper = [float(plant.GetPositionUpperLimits()[j.position_start()]) for j in moving]
+    vel = [float(plant.GetVelocityUpperLimits()[j.velocity_start()]) for j in moving]
+    return RobotSummary(
+        name=plant.GetModelInstanceName(instance),
+        num_dofs=plant.num_velocities(instance),
+        actuated_joints=tuple(actuated),
+        passive_joints=tuple(passive),
+        total_mass=mass,
+        moving_mass=moving_mass,
+        joint_names=tuple(j.name() for j in moving),
+        position_limits=tuple(zip(lower, upper, strict=True)),
+        velocity_limits=tuple(vel),
+        torque_limits=tuple(torque_limits),
+    )
+
+
+
+def robot_summaries() -> tuple[RobotSummary, RobotSummary]:
+    """Return the summaries of the shipped iiwa 7 and the default Pendubot, each loaded into its own plant."""
+    summaries = []
+    for add in (add_iiwa7, add_pendubot):
+        plant = MultibodyPlant(0.0)
+        instance = add(plant)
+        plant.Finalize()
+        summaries.append(summarize_robot(plant, instance))
+    return summaries[0], summaries[1]
