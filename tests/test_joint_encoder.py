@@ -1,0 +1,227 @@
+"""Tests of fl_drake.systems.joint_encoder: quantisation, noise, delay, sample-and-hold, FD noise figures."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from fl_drake.models import add_pendubot
+from fl_drake.systems.finite_difference import FiniteDifferenceConfig, FiniteDifferenceEstimator
+from fl_drake.systems.joint_encoder import EncoderConfig, JointEncoder
+
+
+class _SineStateSource(LeafSystem):
+    """Outputs a plant-like state (q(t), q̇(t)) with q_i(t) = a_i sin(w_i t + p_i)."""
+
+    def __init__(self, amplitude, frequency, phase):
+        super().__init__()
+        self.a, self.w, self.p = (np.asarray(x, dtype=float) for x in (amplitude, frequency, phase))
+        self.DeclareVectorOutputPort("state", 2 * self.a.size, self._calc)
+
+    def q(self, t):
+        return self.a * np.sin(self.w * np.asarray(t)[..., None] + self.p)
+
+    def qddot(self, t):
+        return -self.a * self.w**2 * np.sin(self.w * np.asarray(t)[..., None] + self.p)
+
+    def _calc(self, context, output: BasicVector):
+        t = context.get_time()
+        output.SetFromVector(np.concatenate([self.q(t), self.a * self.w * np.cos(self.w * t + self.p)]))
+
+
+def _eval_at(encoder, q, time, num_velocities=None):
+    context = encoder.CreateDefaultContext()
+    context.SetTime(time)
+    nv = len(q) if num_velocities is None else num_velocities
+    encoder.get_plant_state_input_port().FixValue(context, np.concatenate([q, np.zeros(nv)]))
+    return encoder.get_measured_position_output_port().Eval(context)
+
+
+def test_ideal_encoder_passes_positions_through():
+    q = np.array([0.1, -2.3, 3.0])
+    encoder = JointEncoder(3)
+    np.testing.assert_array_equal(_eval_at(encoder, q, 0.0), q)
+    assert encoder.get_measured_position_output_port().size() == 3
+    assert encoder.get_plant_state_input_port().size() == 6
+    assert encoder.HasDirectFeedthrough(
+        encoder.get_plant_state_input_port().get_index(), encoder.get_measured_position_output_port().get_index()
+    )
+
+
+def test_positions_only_with_different_num_velocities():
+    encoder = JointEncoder(2, num_velocities=5)
+    assert encoder.get_plant_state_input_port().size() == 7
+    np.testing.assert_array_equal(_eval_at(encoder, np.array([0.4, 0.5]), 0.0, num_velocities=5), [0.4, 0.5])
+
+
+def test_quantisation_rounds_to_nearest_count():
+    counts = 64
+    step = 2 * math.pi / counts
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-4.0, 4.0, size=7)
+    measured = _eval_at(JointEncoder(7, EncoderConfig(counts_per_revolution=counts)), q, 0.0)
+    expected = np.array([step * math.floor(x / step + 0.5) for x in q])
+    np.testing.assert_allclose(measured, expected, atol=1e-15)
+    assert np.all(np.abs(measured - q) <= step / 2 + 1e-15)
+    np.testing.assert_allclose(measured / step, np.round(measured / step), atol=1e-9)
+    assert EncoderConfig.from_bits(6).counts_per_revolution == counts
+    assert EncoderConfig.from_bits(6).quantization_step == pytest.approx(step)
+    assert EncoderConfig.from_bits(None).counts_per_revolution is None
+
+
+def test_realistic_preset():
+    config = EncoderConfig.realistic(period_s=2e-3)
+    assert config.counts_per_revolution == 2**20
+    assert config.noise_std == 0.0 and config.delay_steps == 0 and config.period_s == 2e-3
+
+
+def test_noise_statistics_and_seed_reproducibility():
+    sigma = 1e-3
+    encoder = JointEncoder(3, EncoderConfig(noise_std=sigma, seed=7))
+    q = np.array([0.2, -0.1, 1.0])
+    errors = np.array([encoder.measure(q, k) - q for k in range(4000)])
+    assert abs(errors.mean()) < 4 * sigma / math.sqrt(errors.size)
+    assert errors.std() == pytest.approx(sigma, rel=0.05)
+    # Independent between steps and joints.
+    assert abs(np.corrcoef(errors[1:, 0], errors[:-1, 0])[0, 1]) < 0.1
+    assert abs(np.corrcoef(errors[:, 0], errors[:, 1])[0, 1]) < 0.1
+    # The output port is the same deterministic function of (seed, k), anywhere within the step.
+    period = encoder.config.period_s
+    np.testing.assert_array_equal(_eval_at(encoder, q, 25 * period), encoder.measure(q, 25))
+    np.testing.assert_array_equal(_eval_at(encoder, q, 25 * period), errors[25] + q)
+    same = JointEncoder(3, EncoderConfig(noise_std=sigma, seed=7))
+    other = JointEncoder(3, EncoderConfig(noise_std=sigma, seed=8))
+    np.testing.assert_array_equal(same.measure(q, 11), encoder.measure(q, 11))
+    assert np.all(other.measure(q, 11) != encoder.measure(q, 11))
+    assert np.all(encoder.measure(q, 12) != encoder.measure(q, 11))
+
+
+def _simulate_source_encoder(config, duration, log_period=None, estimator_config=None):
+    builder = DiagramBuilder()
+    source = builder.AddSystem(_SineStateSource([0.7, -0.4], [3.0, 5.0], [0.1, 1.0]))
+    encoder = builder.AddSystem(JointEncoder(2, config))
+    builder.Connect(source.get_output_port(), encoder.get_plant_state_input_port())
+    logger = LogVectorOutput(encoder.get_measured_position_output_port(), builder, log_period or config.period_s)
+    sample_logger = None
+    if estimator_config is not None:
+        estimator = builder.AddSystem(FiniteDifferenceEstimator(2, estimator_config))
+        builder.Connect(encoder.get_measured_position_output_port(), estimator.get_measured_position_input_port())
+        sample_logger = LogVectorOutput(estimator.get_sample_output_port(), builder, config.period_s)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(duration)
+    context = simulator.get_context()
+    return source, logger.FindLog(context), None if sample_logger is None else sample_logger.FindLog(context)
+
+
+def test_delay_of_k_samples_in_a_diagram():
+    delay, period = 3, 1e-3
+    source, log, _ = _simulate_source_encoder(EncoderConfig(period_s=period, delay_steps=delay), 0.04)
+    steps = np.round(log.sample_times() / period).astype(int)
+    assert steps[-1] == 40 and np.all(np.diff(steps) == 1)
+    expected = source.q(np.maximum(steps - delay, 0) * period)
+    np.testing.assert_allclose(log.data().T, expected, atol=1e-15)
+    assert np.all(log.data()[:, delay + 1] != log.data()[:, delay])
+
+
+def test_sample_and_hold_between_sampling_instants():
+    """Logged every Tc/4, the measurement is the position at the last sampling instant t_k (held)."""
+    period = 1e-3
+    source, log, _ = _simulate_source_encoder(EncoderConfig(period_s=period), 0.01, log_period=period / 4)
+    times = log.sample_times()
+    held_steps = np.floor(times / period + 1e-6)
+    np.testing.assert_allclose(log.data().T, source.q(held_steps * period), atol=1e-15)
+    assert len(np.unique(log.data()[0])) == 11
+
+
+def test_held_sample_with_plant_stepping_faster_than_the_encoder():
+    """A discrete plant at Tc/4: the encoder output between samples is q(t_k), not the plant's current q."""
+    period, substeps = 1e-3, 4
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(period / substeps))
+    add_pendubot(plant)
+    plant.Finalize()
+    torque = builder.AddSystem(ConstantVectorSource([1.5]))
+    encoder = builder.AddSystem(JointEncoder(2, EncoderConfig(period_s=period)))
+    builder.Connect(torque.get_output_port(), plant.get_actuation_input_port())
+    builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
+    state_log = LogVectorOutput(plant.get_state_output_port(), builder, period / substeps)
+    measured_log = LogVectorOutput(encoder.get_measured_position_output_port(), builder, period / substeps)
+    simulator = Simulator(builder.Build())
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), [0.3, -0.2])
+    simulator.AdvanceTo(0.02)
+    q = state_log.FindLog(simulator.get_context()).data()[:2]
+    measured = measured_log.FindLog(simulator.get_context()).data()
+    assert q.shape[1] == 81
+    for j in range(q.shape[1]):
+        np.testing.assert_array_equal(measured[:, j], q[:, substeps * (j // substeps)])
+    assert np.max(np.abs(np.diff(q[0]))) > 1e-5  # the plant does move between samples
+
+
+@pytest.mark.parametrize(("bits", "expected_sigma"), [(20, 4.24), (16, 67.8)])
+def test_finite_difference_noise_of_quantisation(bits, expected_sigma):
+    """σ_q̈ of the central second difference of a quantised smooth trajectory ≈ Δ / (Tc² √2)."""
+    period = 1e-3
+    config = EncoderConfig.from_bits(bits, period_s=period)
+    predicted = config.quantization_step / (period**2 * math.sqrt(2))
+    assert predicted == pytest.approx(expected_sigma, rel=0.01)
+    source, _, sample_log = _simulate_source_encoder(config, 2.0, estimator_config=FiniteDifferenceConfig(period))
+    times = sample_log.sample_times()
+    valid = times >= 2 * period - 1e-9
+    qddot = sample_log.data()[4:6, valid].T
+    error = qddot - source.qddot(times[valid] - period)
+    # Without quantisation the central difference errs by ~ a w^4 Tc^2 / 12 < 1e-3 rad/s^2: negligible.
+    measured = error.std()
+    assert abs(error.mean()) < 0.1 * predicted
+    assert predicted / 1.5 < measured < 1.5 * predicted
+
+
+def test_savitzky_golay_reduces_quantisation_noise_as_its_weights_predict():
+    """With a centred SG window the q̈ noise is ||w_q̈||₂ Δ / √12 (white quantisation error): 20 bit, w = 21."""
+    period = 1e-3
+    config = EncoderConfig.from_bits(20, period_s=period)
+    estimator_config = FiniteDifferenceConfig(period, smoothing_window=21, polyorder=2)
+    weights = FiniteDifferenceEstimator(2, estimator_config).sample_weights[2]
+    predicted = np.linalg.norm(weights) * config.quantization_step / math.sqrt(12)
+    central = config.quantization_step / (period**2 * math.sqrt(2))
+    assert predicted < central / 50
+    source, _, sample_log = _simulate_source_encoder(config, 1.0, estimator_config=estimator_config)
+    times = sample_log.sample_times()
+    valid = times >= 20 * period - 1e-9
+    error = sample_log.data()[4:6, valid].T - source.qddot(times[valid] - estimator_config.lag * period)
+    assert predicted / 1.5 < error.std() < 1.5 * predicted
+
+
+def test_bad_encoder_configuration():
+    with pytest.raises(ValueError, match="period_s"):
+        EncoderConfig(period_s=0.0)
+    with pytest.raises(ValueError, match="period_s"):
+        EncoderConfig(period_s=-1e-3)
+    with pytest.raises(ValueError, match="counts_per_revolution"):
+        EncoderConfig(counts_per_revolution=1)
+    with pytest.raises(ValueError, match="counts_per_revolution"):
+        EncoderConfig(counts_per_revolution=1024.0)
+    with pytest.raises(ValueError, match="noise_std"):
+        EncoderConfig(noise_std=-1e-6)
+    with pytest.raises(ValueError, match="delay_steps"):
+        EncoderConfig(delay_steps=-1)
+    with pytest.raises(ValueError, match="seed"):
+        EncoderConfig(seed=-3)
+    with pytest.raises(ValueError, match="bits"):
+        EncoderConfig.from_bits(0)
+    with pytest.raises(ValueError, match="num_positions"):
+        JointEncoder(0)
+    with pytest.raises(ValueError, match="num_velocities"):
+        JointEncoder(2, num_velocities=-1)
+    with pytest.raises(ValueError, match="config"):
+        JointEncoder(2, config=FiniteDifferenceConfig())
+    encoder = JointEncoder(2)
+    context = encoder.CreateDefaultContext()
+    with pytest.raises(RuntimeError):
+        encoder.get_plant_state_input_port().FixValue(context, np.zeros(3))
