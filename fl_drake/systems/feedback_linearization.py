@@ -1,0 +1,301 @@
+"""Feedback linearization (computed torque) on a nominal MultibodyPlant: ``τ = M̂(q) u + n̂(q, q̇) + ε``.
+
+The controller owns a nominal plant and a context of it (its parameters are the controller's belief, e.g. perturbed
+by :func:`fl_drake.perturbation.perturb_inertial_parameters`); the plant does not sit in the simulated Diagram.
+``n̂`` holds Coriolis/centrifugal terms, gravity and every force element of the nominal model, including joint
+damping: ``M̂u + n̂`` is computed in one pass by ``CalcForceElementsContribution`` followed by
+``CalcInverseDynamics`` (``CalcBiasTerm`` alone has neither gravity nor damping).
+
+Timing: ``τ`` is a direct-feedthrough function of the current estimate, the desired state and ``ε``; the
+controller has no state. Next to a discrete plant at the same period, the torque computed from ``q_k`` acts over
+the step ``k → k+1`` (no extra period of delay). ``u`` does not depend on ``ε`` (declared prerequisites), so a
+learner that reads ``u`` and feeds ``ε`` back creates no algebraic loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JointActuatorIndex, MultibodyForces_
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+
+__all__ = ["CONTROL_MODES", "FLGains", "FeedbackLinearizationController"]
+
+CONTROL_MODES = ("computed_torque", "pd")
+
+
+def _gain_tuple(name: str, value: object) -> float | tuple[float, ...]:
+    if isinstance(value, bool):
+        raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, received {value!r}")
+    try:
+        values = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, "
+                         f"received {value!r}") from err
+    if values.ndim > 1 or values.size == 0 or not np.all(np.isfinite(values)) or np.any(values <= 0.0):
+        raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, received {value!r}")
+    return float(values) if values.ndim == 0 else tuple(float(v) for v in values)
+
+
+@dataclass(frozen=True)
+class FLGains:
+    """Diagonal PD gains of the outer loop ``u = q̈_d + K_D (q̇_d - q̇) + K_P (q_d - q)``.
+
+    The iiwa defaults ``K_P = 100 1/s²`` and ``K_D = 20 1/s`` give every joint of the linearized loop a critically
+    damped double pole at -10 rad/s (settling ≈ 0.5 s), slow against the 1 kHz control rate and fast against the
+    0.25-0.5 Hz task sinusoids.
+
+    Parameters
+    ----------
+    kp : float or tuple[float, ...]
+        Position gain(s) [1/s²], > 0; a scalar applies to every joint.
+    kd : float or tuple[float, ...]
+        Velocity gain(s) [1/s], > 0; a scalar applies to every joint.
+    """
+
+    kp: float | tuple[float, ...] = 100.0
+    kd: float | tuple[float, ...] = 20.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kp", _gain_tuple("kp", self.kp))
+        object.__setattr__(self, "kd", _gain_tuple("kd", self.kd))
+
+    def as_arrays(self, num_joints: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(K_P, K_D)`` as ``(n,)`` arrays, broadcasting scalars.
+
+        Parameters
+        ----------
+        num_joints : int
+            n.
+
+        Raises
+        ------
+        ValueError
+            If a tuple gain does not have ``num_joints`` entries.
+        """
+        out = []
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            if isinstance(value, tuple) and len(value) != num_joints:
+                raise ValueError(f"FLGains.{name}: expected {num_joints} values (one per joint), received {len(value)}")
+            out.append(np.broadcast_to(np.asarray(value, dtype=float), (num_joints,)).copy())
+        return out[0], out[1]
+
+
+class FeedbackLinearizationController(LeafSystem):
+    """Computed-torque controller on a nominal model with an additive learned correction ``ε``.
+
+    ``mode="computed_torque"``: ``τ = M̂(q) u + n̂(q, q̇) + ε``.
+    ``mode="pd"`` (baseline): ``τ = D (K_P (q_d - q) + K_D (q̇_d - q̇)) + ĝ(q) + ε`` with the constant diagonal
+    ``D = diag M̂(q_0)`` (``q_0`` = the positions in ``plant_context`` at construction), i.e. PD with nominal gravity
+    compensation and the same gains in [1/s²], [1/s].
+    In both modes the actuation is ``τ`` mapped to actuator order and clipped to ``±effort_limit``.
+
+    Ports
+    -----
+    input ``estimated_state`` : (2n,)
+        ``(q, q̇)`` used by the control law [rad, rad/s].
+    input ``desired_state`` : (3n,)
+        ``(q_d, q̇_d, q̈_d)`` [rad, rad/s, rad/s²].
+    input ``correction`` : (n,)
+        ``ε`` [N·m], generalized-force order.
+    output ``actuation`` : (n,)
+        Saturated ``τ`` in actuator order [N·m]; connect to ``plant.get_actuation_input_port()``.
+    output ``generalized_force`` : (n,)
+        The same saturated ``τ`` in generalized-velocity order [N·m].
+    output ``commanded_acceleration`` : (n,)
+        ``u`` [rad/s²]; depends on ``estimated_state`` and ``desired_state`` only.
+    output ``saturated`` : (1,)
+        1.0 if any joint was clipped at this evaluation, else 0.0.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        Finalized nominal plant, fully actuated: ``nq = nv = n`` and the actuation matrix a permutation.
+    plant_context : Context, optional
+        A context of ``plant`` holding the nominal parameters; it is cloned (the caller's context is never
+        mutated). Default: the plant's default context.
+    gains : FLGains, optional
+        Outer-loop gains; ``FLGains()`` by default.
+    mode : {"computed_torque", "pd"}
+        Control law (see above).
+    saturate : bool
+        Clip the actuation at the actuators' effort limits (non-positive or infinite limits mean unlimited).
+
+    Notes
+    -----
+    Performance cache (documented exception to "memory lives in the Context"): the cloned nominal context and a
+    ``MultibodyForces`` buffer are scratch space rewritten on every evaluation (positions and velocities set once per
+    evaluation); they carry no information between evaluations, so there is nothing to reset.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        plant_context: Context | None = None,
+        gains: FLGains | None = None,
+        mode: str = "computed_torque",
+        saturate: bool = True,
+    ) -> None:
+        super().__init__()
+        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+            raise ValueError(f"plant: expected a finalized MultibodyPlant, received {plant!r}")
+        n = plant.num_velocities()
+        if plant.num_positions() != n or n == 0:
+            raise ValueError(f"plant: expected nq == nv >= 1, received nq={plant.num_positions()}, nv={n}")
+        if plant.num_actuated_dofs() != n:
+            raise ValueError(f"plant: expected a fully actuated plant ({n} actuators), received "
+                             f"{plant.num_actuated_dofs()} actuators")
+        B = plant.MakeActuationMatrix()
+        if not (np.all((B == 0.0) | (B == 1.0)) and np.all(B.sum(0) == 1.0) and np.all(B.sum(1) == 1.0)):
+            raise ValueError("plant: expected an actuation matrix that is a permutation (one unit actuator per joint)")
+        if mode not in CONTROL_MODES:
+            raise ValueError(f"mode: expected one of {CONTROL_MODES}, received {mode!r}")
+        gains = FLGains() if gains is None else gains
+        if not isinstance(gains, FLGains):
+            raise ValueError(f"gains: expected an FLGains, received {type(gains).__name__}")
+        self._kp, self._kd = gains.as_arrays(n)
+        self._gains, self._mode, self._n = gains, mode, n
+        self._plant = plant
+        if plant_context is None:
+            self._plant_context = plant.CreateDefaultContext()
+        else:
+            plant.ValidateContext(plant_context)
+            self._plant_context = plant_context.Clone()
+        self._forces = MultibodyForces_[float](plant)
+        self._dof_of_actuator = np.argmax(B, axis=0)  # actuation[a] = tau[dof_of_actuator[a]]
+        self._actuator_of_dof = np.argmax(B, axis=1)  # tau[j] = actuation[actuator_of_dof[j]]
+        limits = np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
+                           for i in range(plant.num_actuators())])
+        limits = np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
+        self._limit = limits  # actuator order
+        self._saturate = bool(saturate)
+        self._pd_inertia = np.diag(plant.CalcMassMatrix(self._plant_context)).copy()
+
+        self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._desired_state = self.DeclareVectorInputPort("desired_state", 3 * n)
+        self._correction = self.DeclareVectorInputPort("correction", n)
+        feedback_tickets = {self._estimated_state.ticket(), self._desired_state.ticket()}
+        all_tickets = feedback_tickets | {self._correction.ticket()}
+        self._u_cache = self.DeclareCacheEntry(
+            "commanded acceleration u",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(n)).Clone, calc=self._calc_u_cache),
+            feedback_tickets,
+        )
+        self._tau_cache = self.DeclareCacheEntry(
+            "saturated actuation and saturation flag",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 1)).Clone, calc=self._calc_tau_cache),
+            all_tickets | {self._u_cache.ticket()},
+        )
+        self._actuation = self.DeclareVectorOutputPort(
+            "actuation", n, self._calc_actuation, prerequisites_of_calc={self._tau_cache.ticket()})
+        self._generalized_force = self.DeclareVectorOutputPort(
+            "generalized_force", n, self._calc_generalized_force, prerequisites_of_calc={self._tau_cache.ticket()})
+        self._commanded_acceleration = self.DeclareVectorOutputPort(
+            "commanded_acceleration", n, self._calc_commanded_acceleration,
+            prerequisites_of_calc={self._u_cache.ticket()})
+        self._saturated = self.DeclareVectorOutputPort(
+            "saturated", 1, self._calc_saturated, prerequisites_of_calc={self._tau_cache.ticket()})
+
+    # ------------------------------------------------------------------ properties and ports
+    @property
+    def gains(self) -> FLGains:
+        """The outer-loop gains."""
+        return self._gains
+
+    @property
+    def mode(self) -> str:
+        """``"computed_torque"`` or ``"pd"``."""
+        return self._mode
+
+    @property
+    def nominal_plant(self) -> MultibodyPlant:
+        """The nominal plant the control law uses."""
+        return self._plant
+
+    def nominal_context(self) -> Context:
+        """A copy of the controller's nominal plant context (its parameters are the nominal model)."""
+        return self._plant_context.Clone()
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """``(n,)`` effort limits in actuator order [N·m] (inf = unlimited)."""
+        return self._limit.copy()
+
+    def get_estimated_state_input_port(self):
+        """Input port ``estimated_state`` (2n)."""
+        return self._estimated_state
+
+    def get_desired_state_input_port(self):
+        """Input port ``desired_state`` (3n)."""
+        return self._desired_state
+
+    def get_correction_input_port(self):
+        """Input port ``correction`` (n)."""
+        return self._correction
+
+    def get_actuation_output_port(self):
+        """Output port ``actuation`` (n), actuator order."""
+        return self._actuation
+
+    def get_generalized_force_output_port(self):
+        """Output port ``generalized_force`` (n), generalized-velocity order."""
+        return self._generalized_force
+
+    def get_commanded_acceleration_output_port(self):
+        """Output port ``commanded_acceleration`` (n)."""
+        return self._commanded_acceleration
+
+    def get_saturated_output_port(self):
+        """Output port ``saturated`` (1)."""
+        return self._saturated
+
+    # ------------------------------------------------------------------ computation
+    def _calc_u_cache(self, context: Context, value: AbstractValue) -> None:
+        n = self._n
+        x = self._estimated_state.Eval(context)
+        d = self._desired_state.Eval(context)
+        u = value.get_mutable_value()
+        np.subtract(d[:n], x[:n], out=u)
+        u *= self._kp
+        u += self._kd * (d[n:2 * n] - x[n:])
+        u += d[2 * n:]
+
+    def _calc_tau_cache(self, context: Context, value: AbstractValue) -> None:
+        n = self._n
+        x = self._estimated_state.Eval(context)
+        u = self._u_cache.Eval(context)
+        plant, pc = self._plant, self._plant_context
+        if self._mode == "computed_torque":
+            plant.SetPositionsAndVelocities(pc, x)
+            plant.CalcForceElementsContribution(pc, self._forces)
+            tau = plant.CalcInverseDynamics(pc, u, self._forces)
+        else:
+            d = self._desired_state.Eval(context)
+            plant.SetPositions(pc, x[:n])
+            tau = self._pd_inertia * (u - d[2 * n:]) - plant.CalcGravityGeneralizedForces(pc)
+        tau += self._correction.Eval(context)
+        out = value.get_mutable_value()
+        actuation = tau[self._dof_of_actuator]
+        if self._saturate:
+            clipped = np.clip(actuation, -self._limit, self._limit)
+            out[n] = 1.0 if np.any(clipped != actuation) else 0.0
+            out[:n] = clipped
+        else:
+            out[n] = 0.0
+            out[:n] = actuation
+
+    def _calc_actuation(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._tau_cache.Eval(context)[: self._n])
+
+    def _calc_generalized_force(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._tau_cache.Eval(context)[: self._n][self._actuator_of_dof])
+
+    def _calc_commanded_acceleration(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._u_cache.Eval(context))
+
+    def _calc_saturated(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._tau_cache.Eval(context)[self._n:])

@@ -1,0 +1,185 @@
+"""FeedbackLinearizationController: τ = M̂u + n̂ + ε against independent computations, saturation, bad inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+
+from fl_drake.models import add_iiwa7, add_pendubot
+from fl_drake.perturbation import perturb_inertial_parameters
+from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
+
+# Two revolute joints about y, both actuated, with joint damping (part of the nominal model n̂).
+TWO_LINK_DAMPED = """<?xml version="1.0"?>
+<robot name="two_link">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0 0 -0.2"/><mass value="1.3"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.05 0 -0.15"/><mass value="0.7"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.012" iyz="0" izz="0.004"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="30" velocity="10"/><dynamics damping="0.4"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 -0.4"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="12" velocity="10"/><dynamics damping="0.15"/></joint>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
+  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
+</robot>
+"""
+
+
+def _two_link() -> MultibodyPlant:
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(TWO_LINK_DAMPED, "urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
+    plant.Finalize()
+    return plant
+
+
+def _nominal_iiwa(seed: int = 3):
+    plant = MultibodyPlant(0.0)
+    add_iiwa7(plant)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    perturb_inertial_parameters(plant, context, 0.2, seed, distribution="signs")
+    return plant, context
+
+
+def _evaluate(controller, x, desired, eps):
+    context = controller.CreateDefaultContext()
+    controller.get_estimated_state_input_port().FixValue(context, x)
+    controller.get_desired_state_input_port().FixValue(context, desired)
+    controller.get_correction_input_port().FixValue(context, eps)
+    return (
+        controller.get_actuation_output_port().Eval(context),
+        controller.get_generalized_force_output_port().Eval(context),
+        controller.get_commanded_acceleration_output_port().Eval(context),
+        controller.get_saturated_output_port().Eval(context)[0],
+    )
+
+
+def test_torque_equals_mass_matrix_times_u_plus_bias_plus_correction_on_iiwa():
+    plant, context = _nominal_iiwa()
+    gains = FLGains(kp=tuple(range(50, 120, 10)), kd=15.0)
+    controller = FeedbackLinearizationController(plant, context, gains)
+    rng = np.random.default_rng(0)
+    x = np.concatenate((rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7)))
+    desired = rng.uniform(-1, 1, 21)
+    eps = rng.uniform(-2, 2, 7)
+    actuation, tau, u, saturated = _evaluate(controller, x, desired, eps)
+
+    kp = np.array([50.0, 60, 70, 80, 90, 100, 110])
+    u_expected = desired[14:] + 15.0 * (desired[7:14] - x[7:]) + kp * (desired[:7] - x[:7])
+    reference = plant.CreateDefaultContext()
+    reference.SetTimeStateAndParametersFrom(context)  # the nominal (perturbed) parameters
+    plant.SetPositionsAndVelocities(reference, x)
+    M = plant.CalcMassMatrix(reference)
+    Cv = plant.CalcBiasTerm(reference)
+    g = plant.CalcGravityGeneralizedForces(reference)
+    np.testing.assert_allclose(u, u_expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tau, M @ u_expected + Cv - g + eps, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(actuation, tau)  # identity actuation matrix
+    assert saturated == 0.0
+
+
+def test_damping_of_the_nominal_model_is_compensated():
+    plant = _two_link()
+    controller = FeedbackLinearizationController(plant, None, FLGains(kp=(30.0, 40.0), kd=(5.0, 6.0)))
+    x = np.array([0.4, -0.7, 1.5, -2.0])
+    desired = np.array([0.5, -0.6, 1.0, -1.0, 0.3, 0.8])
+    eps = np.array([0.1, -0.2])
+    _, tau, u, _ = _evaluate(controller, x, desired, eps)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    u_expected = desired[4:] + np.array([5.0, 6.0]) * (desired[2:4] - x[2:]) + np.array([30.0, 40.0]) * (
+        desired[:2] - x[:2])
+    expected = (plant.CalcMassMatrix(context) @ u_expected + plant.CalcBiasTerm(context)
+                - plant.CalcGravityGeneralizedForces(context) + np.array([0.4, 0.15]) * x[2:] + eps)
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_saturation_clips_at_the_effort_limits_and_raises_the_flag():
+    plant = _two_link()
+    controller = FeedbackLinearizationController(plant)
+    x = np.zeros(4)
+    desired = np.zeros(6)
+    actuation, tau, _, saturated = _evaluate(controller, x, desired, np.array([100.0, -50.0]))
+    np.testing.assert_allclose(actuation, [30.0, -12.0])
+    np.testing.assert_allclose(tau, [30.0, -12.0])
+    assert saturated == 1.0
+    unsaturated = FeedbackLinearizationController(plant, saturate=False)
+    actuation, _, _, saturated = _evaluate(unsaturated, x, desired, np.array([100.0, -50.0]))
+    assert actuation[0] > 30.0 and saturated == 0.0
+
+
+def test_pd_mode_is_pd_with_nominal_gravity_compensation():
+    plant, context = _nominal_iiwa()
+    plant.SetPositions(context, np.full(7, 0.3))
+    controller = FeedbackLinearizationController(plant, context, FLGains(), mode="pd")
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-0.5, 0.5, 14)
+    desired = rng.uniform(-0.5, 0.5, 21)
+    _, tau, _, _ = _evaluate(controller, x, desired, np.zeros(7))
+    reference = context.Clone()
+    inertia = np.diag(plant.CalcMassMatrix(reference))
+    plant.SetPositions(reference, x[:7])
+    expected = inertia * (100.0 * (desired[:7] - x[:7]) + 20.0 * (desired[7:14] - x[7:])) - (
+        plant.CalcGravityGeneralizedForces(reference))
+    limits = controller.effort_limits
+    np.testing.assert_allclose(tau, np.clip(expected, -limits, limits), rtol=1e-12, atol=1e-12)
+
+
+def test_u_does_not_feed_through_the_correction_but_tau_does():
+    plant, context = _nominal_iiwa()
+    controller = FeedbackLinearizationController(plant, context)
+    eps_in = controller.get_correction_input_port().get_index()
+    assert not controller.HasDirectFeedthrough(eps_in, controller.get_commanded_acceleration_output_port().get_index())
+    assert controller.HasDirectFeedthrough(eps_in, controller.get_actuation_output_port().get_index())
+
+
+def test_callers_context_is_not_mutated():
+    plant, context = _nominal_iiwa()
+    before = plant.GetPositionsAndVelocities(context).copy()
+    controller = FeedbackLinearizationController(plant, context)
+    _evaluate(controller, np.ones(14), np.zeros(21), np.zeros(7))
+    np.testing.assert_array_equal(plant.GetPositionsAndVelocities(context), before)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"kp": -1.0}, "FLGains.kp"),
+        ({"kd": (1.0, 0.0)}, "FLGains.kd"),
+        ({"kp": float("nan")}, "FLGains.kp"),
+        ({"kd": "fast"}, "FLGains.kd"),
+    ],
+)
+def test_bad_gains_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        FLGains(**kwargs)
+
+
+def test_gains_of_the_wrong_dimension_raise():
+    plant, context = _nominal_iiwa()
+    with pytest.raises(ValueError, match=r"FLGains\.kp: expected 7 values"):
+        FeedbackLinearizationController(plant, context, FLGains(kp=(1.0, 2.0)))
+
+
+def test_bad_plants_and_modes_raise():
+    unfinalized = MultibodyPlant(0.0)
+    with pytest.raises(ValueError, match="plant: expected a finalized"):
+        FeedbackLinearizationController(unfinalized)
+    pendubot = MultibodyPlant(0.0)
+    add_pendubot(pendubot)
+    pendubot.Finalize()
+    with pytest.raises(ValueError, match="plant: expected a fully actuated"):
+        FeedbackLinearizationController(pendubot)
+    with pytest.raises(ValueError, match="mode: expected one of"):
+        FeedbackLinearizationController(_two_link(), mode="sliding")
+    with pytest.raises(ValueError, match="gains: expected an FLGains"):
+        FeedbackLinearizationController(_two_link(), gains=(100.0, 20.0))
