@@ -46,9 +46,9 @@ from fl_drake.systems.residual_targets import TorqueResidualTarget  # noqa: E402
 from fl_drake.systems.trajectory_source import SinusoidalTrajectory  # noqa: E402
 
 _INSTRUMENTED = {
-    "encoder": (JointEncoder, ("_calc_measured_position", "_shift")),
-    "estimator": (FiniteDifferenceEstimator, ("_calc_estimated_state", "_calc_sample", "_calc_sample_valid",
-                                              "_shift")),
+    "encoder": (JointEncoder, ("_calc_tick", "_calc_measured_position", "_shift")),
+    "estimator": (FiniteDifferenceEstimator, ("_calc_tick", "_calc_estimated_state", "_calc_sample",
+                                              "_calc_sample_valid", "_shift")),
     "controller": (FeedbackLinearizationController, ("_calc_u_cache", "_calc_tau_cache", "_calc_actuation",
                                                      "_calc_generalized_force", "_calc_commanded_acceleration",
                                                      "_calc_saturated")),

@@ -50,4 +50,5 @@ def _load_npz(cls: type[OnlineGaussianProcess], path: str | PathLike) -> OnlineG
             getattr(gp, "_" + name)[:] = data[name]
     for name in _COUNTERS:
         setattr(gp, "_" + name, int(meta[name]))
+    gp._sync_derived()
     return gp

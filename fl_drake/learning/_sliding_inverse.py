@@ -8,6 +8,8 @@ one in-place rank-2 ``dgemm``; ``alpha`` follows with O(n p) updates. Everything
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import blas
 
@@ -24,12 +26,16 @@ class _SlidingInverseMixin:
         self._Y_raw = np.zeros((cap, p))
         self._Z = np.zeros((cap, d))  # x / (input_scale * lengthscales)
         self._zz = np.zeros(cap)  # squared norms of the rows of _Z
+        self._hzz = np.zeros(cap)  # 0.5 * _zz (derived; rebuilt by _sync_derived after a bulk write of _zz)
         self._Ys = np.zeros((cap, p))  # y / output_scale
         self._Kinv = np.zeros((cap, cap), order="F")
         self._alpha = np.zeros((cap, p))
         self._k = np.zeros(cap)
         self._U = np.zeros((cap, 2), order="F")
         self._W = np.zeros((cap, 2), order="F")
+        self._coef = np.zeros(2)
+        self._R = np.zeros((2, p))  # coefficients of the rank-2 alpha update
+        self._dalpha = np.zeros((cap, p))
         self._n = 0
         self._head = 0  # slot of the oldest sample once the buffer is full (0 while filling)
         self._offered = 0  # decimation counter
@@ -41,6 +47,11 @@ class _SlidingInverseMixin:
         self._sf2 = self._kernel.signal_variance
         self._diag = self._sf2 + self._config.noise_variance + self._config.jitter
         self._tiny = 0.5 * (self._config.noise_variance + self._config.jitter)
+        self._log_sf2 = math.log(self._sf2)
+
+    def _sync_derived(self) -> None:
+        """Rebuild the derived buffers (``_hzz``) after ``_zz`` was written in bulk (e.g. by a file load)."""
+        np.multiply(self._zz, 0.5, out=self._hzz)
 
     def _order(self) -> np.ndarray:
         return (self._head + np.arange(self._n)) % self._config.capacity
@@ -49,13 +60,10 @@ class _SlidingInverseMixin:
         """Write ``k(z, Z[:n])`` into the work buffer and return that ``(n,)`` view."""
         k = self._k[:n]
         np.dot(self._Z[:n], z, out=k)
-        k *= 2.0
-        k -= self._zz[:n]
-        k -= zz
-        np.minimum(k, 0.0, out=k)  # k = -squared distance
-        k *= 0.5
+        k -= self._hzz[:n]
+        k += self._log_sf2 - 0.5 * zz  # k = log sf2 - |z - z_i|^2 / 2
+        np.minimum(k, self._log_sf2, out=k)  # squared distance >= 0 despite round-off
         np.exp(k, out=k)
-        k *= self._sf2
         return k
 
     def _kinv_dot(self, k: np.ndarray, n: int) -> np.ndarray:
@@ -65,7 +73,9 @@ class _SlidingInverseMixin:
         return np.dot(self._Kinv[:n, :n].T, k)
 
     def _store(self, i: int, x: np.ndarray, y: np.ndarray, z: np.ndarray, zz: float, ys: np.ndarray) -> None:
-        self._X_raw[i], self._Y_raw[i], self._Z[i], self._zz[i], self._Ys[i] = x, y, z, zz, ys
+        self._X_raw[i], self._Y_raw[i], self._Z[i], self._Ys[i] = x, y, z, ys
+        self._zz[i] = zz
+        self._hzz[i] = 0.5 * zz
 
     def _refactor(self) -> None:
         """Recompute ``Kinv`` and ``alpha`` from scratch (Cholesky) over the active slots."""
@@ -109,21 +119,29 @@ class _SlidingInverseMixin:
         bii = b[i]
         ki = k[i]
         k[i] = 0.0  # the new point does not see the evicted one
+        kb = float(np.dot(b, k))
         v = U[:, 1]
-        np.subtract(Bk, b * (ki + float(np.dot(b, k)) / bii), out=v)  # (Kinv without slot i) @ k
+        np.multiply(b, -(ki + kb / bii), out=v)
+        v += Bk  # (Kinv without slot i) @ k
         v[i] = 0.0
         s = self._diag - float(np.dot(k, v))
         if not s > self._tiny:
             self._store(i, x, y, z, zz, ys)
             self._refactor()
             return
-        alpha -= np.multiply.outer(b, alpha[i] / bii)  # downdate: alpha without sample i
-        alpha[i] = 0.0
-        r = (ys - np.dot(k, alpha)) / s
-        alpha -= np.multiply.outer(v, r)
+        R = self._R
+        np.multiply(alpha[i], 1.0 / bii, out=R[0])  # downdate: alpha without sample i = alpha - b R[0]
+        r = R[1]
+        np.dot(k, alpha, out=r)  # k[i] = 0, so k @ (alpha - b R[0]) = k @ alpha - kb R[0]
+        r -= ys
+        r -= kb * R[0]
+        r *= -1.0 / s  # r = (ys - k @ alpha_downdated) / s
+        np.dot(U, R, out=self._dalpha)
+        alpha -= self._dalpha  # alpha - b R[0] - v r
         alpha[i] = r
-        np.multiply(b, 1.0 / bii, out=W[:, 0])
-        np.multiply(v, -1.0 / s, out=W[:, 1])
+        coef = self._coef
+        coef[0], coef[1] = 1.0 / bii, -1.0 / s
+        np.multiply(U, coef, out=W)  # W = [b / bii, -v / s]
         out = blas.dgemm(-1.0, U, W, 1.0, Kinv, trans_b=1, overwrite_c=1)  # Kinv -= b b'/bii - v v'/s, in place
         if out is not Kinv:  # pragma: no cover - only if the buffer lost Fortran order
             Kinv[:] = out
@@ -141,6 +159,7 @@ class _SlidingInverseMixin:
         Z = X * self._zscale
         self._X_raw[:m], self._Y_raw[:m], self._Z[:m] = X, Y, Z
         self._zz[:m] = (Z * Z).sum(1)
+        self._sync_derived()
         self._Ys[:m] = Y / self._out_scale
         self._n = m
         self._refactor()

@@ -90,8 +90,10 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
         bool
             Whether the sample entered the dataset (decimation first, then the selection policy).
         """
-        x = _as_vector(x, self._d, "x")
-        y = _as_vector(y, self._p, "y")
+        return self._add_finite(_as_vector(x, self._d, "x"), _as_vector(y, self._p, "y"))
+
+    def _add_finite(self, x: np.ndarray, y: np.ndarray) -> bool:
+        """:meth:`add` without input validation: ``x`` ``(d,)`` and ``y`` ``(p,)`` float arrays, already finite."""
         self._offered += 1
         cfg = self._config
         if cfg.decimation > 1 and (self._offered - 1) % cfg.decimation:

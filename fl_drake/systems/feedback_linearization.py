@@ -127,9 +127,10 @@ class FeedbackLinearizationController(LeafSystem):
 
     Notes
     -----
-    Performance cache (documented exception to "memory lives in the Context"): the cloned nominal context and a
-    ``MultibodyForces`` buffer are scratch space rewritten on every evaluation (positions and velocities set once per
-    evaluation); they carry no information between evaluations, so there is nothing to reset.
+    Performance cache (documented exception to "memory lives in the Context"): the cloned nominal context, a
+    ``MultibodyForces`` buffer and an ``(n,)`` work vector are scratch space rewritten on every evaluation (positions
+    and velocities set once per evaluation); they carry no information between evaluations, so there is nothing to
+    reset.
     """
 
     def __init__(
@@ -168,6 +169,8 @@ class FeedbackLinearizationController(LeafSystem):
         self._forces = MultibodyForces_[float](plant)
         self._dof_of_actuator = np.argmax(B, axis=0)  # actuation[a] = tau[dof_of_actuator[a]]
         self._actuator_of_dof = np.argmax(B, axis=1)  # tau[j] = actuation[actuator_of_dof[j]]
+        self._identity = bool(np.array_equal(self._dof_of_actuator, np.arange(n)))  # actuator order = dof order
+        self._scratch = np.zeros(n)
         limits = np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
                            for i in range(plant.num_actuators())])
         limits = np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
@@ -259,9 +262,12 @@ class FeedbackLinearizationController(LeafSystem):
         x = self._estimated_state.Eval(context)
         d = self._desired_state.Eval(context)
         u = value.get_mutable_value()
+        velocity_error = self._scratch
         np.subtract(d[:n], x[:n], out=u)
         u *= self._kp
-        u += self._kd * (d[n:2 * n] - x[n:])
+        np.subtract(d[n:2 * n], x[n:], out=velocity_error)
+        velocity_error *= self._kd
+        u += velocity_error
         u += d[2 * n:]
 
     def _calc_tau_cache(self, context: Context, value: AbstractValue) -> None:
@@ -279,20 +285,20 @@ class FeedbackLinearizationController(LeafSystem):
             tau = self._pd_inertia * (u - d[2 * n:]) - plant.CalcGravityGeneralizedForces(pc)
         tau += self._correction.Eval(context)
         out = value.get_mutable_value()
-        actuation = tau[self._dof_of_actuator]
-        if self._saturate:
-            clipped = np.clip(actuation, -self._limit, self._limit)
-            out[n] = 1.0 if np.any(clipped != actuation) else 0.0
-            out[:n] = clipped
+        actuation = tau if self._identity else tau[self._dof_of_actuator]
+        if self._saturate and not (np.abs(actuation) <= self._limit).all():  # NaN counts as clipped, as np.clip
+            np.clip(actuation, -self._limit, self._limit, out=out[:n])
+            out[n] = 1.0
         else:
-            out[n] = 0.0
             out[:n] = actuation
+            out[n] = 0.0
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tau_cache.Eval(context)[: self._n])
 
     def _calc_generalized_force(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._tau_cache.Eval(context)[: self._n][self._actuator_of_dof])
+        actuation = self._tau_cache.Eval(context)[: self._n]
+        output.SetFromVector(actuation if self._identity else actuation[self._actuator_of_dof])
 
     def _calc_commanded_acceleration(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._u_cache.Eval(context))

@@ -44,7 +44,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 from scipy.signal import savgol_coeffs, savgol_filter
 
 __all__ = ["FiniteDifferenceConfig", "FiniteDifferenceEstimator", "savgol_derivatives"]
@@ -149,6 +150,10 @@ class FiniteDifferenceEstimator(LeafSystem):
     Discrete state: ``[k_held, n_held, q_k, q_{k-1}, ..., q_{k-H+1}]`` (step index of the newest stored sample,
     number of valid samples, then H positions newest first), shifted at every ``period_s``.
 
+    Performance: the window, the estimate, the sample and its flag are formed once per tick in one Drake cache
+    entry (prerequisites: time, discrete state, ``measured_position``) that the three outputs and the shift read;
+    it lives in the Context, so there is nothing outside the Context to reset.
+
     Parameters
     ----------
     num_positions : int
@@ -173,18 +178,26 @@ class FiniteDifferenceEstimator(LeafSystem):
         self._config = config
         self._history = config.history_length
         self._weights = _sample_weights(config)
-        self._state_index = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0], np.zeros(self._history * self._n)]))
-        self._measured_position_port = self.DeclareVectorInputPort("measured_position", self._n)
-        prerequisites = {
-            self.time_ticket(),
-            self.xd_ticket(),
-            self.input_port_ticket(self._measured_position_port.get_index()),
-        }
+        n, h = self._n, self._history
+        self._state_size = 2 + h * n
+        self._state_index = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0], np.zeros(h * n)]))
+        self._measured_position_port = self.DeclareVectorInputPort("measured_position", n)
+        # One cache entry per tick holds everything derived from the window: the state after this tick's shift,
+        # then the three outputs, so the window is formed once however many readers (and the update) need it.
+        s = self._state_size
+        self._state_slice, self._estimate_slice = slice(0, s), slice(s, s + 2 * n)
+        self._sample_slice, self._valid_slice = slice(s + 2 * n, s + 5 * n), slice(s + 5 * n, s + 5 * n + 1)
+        self._tick_cache = self.DeclareCacheEntry(
+            "window, estimate and sample of the current step",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(s + 5 * n + 1)).Clone, calc=self._calc_tick),
+            {self.time_ticket(), self.xd_ticket(), self._measured_position_port.ticket()},
+        )
+        prerequisites = {self._tick_cache.ticket()}
         self._estimated_state_port = self.DeclareVectorOutputPort(
-            "estimated_state", 2 * self._n, self._calc_estimated_state, prerequisites_of_calc=prerequisites
+            "estimated_state", 2 * n, self._calc_estimated_state, prerequisites_of_calc=prerequisites
         )
         self._sample_port = self.DeclareVectorOutputPort(
-            "sample", 3 * self._n, self._calc_sample, prerequisites_of_calc=prerequisites
+            "sample", 3 * n, self._calc_sample, prerequisites_of_calc=prerequisites
         )
         self._sample_valid_port = self.DeclareVectorOutputPort(
             "sample_valid", 1, self._calc_sample_valid, prerequisites_of_calc=prerequisites
@@ -222,38 +235,49 @@ class FiniteDifferenceEstimator(LeafSystem):
         """Output port ``sample_valid`` (1): 1.0 once the history is full."""
         return self._sample_valid_port
 
-    def _window(self, context: Context) -> tuple[int, np.ndarray, int]:
-        """(k, positions newest first (H, n), number of valid rows) as seen at the context's time."""
+    def _calc_tick(self, context: Context, value: AbstractValue) -> None:
+        """Fill the per-tick cache: ``[k, count, window (H, n) newest first, (q, q̇)_k, sample, valid]``."""
+        n, h, s = self._n, self._history, self._state_size
+        out = value.get_mutable_value()
         k = math.floor(context.get_time() / self._config.period_s + _STEP_TOLERANCE)
         x = context.get_discrete_state(self._state_index).get_value()
-        buffer = x[2:].reshape(self._history, self._n)
-        held_step, held_count = int(round(x[0])), int(round(x[1]))
-        if held_count > 0 and held_step == k:
-            return k, buffer, held_count
-        q = self._measured_position_port.Eval(context)
-        window = np.vstack([q[np.newaxis, :], buffer[: self._history - 1]])
-        return k, window, min(held_count + 1, self._history)
+        held_count = int(x[1] + 0.5)  # the step index and count are stored as float integers
+        window = out[2:s]
+        if held_count > 0 and x[0] == k:
+            window[:] = x[2:]
+            count = held_count
+        else:  # the current measurement followed by the stored history
+            window[:n] = self._measured_position_port.Eval(context)
+            window[n:] = x[2: s - n]
+            count = min(held_count + 1, h)
+        out[0], out[1] = float(k), float(count)
+        estimate = out[s: s + 2 * n]
+        estimate[:n] = window[:n]
+        if count >= 2:
+            np.subtract(window[:n], window[n: 2 * n], out=estimate[n:])
+            estimate[n:] *= 1.0 / self._config.period_s
+        else:
+            estimate[n:] = 0.0
+        sample = out[s + 2 * n: s + 5 * n]
+        if count < h:
+            sample[:] = 0.0
+            out[s + 5 * n] = 0.0
+        else:
+            np.dot(self._weights, window.reshape(h, n), out=sample.reshape(3, n))
+            out[s + 5 * n] = 1.0
 
     def _calc_estimated_state(self, context: Context, output: BasicVector) -> None:
-        _, window, count = self._window(context)
-        qdot = (window[0] - window[1]) / self._config.period_s if count >= 2 else np.zeros(self._n)
-        output.SetFromVector(np.concatenate([window[0], qdot]))
+        output.SetFromVector(self._tick_cache.Eval(context)[self._estimate_slice])
 
     def _calc_sample(self, context: Context, output: BasicVector) -> None:
-        _, window, count = self._window(context)
-        if count < self._history:
-            output.SetFromVector(np.zeros(3 * self._n))
-        else:
-            output.SetFromVector((self._weights @ window).ravel())
+        output.SetFromVector(self._tick_cache.Eval(context)[self._sample_slice])
 
     def _calc_sample_valid(self, context: Context, output: BasicVector) -> None:
-        _, _, count = self._window(context)
-        output.SetAtIndex(0, 1.0 if count >= self._history else 0.0)
+        output.SetFromVector(self._tick_cache.Eval(context)[self._valid_slice])
 
     def _shift(self, context: Context, state: State) -> None:
-        k, window, count = self._window(context)
         state.get_mutable_discrete_state(self._state_index).SetFromVector(
-            np.concatenate([[float(k), float(count)], window.ravel()])
+            self._tick_cache.Eval(context)[self._state_slice]
         )
 
 

@@ -154,7 +154,7 @@ class GaussianProcessResidualLearner(LeafSystem):
             x = self._training_input.Eval(context)
             y = self._training_target.Eval(context)
             if np.isfinite(x).all() and np.isfinite(y).all():
-                gp.add(x, y)
+                gp._add_finite(x, y)  # = gp.add(x, y); port sizes fix the shapes and finiteness is checked here
             else:
                 handle.skipped += 1
         query = self._query.Eval(context)

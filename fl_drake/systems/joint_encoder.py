@@ -62,7 +62,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
 __all__ = ["EncoderConfig", "JointEncoder"]
 
@@ -168,6 +169,9 @@ class JointEncoder(LeafSystem):
 
     Discrete state: ``[k_held, n_held, m_k, m_{k-1}, ..., m_{k-d}]`` (step index of the newest stored sample,
     number of valid samples, then ``d + 1`` stored measurements, newest first), shifted at every ``period_s``.
+    The shifted state and the output are formed once per tick in a Drake cache entry (prerequisites: time,
+    discrete state, ``plant_state``) read by both the output and the shift; an ideal encoder (no quantisation,
+    no noise) copies ``q`` without calling :meth:`measure`.
 
     Parameters
     ----------
@@ -198,16 +202,22 @@ class JointEncoder(LeafSystem):
         depth = config.delay_steps + 1
         initial = np.concatenate([[-1.0, 0.0], np.zeros(depth * self._nq)])
         self._state_index = self.DeclareDiscreteState(initial)
+        self._state_size = initial.size
+        self._depth = depth
+        self._ideal = self._delta == 0.0 and config.noise_std == 0.0
         self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
+        # The state after this tick's shift, then the output, formed once per tick (read by the output and the shift).
+        self._tick_cache = self.DeclareCacheEntry(
+            "stored samples and measurement of the current step",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(self._state_size + self._nq)).Clone,
+                          calc=self._calc_tick),
+            {self.time_ticket(), self.xd_ticket(), self._plant_state_port.ticket()},
+        )
         self._measured_position_port = self.DeclareVectorOutputPort(
             "measured_position",
             self._nq,
             self._calc_measured_position,
-            prerequisites_of_calc={
-                self.time_ticket(),
-                self.xd_ticket(),
-                self.input_port_ticket(self._plant_state_port.get_index()),
-            },
+            prerequisites_of_calc={self._tick_cache.ticket()},
         )
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._shift)
 
@@ -252,25 +262,30 @@ class JointEncoder(LeafSystem):
             m = m + self._config.noise_std * rng.standard_normal(self._nq)
         return m
 
-    def _samples(self, context: Context) -> tuple[int, np.ndarray, int]:
-        """(k, stored samples newest first (depth, nq), number of valid rows) as seen at the context's time."""
+    def _calc_tick(self, context: Context, value: AbstractValue) -> None:
+        """Fill the per-tick cache: ``[k, count, samples (depth, nq) newest first, output (nq)]``."""
+        nq, depth, size = self._nq, self._depth, self._state_size
+        out = value.get_mutable_value()
         k = _step_index(context.get_time(), self._config.period_s)
         x = context.get_discrete_state(self._state_index).get_value()
-        depth = self._config.delay_steps + 1
-        buffer = x[2:].reshape(depth, self._nq)
-        held_step, held_count = int(round(x[0])), int(round(x[1]))
-        if held_count > 0 and held_step == k:
-            return k, buffer, held_count
-        q = self._plant_state_port.Eval(context)[: self._nq]
-        fresh = np.vstack([self.measure(q, k)[np.newaxis, :], buffer[: depth - 1]])
-        return k, fresh, min(held_count + 1, depth)
+        held_count = int(x[1] + 0.5)  # the step index and count are stored as float integers
+        samples = out[2:size]
+        if held_count > 0 and x[0] == k:
+            samples[:] = x[2:]
+            count = held_count
+        else:  # the current measurement followed by the stored history
+            q = self._plant_state_port.Eval(context)[:nq]
+            samples[:nq] = q if self._ideal else self.measure(q, k)
+            samples[nq:] = x[2: size - nq]
+            count = min(held_count + 1, depth)
+        out[0], out[1] = float(k), float(count)
+        row = min(self._config.delay_steps, count - 1)
+        out[size:] = samples[row * nq: (row + 1) * nq]
 
     def _calc_measured_position(self, context: Context, output: BasicVector) -> None:
-        _, samples, count = self._samples(context)
-        output.SetFromVector(samples[min(self._config.delay_steps, count - 1)])
+        output.SetFromVector(self._tick_cache.Eval(context)[self._state_size:])
 
     def _shift(self, context: Context, state: State) -> None:
-        k, samples, count = self._samples(context)
         state.get_mutable_discrete_state(self._state_index).SetFromVector(
-            np.concatenate([[float(k), float(count)], samples.ravel()])
+            self._tick_cache.Eval(context)[: self._state_size]
         )

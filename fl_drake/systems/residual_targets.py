@@ -248,30 +248,26 @@ class TorqueResidualTarget(LeafSystem):
         k = self._step(context)
         if x[0] == k:  # already stored at this step (time did not advance)
             return
-        new = np.empty_like(x)
+        new = state.get_mutable_discrete_state(self._state_index).get_mutable_value()  # starts as a copy of x
+        self._compute_pair(context, x, k, new[offset + 1:])  # reads the records of x before they move
+        new[offset] = k - self._lag
         new[size:offset] = x[: offset - size]  # shift older records back by one slot
         new[0] = k
         new[1:2 * n + 1] = self._applied_state.Eval(context)
         new[2 * n + 1:3 * n + 1] = self._applied_acceleration.Eval(context)
         new[3 * n + 1:4 * n + 1] = self._applied_correction.Eval(context)
         new[4 * n + 1] = self._applied_saturated.Eval(context)[0]
-        new[offset] = k - self._lag
-        self._compute_pair(context, x, k, new[offset + 1:])
-        state.get_mutable_discrete_state(self._state_index).SetFromVector(new)
 
     def _compute_pair(self, context: Context, x: np.ndarray, k: int, out: np.ndarray) -> None:
         """Write (X, Y, valid) of step ``k - lag`` into ``out`` (4n + 1) from the records in ``x`` and the sample."""
         n, cfg, size = self._n, self._config, self._record_size
-        out[:] = 0.0
-        if self._sample_valid.Eval(context)[0] <= 0.5:
-            return
         wanted = k - self._lag
         slot = int(x[0]) - wanted  # records are stored once per step, newest first
-        if not 0 <= slot < self._depth or x[slot * size] != wanted:
+        if (not 0 <= slot < self._depth or x[slot * size] != wanted or self._sample_valid.Eval(context)[0] <= 0.5
+                or (cfg.skip_saturated and x[(slot + 1) * size - 1] > 0.5)):
+            out[:] = 0.0
             return
         record = x[slot * size + 1:(slot + 1) * size]  # the record of step k - lag
-        if cfg.skip_saturated and record[4 * n] > 0.5:
-            return
         sample = self._sample.Eval(context)
         state = record[:2 * n] if cfg.state_source == "applied" else sample[:2 * n]
         qddot = sample[2 * n:]
@@ -280,7 +276,10 @@ class TorqueResidualTarget(LeafSystem):
         inertia = self._plant.CalcMassMatrix(self._plant_context)
         out[:2 * n] = state
         out[2 * n:3 * n] = qddot if cfg.acceleration_input == "measured" else u
-        out[3 * n:4 * n] = inertia @ (u - qddot) + eps
+        target = out[3 * n:4 * n]
+        np.subtract(u, qddot, out=target)
+        np.dot(inertia, target.copy(), out=target)
+        target += eps
         out[4 * n] = 1.0
 
     def _calc_pair(self, context: Context, value: AbstractValue) -> None:

@@ -163,6 +163,13 @@ class SinusoidalTrajectory(LeafSystem):
         return self._desired_state
 
     def _calc_desired_state(self, context: Context, output: BasicVector) -> None:
-        phase = self._w * context.get_time()
-        cos, sin = np.cos(phase), np.sin(phase)
-        output.SetFromVector(np.concatenate((self._c - self._a * cos, self._aw * sin, self._aww * cos)))
+        n = self._c.size
+        out = output.get_mutable_value()
+        position, velocity, acceleration = out[:n], out[n:2 * n], out[2 * n:]
+        np.multiply(self._w, context.get_time(), out=velocity)  # the phase, overwritten below
+        np.cos(velocity, out=acceleration)
+        np.sin(velocity, out=velocity)
+        velocity *= self._aw
+        np.multiply(self._a, acceleration, out=position)
+        np.subtract(self._c, position, out=position)
+        acceleration *= self._aww
