@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -53,6 +55,32 @@ def test_result_contents(comparison):
     assert set(metrics) >= {"nominal", "learned", "oracle", "nominal_over_learned", "learned_over_oracle"}
     np.testing.assert_allclose(comparison.ratio("nominal", "learned"),
                                comparison.results["nominal"].final_period_rms_error / learned.final_period_rms_error)
+
+
+@pytest.mark.slow
+def test_the_papers_configuration_beats_nominal_five_times_with_an_ideal_encoder(comparison):
+    """X = (q, q̇, q̈) from central differences, queries at (q, q̇, u): learns once the q̈ block has a common scale."""
+    config = IiwaTrackingConfig.paper(duration_s=5.0)
+    assert config.gp.acceleration_input == "measured" and config.gp.acceleration_scale == "common"
+    learned = run_iiwa_tracking(config)
+    nominal = comparison.results["nominal"]  # same task, mismatch, seed and (ideal) sensing
+    ratio = nominal.rms_error_over(4.0) / learned.rms_error_over(4.0)
+    assert np.all(ratio[MOVING] >= 5.0), ratio
+    assert learned.gp_samples == 200 and np.abs(learned.eps).max() > 1.0
+
+
+def test_paper_preset_fields_and_overrides():
+    paper = IiwaTrackingConfig.paper()
+    assert paper.gp == LearnerOptions(acceleration_input="measured", noise_variance=1e-4)
+    assert paper.smoothing_window is None and paper.encoder_bits is None and not paper.friction
+    ideal = IiwaTrackingConfig.recommended()
+    assert paper == replace(ideal, gp=replace(ideal.gp, acceleration_input="measured"))  # differs only in the input
+    assert ideal.gp.acceleration_input == "commanded"
+    custom = IiwaTrackingConfig.paper(encoder_bits=20, friction=True, seed=3, smoothing_window=21)
+    assert (custom.encoder_bits, custom.friction, custom.seed, custom.smoothing_window) == (20, True, 3, 21)
+    assert custom.gp.acceleration_input == "measured"
+    with pytest.raises(ValueError, match="IiwaTrackingConfig.mismatch"):
+        IiwaTrackingConfig.paper(mismatch=1.5)
 
 
 @pytest.mark.slow
@@ -137,3 +165,21 @@ def test_cli_writes_table_figures_and_metrics(tmp_path, capsys):
     assert metrics["config"]["encoder_bits"] == 20 and metrics["config"]["smoothing_window"] == 21
     assert len(metrics["learned"]["final_period_rms_error"]) == 7
     assert (tmp_path / "fig2_iiwa.png").is_file() and (tmp_path / "rms_bars_iiwa.png").is_file()
+
+
+def test_cli_gp_input_flag_selects_the_acceleration_block(tmp_path, capsys):
+    import argparse
+    import json
+
+    from fl_drake.cli import iiwa
+
+    parser = argparse.ArgumentParser()
+    iiwa.add_parser(parser.add_subparsers(dest="command"))
+    assert parser.parse_args(["iiwa"]).gp_input == "commanded"
+    args = parser.parse_args(["iiwa", "--duration", "0.2", "--gp-input", "measured", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    assert "| nominal / learned |" in capsys.readouterr().out
+    gp = json.loads((tmp_path / "iiwa_metrics.json").read_text())["config"]["gp"]
+    assert gp["acceleration_input"] == "measured" and gp["acceleration_scale"] == "common"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["iiwa", "--gp-input", "q_ddot"])

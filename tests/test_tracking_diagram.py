@@ -207,10 +207,27 @@ def test_bad_config_raises(kwargs, match):
         TrackingDiagramConfig(**kwargs)
 
 
+@pytest.mark.parametrize("acceleration_scale", ["common", "per_joint"])
+def test_gp_input_scales_follow_the_task_ranges(acceleration_scale):
+    """q, q̇: 2A, 2Amω0 per joint (floor 10 % of the block's max); q̈: max 2A(mω0)² for all, or per joint."""
+    options = LearnerOptions(acceleration_scale=acceleration_scale)
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", learner=options))
+    gp = tracking.learner.gp_in(tracking.learner.GetMyContextFromRoot(tracking.diagram.CreateDefaultContext()))
+    amplitude = np.array([0.6, 0.4, 0.3, 0.5, 0.5, 0.4, 0.0])  # iiwa_default, 4 s period
+    omega = np.pi / 2.0 * np.array([1, 1, 2, 1, 2, 2, 1])
+    position = np.array([1.2, 0.8, 0.6, 1.0, 1.0, 0.8, 0.12])  # joint 7 at rest: 10 % of 1.2
+    velocity = np.maximum(2.0 * amplitude * omega, 0.1 * np.pi)  # largest: joint 5, 2 * 0.5 * π
+    per_joint = np.maximum(2.0 * amplitude * omega**2, 0.1 * np.pi**2)  # largest: joint 5, 2 * 0.5 * π²
+    acceleration = np.full(7, np.pi**2) if acceleration_scale == "common" else per_joint
+    np.testing.assert_allclose(gp.input_scale, np.concatenate((position, velocity, acceleration)), rtol=1e-12)
+    assert gp.kernel.lengthscales == (1.0,) * 21
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
         ({"capacity": 0}, "LearnerOptions.capacity"),
+        ({"acceleration_scale": "per_block"}, "LearnerOptions.acceleration_scale"),
         ({"lengthscale_factor": -1.0}, "LearnerOptions.lengthscale_factor"),
         ({"acceleration_input": "u"}, "LearnerOptions.acceleration_input"),
         ({"state_source": "x"}, "LearnerOptions.state_source"),

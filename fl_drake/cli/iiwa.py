@@ -3,6 +3,10 @@
 Runs the three controllers on the same task with :meth:`IiwaTrackingConfig.recommended` learning options for the
 chosen sensing, prints a metrics table, and writes ``fig2_iiwa.png``, ``rms_bars_iiwa.png`` and
 ``iiwa_metrics.json`` (plus ``iiwa_animation.html`` with ``--html``) into ``--out``.
+
+``--gp-input measured`` replaces only the acceleration block of the GP input by the finite-difference ``q̈`` (the
+paper's ``X = (q, q̇, q̈)``; queries stay at ``(q, q̇, u)``). With the ideal encoder that is exactly
+:meth:`IiwaTrackingConfig.paper`; with ``--encoder-bits`` the recommended smoothing and noise variance are kept.
 """
 
 from __future__ import annotations
@@ -10,15 +14,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from fl_drake.experiments.iiwa_tracking import IiwaComparison, IiwaTrackingConfig, run_iiwa_comparison
 
-__all__ = ["add_parser", "format_table", "run"]
+__all__ = ["GP_INPUTS", "add_parser", "format_table", "run"]
 
 CONTROLLERS = ("nominal", "learned", "oracle")
+GP_INPUTS = ("commanded", "measured")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -35,6 +41,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per controller (20)")
     parser.add_argument("--encoder-bits", type=int, default=None, help="encoder resolution in bits (ideal)")
     parser.add_argument("--friction", action="store_true", help="unmodeled joint friction in the true plant")
+    parser.add_argument("--gp-input", choices=GP_INPUTS, default="commanded",
+                        help="acceleration block of the GP input: commanded u (default) or measured q̈ (the paper's)")
     parser.add_argument("--out", type=Path, default=Path("results/iiwa"), help="output directory (results/iiwa)")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat HTML animation")
     parser.set_defaults(func=run)
@@ -88,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
     config = IiwaTrackingConfig.recommended(encoder_bits=args.encoder_bits, friction=args.friction,
                                             mismatch=args.mismatch, seed=args.seed, duration_s=args.duration)
+    config = replace(config, gp=replace(config.gp, acceleration_input=args.gp_input))
     comparison = run_iiwa_comparison(config, CONTROLLERS, progress=_progress)
     print(format_table(comparison))
     out = Path(args.out)

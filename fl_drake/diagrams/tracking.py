@@ -14,6 +14,14 @@ The encoder, estimator and controller are direct feedthrough within a tick, so `
 acts over the step ``k → k+1``. The learner's prediction is a discrete state: the ε applied over step k is the
 prediction made at ``t_{k-1}`` at the query of step k - 1 (one period old), and the residual target pairs each
 acceleration with the ε (and u) that actually acted.
+
+GP input scaling (:class:`LearnerOptions`): ``q`` and ``q̇`` per joint by the task's range; the acceleration block by
+*one common scale*, the task's largest acceleration range. With the paper's input ``X = (q, q̇, q̈)`` and queries at
+``(q, q̇, u)`` the data and the queries differ, before anything is learned, by ``q̈ - u = -M⁻¹(ΔM u + Δn)``, a gap that
+``M⁻¹`` spreads over all joints (8 rad/s² RMS on the iiwa's resting joint 7); per-joint scales made it ≈ 9
+lengthscales there and the GP never started learning (nominal/learned 1.0 on every joint), the common scale learns to
+the oracle (nominal/learned 109-361 on joints 1-6, ideal encoder, 20 s; numbers and command in
+:mod:`fl_drake.experiments.iiwa_tracking`).
 """
 
 from __future__ import annotations
@@ -47,9 +55,11 @@ from fl_drake.systems.residual_targets import (
 )
 from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 
-__all__ = ["CONTROLLERS", "LearnerOptions", "TrackingDiagram", "TrackingDiagramConfig", "build_tracking_diagram"]
+__all__ = ["ACCELERATION_SCALES", "CONTROLLERS", "LearnerOptions", "TrackingDiagram", "TrackingDiagramConfig",
+           "build_tracking_diagram"]
 
 CONTROLLERS = ("nominal", "learned", "oracle", "pd")
+ACCELERATION_SCALES = ("common", "per_joint")
 _DISTRIBUTIONS = ("uniform", "signs")
 
 
@@ -72,11 +82,25 @@ def _positive_int(owner: str, name: str, value: object) -> int:
 class LearnerOptions:
     """How the GP residual is learned (dataset, hyperparameters, training-pair choices).
 
-    Inputs are scaled per dimension by the range the task covers (``2A``, ``2Amω0``, ``2A(mω0)²`` of the desired
-    trajectory, floored at 10 % of the largest range of the same block so a joint at rest keeps a finite scale);
-    every lengthscale is then ``lengthscale_factor`` in those units. Targets are scaled per joint by
-    ``max(mismatch, 0.05)`` times the RMS nominal torque along the desired trajectory (floor 0.1 N·m), a prior
-    size of the missing torque that needs no knowledge of the true model.
+    Input scaling (the kernel sees ``x / input_scale``; every lengthscale is then ``lengthscale_factor``):
+
+    * ``q`` and ``q̇`` blocks: per joint, the range the task covers (``2A`` and ``2Amω0`` of the desired trajectory),
+      floored at 10 % of the largest range of the same block so a joint at rest keeps a finite scale.
+    * acceleration block (``acceleration_scale="common"``, the default): one scale for all joints, the largest task
+      acceleration range ``max_i 2A_i(m_iω0)²``. With ``acceleration_input="measured"`` the data sit at the measured
+      ``q̈`` and the queries at the command ``u``; while ε = 0 they differ by ``q̈ - u = -M⁻¹(ΔM u + Δn)``, which
+      ``M⁻¹`` couples across joints and which does not shrink with a joint's own task range: measured on the iiwa
+      task, ``|q̈ - u|`` RMS = (1.2, 2.8, 3.7, 2.5, 11.7, 8.0, 8.3) rad/s², 8.3 rad/s² on the resting joint 7. Per-joint
+      scales (``"per_joint"``: ``2A(mω0)²`` with the 10 % floor, 0.99 rad/s² for joint 7) put that gap ≈ 9
+      lengthscales away, the kernel between data and queries is ≈ e⁻³⁸, the prediction stays 0 and learning never
+      starts (nominal/learned = 1.0 on every joint). The common scale (9.87 rad/s² on the iiwa task) brings the gap
+      within ≈ 1.2 lengthscales (RMS) on every joint, so the first predictions are non-zero, ε closes the gap and the
+      data move onto the queries. With the commanded ``u`` as input (no gap) the common scale also measured better
+      than per-joint scales, clearly so with quantised encoders (see
+      :mod:`fl_drake.experiments.iiwa_tracking`).
+
+    Targets are scaled per joint by ``max(mismatch, 0.05)`` times the RMS nominal torque along the desired trajectory
+    (floor 0.1 N·m), a prior size of the missing torque that needs no knowledge of the true model.
 
     Parameters
     ----------
@@ -87,13 +111,16 @@ class LearnerOptions:
     signal_variance : float
         GP signal variance in scaled output units² (> 0).
     lengthscale_factor : float
-        Lengthscale of every input, in units of that input's task range (> 0).
+        Lengthscale of every input, in units of that input's scale (> 0).
     decimation : int
         Keep every ``decimation``-th training pair (>= 1).
     refactor_every : int
         Full GP refactorisation period in dataset updates (>= 1).
     acceleration_input : {"measured", "commanded"}
         Third block of the GP input: finite-difference q̈ (the paper) or the commanded u.
+    acceleration_scale : {"common", "per_joint"}
+        Input scale of the acceleration block: the largest task acceleration range for every joint, or each joint's
+        own range (floored at 10 % of the largest; kept to reproduce the failure described above).
     state_source : {"applied", "sample"}
         (q, q̇) of the GP input: the controller's estimate of that step, or the estimator's a-posteriori sample.
     skip_saturated : bool
@@ -107,6 +134,7 @@ class LearnerOptions:
     decimation: int = 1
     refactor_every: int = 200
     acceleration_input: str = "measured"
+    acceleration_scale: str = "common"
     state_source: str = "applied"
     skip_saturated: bool = True
 
@@ -120,6 +148,9 @@ class LearnerOptions:
         if self.acceleration_input not in ACCELERATION_INPUTS:
             raise ValueError(f"LearnerOptions.acceleration_input: expected one of {ACCELERATION_INPUTS}, "
                              f"received {self.acceleration_input!r}")
+        if self.acceleration_scale not in ACCELERATION_SCALES:
+            raise ValueError(f"LearnerOptions.acceleration_scale: expected one of {ACCELERATION_SCALES}, "
+                             f"received {self.acceleration_scale!r}")
         if self.state_source not in STATE_SOURCES:
             raise ValueError(f"LearnerOptions.state_source: expected one of {STATE_SOURCES}, "
                              f"received {self.state_source!r}")
@@ -327,10 +358,12 @@ def _end_effector(plant: MultibodyPlant, instance: ModelInstanceIndex, config: T
 
 
 def _make_gp(config: TrackingDiagramConfig, nominal: MultibodyPlant, nominal_context: Context) -> OnlineGaussianProcess:
-    """GP of the residual with task-range input scales and a prior torque-size output scale."""
+    """GP of the residual with task-range input scales and a prior torque-size output scale (see LearnerOptions)."""
     opts, traj = config.learner, config.trajectory
     n = traj.num_joints
     blocks = [np.maximum(r, 0.1 * max(float(r.max()), 1e-6)) for r in traj.ranges()]
+    if opts.acceleration_scale == "common":
+        blocks[2] = np.full(n, blocks[2].max())
     input_scale = np.concatenate(blocks)
     times = np.linspace(0.0, traj.base_period_s, 400, endpoint=False)
     qd, vd, ad = traj.evaluate(times)

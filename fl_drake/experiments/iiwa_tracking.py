@@ -9,6 +9,34 @@ commanded acceleration ``u`` instead of the finite-difference ``q̈`` -- the que
 lie where the queries are, and no finite-difference noise enters the input. The mismatch is drawn with
 ``distribution="signs"``: every mass, COM coordinate and principal second moment is off by exactly ±mismatch (the
 paper's "deviation of about 20 %"; "uniform" draws would average only half of it).
+
+GP input scaling (:class:`fl_drake.diagrams.tracking.LearnerOptions`): ``q`` and ``q̇`` per joint by the task's
+range, the acceleration block by one common scale, the largest task acceleration range (9.87 rad/s² here). With the
+paper's input ``X = (q, q̇, q̈)`` (:meth:`IiwaTrackingConfig.paper`) the data sit at ``q̈`` and the queries at ``u``;
+before anything is learned they differ by ``q̈ - u = -M⁻¹(ΔM u + Δn)`` (RMS 1.2-11.7 rad/s² on joints 1-6 and
+8.3 rad/s² on the resting joint 7, whose per-joint scale would be 0.99 rad/s²). With per-joint acceleration scales
+(``acceleration_scale="per_joint"``) that gap is ≈ 9 lengthscales on joint 7 and the paper's configuration never
+starts learning (nominal/learned 1.0 on every joint); with the common scale it learns to the oracle.
+
+Final-period RMS ratios, joints 1-6 (20 % mismatch, seed 0, 20 s; joint 7 rests), measured with
+``fl-drake iiwa [--encoder-bits N] [--friction] [--gp-input measured]``:
+
+===================================  ======================================  =======================
+sensing, ``--gp-input``              nominal / learned                       learned / oracle
+===================================  ======================================  =======================
+ideal, ``commanded`` (default)       110, 368, 170, 253, 361, 275            1.01-1.14
+ideal, ``measured`` (paper)          109, 366, 168, 252, 361, 270            1.02-1.15
+20 bit + friction, ``commanded``     52, 141, 72, 68, 65, 29                 (oracle: no friction)
+16 bit, ``commanded``                66, 127, 100, 111, 146, 124             1.6-2.7
+20 bit + friction, ``measured``      1.07, 1.11, 1.07, 1.10, 1.11, 1.00      (oracle: no friction)
+16 bit, ``measured``                 1.04, 2.2, 1.9, 2.0, 2.3, 2.1           105-165
+===================================  ======================================  =======================
+
+Per-joint acceleration scales gave 110, 365, 170, 251, 358, 274 (ideal), 46, 101, 67, 58, 51, 26 (20 bit +
+friction) and 29, 41, 36, 44, 44, 44 (16 bit) with the commanded input, so the common scale is kept for both inputs.
+With a quantised encoder the measured ``q̈`` is noisy (≈ 4 rad/s² at 20 bit, 68 rad/s² at 16 bit) and sits in the
+input and, times ``M̂``, in the target (errors in variables): the paper's input then barely helps, with or without the
+recommended smoothing (``IiwaTrackingConfig.paper(encoder_bits=20)``, no friction, no smoothing: 0.49-3.3).
 """
 
 from __future__ import annotations
@@ -122,7 +150,8 @@ class IiwaTrackingConfig:
                     ) -> IiwaTrackingConfig:
         """The measured best learning options for a sensing setting (issue 4's sensing study).
 
-        Ideal encoder: GP input ``(q, q̇, u)``, central differences, GP noise variance 1e-4 (scaled units).
+        Ideal encoder: GP input ``(q, q̇, u)``, central differences, GP noise variance 1e-4 (scaled units); the
+        acceleration block of the input has one common scale (``LearnerOptions.acceleration_scale="common"``).
         Quantised encoder: the same input, a centred Savitzky-Golay window of 21 samples (lag 10 ms) on the
         a-posteriori samples and noise variance 1e-2 -- finite-difference noise (≈ 4 rad/s² at 20 bit, 68 rad/s² at
         16 bit) would otherwise be fitted as signal.
@@ -142,6 +171,29 @@ class IiwaTrackingConfig:
         else:
             options = {"gp": LearnerOptions(acceleration_input="commanded", noise_variance=1e-2),
                        "smoothing_window": 21}
+        options.update(overrides)
+        return cls(encoder_bits=encoder_bits, friction=friction, **options)
+
+    @classmethod
+    def paper(cls, encoder_bits: int | None = None, friction: bool = False, **overrides: object) -> IiwaTrackingConfig:
+        """The paper's learning configuration: GP input ``X = (q, q̇, q̈)`` with q̈ from central differences.
+
+        Training pairs ``X = (q, q̇, q̈)``, ``Y = M̂(u - q̈) + ε``; queries at ``(q_k, q̇_k, u_k)``; no smoothing; GP
+        noise variance 1e-4 (scaled units); the acceleration block of the input scaled by one common scale
+        (:class:`LearnerOptions`, ``acceleration_scale="common"``), without which this pairing never starts
+        learning. With an ideal encoder it learns to the oracle like :meth:`recommended` (module docstring); with a
+        quantised encoder the finite-difference noise enters the input (errors in variables) and it degrades.
+
+        Parameters
+        ----------
+        encoder_bits : int, optional
+            Encoder resolution; None = ideal.
+        friction : bool
+            Unmodeled friction in the true plant.
+        **overrides
+            Any other :class:`IiwaTrackingConfig` field (``gp`` and ``smoothing_window`` included).
+        """
+        options = {"gp": LearnerOptions(acceleration_input="measured", noise_variance=1e-4), "smoothing_window": None}
         options.update(overrides)
         return cls(encoder_bits=encoder_bits, friction=friction, **options)
 

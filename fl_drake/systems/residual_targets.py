@@ -22,7 +22,9 @@ The GP input ``X = (q, q̇, a)`` uses
 * ``state_source="applied"``: the state estimate the controller used at that step (with an ideal encoder the
   plant's own state of the step), or ``"sample"``: the estimator's a-posteriori (possibly smoothed) ``(q, q̇)``;
 * ``acceleration_input="measured"``: the finite-difference ``q̈`` (the paper), or ``"commanded"``: the ``u`` of the
-  step, which carries no finite-difference noise (the query is ``(q_k, q̇_k, u_k)`` either way).
+  step, which carries no finite-difference noise (the query is ``(q_k, q̇_k, u_k)`` either way). With "measured"
+  the data lie at ``q̈`` and the queries at ``u``, which differ by ``q̈ - u = -M⁻¹(ΔM u + Δn)`` until ε is learned:
+  the GP's lengthscale in that block must span this gap (see ``fl_drake.diagrams.tracking.LearnerOptions``).
 
 ``M̂`` is evaluated at the ``q`` of ``X``. Steps whose actuation was clipped are flagged invalid (``skip_saturated``):
 for them the applied torque is not ``M̂u + n̂ + ε`` and the identity fails.
