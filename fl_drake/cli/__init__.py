@@ -42,6 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         0 on success, non-zero on failure (2 for bad arguments).
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)

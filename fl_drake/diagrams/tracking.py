@@ -35,11 +35,16 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, MultibodyForces_
+from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
+from fl_drake._validation import _positive
+from fl_drake.diagrams.residual_gp import (
+    ACCELERATION_SCALES,
+    LearnerOptions,
+    residual_gp_for_task,
+)
 from fl_drake.models import IIWA7_END_EFFECTOR_FRAME, add_iiwa7, register_model_package
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
 from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
@@ -47,115 +52,14 @@ from fl_drake.systems.finite_difference import FiniteDifferenceConfig, FiniteDif
 from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
 from fl_drake.systems.joint_encoder import EncoderConfig, JointEncoder
 from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
-from fl_drake.systems.residual_targets import (
-    ACCELERATION_INPUTS,
-    STATE_SOURCES,
-    ResidualTargetConfig,
-    TorqueResidualTarget,
-)
+from fl_drake.systems.residual_targets import ResidualTargetConfig, TorqueResidualTarget
 from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 
 __all__ = ["ACCELERATION_SCALES", "CONTROLLERS", "LearnerOptions", "TrackingDiagram", "TrackingDiagramConfig",
            "build_tracking_diagram"]
 
 CONTROLLERS = ("nominal", "learned", "oracle", "pd")
-ACCELERATION_SCALES = ("common", "per_joint")
 _DISTRIBUTIONS = ("uniform", "signs")
-
-
-def _positive(owner: str, name: str, value: object, allow_zero: bool = False) -> float:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value >= 0.0 if allow_zero else value > 0.0)
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{owner}.{name}: expected a finite value {bound}, received {value!r}")
-    return float(value)
-
-
-def _positive_int(owner: str, name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{owner}.{name}: expected an int >= 1, received {value!r}")
-    return int(value)
-
-
-@dataclass(frozen=True)
-class LearnerOptions:
-    """How the GP residual is learned (dataset, hyperparameters, training-pair choices).
-
-    Input scaling (the kernel sees ``x / input_scale``; every lengthscale is then ``lengthscale_factor``):
-
-    * ``q`` and ``q̇`` blocks: per joint, the range the task covers (``2A`` and ``2Amω0`` of the desired trajectory),
-      floored at 10 % of the largest range of the same block so a joint at rest keeps a finite scale.
-    * acceleration block (``acceleration_scale="common"``, the default): one scale for all joints, the largest task
-      acceleration range ``max_i 2A_i(m_iω0)²``. With ``acceleration_input="measured"`` the data sit at the measured
-      ``q̈`` and the queries at the command ``u``; while ε = 0 they differ by ``q̈ - u = -M⁻¹(ΔM u + Δn)``, which
-      ``M⁻¹`` couples across joints and which does not shrink with a joint's own task range: measured on the iiwa
-      task, ``|q̈ - u|`` RMS = (1.2, 2.8, 3.7, 2.5, 11.7, 8.0, 8.3) rad/s², 8.3 rad/s² on the resting joint 7. Per-joint
-      scales (``"per_joint"``: ``2A(mω0)²`` with the 10 % floor, 0.99 rad/s² for joint 7) put that gap ≈ 9
-      lengthscales away, the kernel between data and queries is ≈ e⁻³⁸, the prediction stays 0 and learning never
-      starts (nominal/learned = 1.0 on every joint). The common scale (9.87 rad/s² on the iiwa task) brings the gap
-      within ≈ 1.2 lengthscales (RMS) on every joint, so the first predictions are non-zero, ε closes the gap and the
-      data move onto the queries. With the commanded ``u`` as input (no gap) the common scale also measured better
-      than per-joint scales, clearly so with quantised encoders (see
-      :mod:`fl_drake.experiments.iiwa_tracking`).
-
-    Targets are scaled per joint by ``max(mismatch, 0.05)`` times the RMS nominal torque along the desired trajectory
-    (floor 0.1 N·m), a prior size of the missing torque that needs no knowledge of the true model.
-
-    Parameters
-    ----------
-    capacity : int
-        Moving-window size of the GP dataset (>= 1).
-    noise_variance : float
-        GP noise variance in scaled output units² (>= 0).
-    signal_variance : float
-        GP signal variance in scaled output units² (> 0).
-    lengthscale_factor : float
-        Lengthscale of every input, in units of that input's scale (> 0).
-    decimation : int
-        Keep every ``decimation``-th training pair (>= 1).
-    refactor_every : int
-        Full GP refactorisation period in dataset updates (>= 1).
-    acceleration_input : {"measured", "commanded"}
-        Third block of the GP input: finite-difference q̈ (the paper) or the commanded u.
-    acceleration_scale : {"common", "per_joint"}
-        Input scale of the acceleration block: the largest task acceleration range for every joint, or each joint's
-        own range (floored at 10 % of the largest; kept to reproduce the failure described above).
-    state_source : {"applied", "sample"}
-        (q, q̇) of the GP input: the controller's estimate of that step, or the estimator's a-posteriori sample.
-    skip_saturated : bool
-        Drop pairs of steps whose actuation was clipped.
-    """
-
-    capacity: int = 200
-    noise_variance: float = 1e-4
-    signal_variance: float = 1.0
-    lengthscale_factor: float = 1.0
-    decimation: int = 1
-    refactor_every: int = 200
-    acceleration_input: str = "measured"
-    acceleration_scale: str = "common"
-    state_source: str = "applied"
-    skip_saturated: bool = True
-
-    def __post_init__(self) -> None:
-        for name in ("capacity", "decimation", "refactor_every"):
-            object.__setattr__(self, name, _positive_int("LearnerOptions", name, getattr(self, name)))
-        object.__setattr__(self, "noise_variance",
-                           _positive("LearnerOptions", "noise_variance", self.noise_variance, allow_zero=True))
-        for name in ("signal_variance", "lengthscale_factor"):
-            object.__setattr__(self, name, _positive("LearnerOptions", name, getattr(self, name)))
-        if self.acceleration_input not in ACCELERATION_INPUTS:
-            raise ValueError(f"LearnerOptions.acceleration_input: expected one of {ACCELERATION_INPUTS}, "
-                             f"received {self.acceleration_input!r}")
-        if self.acceleration_scale not in ACCELERATION_SCALES:
-            raise ValueError(f"LearnerOptions.acceleration_scale: expected one of {ACCELERATION_SCALES}, "
-                             f"received {self.acceleration_scale!r}")
-        if self.state_source not in STATE_SOURCES:
-            raise ValueError(f"LearnerOptions.state_source: expected one of {STATE_SOURCES}, "
-                             f"received {self.state_source!r}")
-        if not isinstance(self.skip_saturated, bool):
-            raise ValueError(f"LearnerOptions.skip_saturated: expected a bool, received {self.skip_saturated!r}")
 
 
 @dataclass(frozen=True)
@@ -357,31 +261,6 @@ def _end_effector(plant: MultibodyPlant, instance: ModelInstanceIndex, config: T
     return plant.get_body(plant.GetBodyIndices(instance)[-1]).body_frame().name()
 
 
-def _make_gp(config: TrackingDiagramConfig, nominal: MultibodyPlant, nominal_context: Context) -> OnlineGaussianProcess:
-    """GP of the residual with task-range input scales and a prior torque-size output scale (see LearnerOptions)."""
-    opts, traj = config.learner, config.trajectory
-    n = traj.num_joints
-    blocks = [np.maximum(r, 0.1 * max(float(r.max()), 1e-6)) for r in traj.ranges()]
-    if opts.acceleration_scale == "common":
-        blocks[2] = np.full(n, blocks[2].max())
-    input_scale = np.concatenate(blocks)
-    times = np.linspace(0.0, traj.base_period_s, 400, endpoint=False)
-    qd, vd, ad = traj.evaluate(times)
-    ctx = nominal_context.Clone()
-    torques = np.empty((times.size, n))
-    forces = MultibodyForces_[float](nominal)
-    for i in range(times.size):
-        nominal.SetPositionsAndVelocities(ctx, np.concatenate((qd[i], vd[i])))
-        nominal.CalcForceElementsContribution(ctx, forces)
-        torques[i] = nominal.CalcInverseDynamics(ctx, ad[i], forces)
-    rms = np.sqrt(np.mean(torques**2, axis=0))
-    output_scale = np.maximum(max(config.mismatch, 0.05) * rms, 0.1)
-    kernel = SquaredExponentialKernel((opts.lengthscale_factor,) * (3 * n), opts.signal_variance)
-    gp_config = GPConfig(capacity=opts.capacity, noise_variance=opts.noise_variance, decimation=opts.decimation,
-                         refactor_every=opts.refactor_every)
-    return OnlineGaussianProcess(3 * n, n, kernel, gp_config, input_scale=input_scale, output_scale=output_scale)
-
-
 def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | None = None) -> TrackingDiagram:
     """Build the tracking Diagram of ``config`` (see the module docstring for the wiring and timing).
 
@@ -450,7 +329,7 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
             period_s=tc, lag=estimator_system.lag, state_source=opts.state_source,
             acceleration_input=opts.acceleration_input, skip_saturated=opts.skip_saturated)))
         target.set_name("residual_target")
-        gp = _make_gp(config, nominal, nominal_context)
+        gp = residual_gp_for_task(config.trajectory, nominal, nominal_context, config.mismatch, config.learner)
         learner = builder.AddSystem(GaussianProcessResidualLearner(gp, ResidualLearnerConfig(period_s=tc)))
         learner.set_name("learner")
     encoder = builder.AddSystem(JointEncoder(n, config.encoder or EncoderConfig(period_s=tc)))

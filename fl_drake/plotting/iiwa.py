@@ -1,6 +1,7 @@
 """Figures of the iiwa tracking experiment, drawn from :class:`~fl_drake.experiments.iiwa_tracking.TrackingResult`.
 
-No simulation happens here. Matplotlib with the Agg backend; every function writes a PNG and returns its path.
+No simulation happens here. Every function writes a PNG and returns its path; figures are closed after saving, and
+the backend is left to the user (the CLI selects Agg).
 """
 
 from __future__ import annotations
@@ -8,13 +9,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from fl_drake.experiments.iiwa_tracking import TrackingResult  # noqa: E402
+from fl_drake.experiments.iiwa_tracking import TrackingResult
 
 __all__ = ["plot_fig2_analogue", "plot_rms_bars", "write_meshcat_html"]
 
