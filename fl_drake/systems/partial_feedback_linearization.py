@@ -1,0 +1,239 @@
+"""Collocated partial feedback linearization (PFL) of an underactuated plant, with a learned actuated residual ε_a.
+
+For a plant with n velocities of which m < n are actuated (rows of the actuation matrix B with a nonzero entry),
+partition q = (q_a, q_u) and the nominal M̂, n̂ accordingly. The collocated PFL torque on the actuated joints is ::
+
+    τ_a = (M̂_aa − M̂_au M̂_uu⁻¹ M̂_ua) u + n̂_a − M̂_au M̂_uu⁻¹ n̂_u + ε_a  =  M̄ u + n̄ + ε_a,
+
+which makes q̈_a = u when the model is exact and ε_a = 0. The actuator command is B_a⁻¹ τ_a (B_a = the actuated
+rows of B), clipped to the actuators' effort limits. n̂ = C(q, v) v − τ_g(q) + joint damping (all force elements).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import MultibodyForces
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+__all__ = ["CollocatedPFLController", "ReducedActuatedModel", "actuated_and_passive_indices"]
+
+
+def actuated_and_passive_indices(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity indices of the actuated and passive joints, from the plant's actuation matrix.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        A finalized plant.
+
+    Returns
+    -------
+    tuple[numpy.ndarray, numpy.ndarray]
+        (actuated, passive) index arrays into v; lengths m and n − m.
+
+    Raises
+    ------
+    ValueError
+        If the plant has no actuator, no passive joint, or its actuated rows of B are not invertible.
+    """
+    if not plant.is_finalized():
+        raise ValueError("plant: expected a finalized MultibodyPlant, received an unfinalized one")
+    B = plant.MakeActuationMatrix()
+    rows = np.flatnonzero(np.any(B != 0.0, axis=1))
+    passive = np.flatnonzero(~np.any(B != 0.0, axis=1))
+    if B.shape[1] == 0 or rows.size == 0:
+        raise ValueError("plant: expected at least one actuated joint, received a plant without actuators")
+    if passive.size == 0:
+        raise ValueError(
+            f"plant: expected an underactuated plant (at least one passive joint), received all {B.shape[0]} "
+            "velocities actuated (use the fully actuated FL controller)"
+        )
+    if rows.size != B.shape[1] or abs(np.linalg.det(B[rows, :])) < 1e-12:
+        raise ValueError(
+            f"plant: expected one actuator per actuated joint (square invertible B_a), received B of shape {B.shape} "
+            f"with {rows.size} actuated rows"
+        )
+    return rows, passive
+
+
+class ReducedActuatedModel:
+    """M̄(q) and n̄(q, q̇) of the collocated (actuated-row) dynamics of a nominal plant.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        Finalized nominal plant, nq == nv, with m actuated and n − m > 0 passive joints.
+    context : Context, optional
+        Context with the nominal parameters; cloned (a performance cache overwritten at each call).
+    """
+
+    def __init__(self, plant: MultibodyPlant, context: Context | None = None) -> None:
+        self.actuated, self.passive = actuated_and_passive_indices(plant)
+        if plant.num_positions() != plant.num_velocities():
+            raise ValueError(
+                f"plant: expected nq == nv, received nq={plant.num_positions()}, nv={plant.num_velocities()}"
+            )
+        self._plant = plant
+        self._context = plant.CreateDefaultContext() if context is None else context.Clone()
+        self._forces = MultibodyForces(plant)
+        B = plant.MakeActuationMatrix()
+        self.num_velocities, self.num_actuators = plant.num_velocities(), B.shape[1]
+        self.actuated_rows_of_B = B[self.actuated, :]
+
+    def terms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M̄, n̄): shapes (m, m) [kg·m²] and (m,) [N·m].
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State (q, q̇), (2n,).
+        """
+        n = self.num_velocities
+        x = np.asarray(x, dtype=float).ravel()
+        if x.shape != (2 * n,):
+            raise ValueError(f"x: expected shape ({2 * n},), received {x.shape}")
+        self._plant.SetPositionsAndVelocities(self._context, x)
+        M = self._plant.CalcMassMatrix(self._context)
+        self._plant.CalcForceElementsContribution(self._context, self._forces)
+        bias = self._plant.CalcInverseDynamics(self._context, np.zeros(n), self._forces)
+        a, p = self.actuated, self.passive
+        M_uu_inv_M_ua = np.linalg.solve(M[np.ix_(p, p)], M[np.ix_(p, a)])
+        M_uu_inv_n_u = np.linalg.solve(M[np.ix_(p, p)], bias[p])
+        M_bar = M[np.ix_(a, a)] - M[np.ix_(a, p)] @ M_uu_inv_M_ua
+        n_bar = bias[a] - M[np.ix_(a, p)] @ M_uu_inv_n_u
+        return M_bar, n_bar
+
+
+class CollocatedPFLController(LeafSystem):
+    """τ_a = M̄(q) u + n̄(q, q̇) + ε_a on the nominal model, saturated at the effort limits.
+
+    Direct feedthrough, no memory: the actuation at t_k is computed from the estimate at t_k (the sensing chain's
+    timing design), so a discrete plant at the same period applies it over [t_k, t_{k+1}).
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        The controller's own finalized *nominal* plant (not the simulated one); nq == nv.
+    context : Context, optional
+        A context of ``plant`` carrying the nominal parameters (e.g. perturbed); it is cloned. Default context
+        otherwise.
+    torque_limit : sequence of float, optional
+        Per-actuator limit [N·m] (> 0); default: the actuators' effort limits.
+
+    Notes
+    -----
+    Ports (n = nv, m = number of actuators):
+
+    * input ``estimated_state`` (2n,): (q, q̇) [rad, rad/s];
+    * input ``acceleration_command`` (m,): u, the desired q̈_a [rad/s²];
+    * input ``residual`` (m,): ε_a [N·m] (connect a zero source to disable);
+    * output ``actuation`` (m,): saturated actuator command for ``plant.get_actuation_input_port()`` [N·m];
+    * output ``saturated`` (1,): 1.0 when any actuator hit its limit, else 0.0.
+
+    The cloned nominal context is a performance cache (its state is overwritten at every evaluation); it holds no
+    memory between evaluations.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        context: Context | None = None,
+        torque_limit: tuple[float, ...] | list[float] | np.ndarray | None = None,
+    ) -> None:
+        super().__init__()
+        self._model = ReducedActuatedModel(plant, context)
+        self._actuated, self._passive = self._model.actuated, self._model.passive
+        self._Ba_inv = np.linalg.inv(self._model.actuated_rows_of_B)
+        B = plant.MakeActuationMatrix()
+        n, m = plant.num_velocities(), B.shape[1]
+        self._n, self._m = n, m
+        if torque_limit is None:
+            limits = np.array([plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()])
+        else:
+            limits = np.asarray(torque_limit, dtype=float).ravel()
+            if limits.shape != (m,) or not np.all(limits > 0):
+                raise ValueError(f"torque_limit: expected {m} values > 0, received {torque_limit!r}")
+        self._limits = limits
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._u_port = self.DeclareVectorInputPort("acceleration_command", m)
+        self._eps_port = self.DeclareVectorInputPort("residual", m)
+        prereqs = {self.input_port_ticket(p.get_index()) for p in (self._state_port, self._u_port, self._eps_port)}
+        self._actuation_port = self.DeclareVectorOutputPort(
+            "actuation", m, self._calc_actuation, prerequisites_of_calc=prereqs
+        )
+        self._saturated_port = self.DeclareVectorOutputPort(
+            "saturated", 1, self._calc_saturated, prerequisites_of_calc=prereqs
+        )
+
+    def reduced_terms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M̄, n̄) of the nominal model: shapes (m, m) [kg·m²] and (m,) [N·m].
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State (q, q̇), (2n,).
+        """
+        return self._model.terms(x)
+
+    def unsaturated_torque(self, x: np.ndarray, u: np.ndarray, residual: np.ndarray) -> np.ndarray:
+        """Joint torque τ_a = M̄ u + n̄ + ε_a before saturation, (m,) [N·m].
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State (q, q̇), (2n,).
+        u : numpy.ndarray
+            Acceleration command (m,) [rad/s²].
+        residual : numpy.ndarray
+            ε_a (m,) [N·m].
+        """
+        M_bar, n_bar = self.reduced_terms(x)
+        return M_bar @ np.asarray(u, dtype=float).ravel() + n_bar + np.asarray(residual, dtype=float).ravel()
+
+    def _command(self, context: Context) -> np.ndarray:
+        tau = self.unsaturated_torque(
+            self._state_port.Eval(context), self._u_port.Eval(context), self._eps_port.Eval(context)
+        )
+        return self._Ba_inv @ tau
+
+    def _calc_actuation(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(np.clip(self._command(context), -self._limits, self._limits))
+
+    def _calc_saturated(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector([float(np.any(np.abs(self._command(context)) > self._limits))])
+
+    @property
+    def actuated_indices(self) -> np.ndarray:
+        """Velocity indices of the actuated joints, (m,)."""
+        return self._actuated.copy()
+
+    @property
+    def passive_indices(self) -> np.ndarray:
+        """Velocity indices of the passive joints, (n − m,)."""
+        return self._passive.copy()
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """Per-actuator saturation limits, (m,) [N·m]."""
+        return self._limits.copy()
+
+    def get_estimated_state_input_port(self):
+        """Input ``estimated_state`` (2n,)."""
+        return self._state_port
+
+    def get_acceleration_command_input_port(self):
+        """Input ``acceleration_command`` (m,)."""
+        return self._u_port
+
+    def get_residual_input_port(self):
+        """Input ``residual`` (m,)."""
+        return self._eps_port
+
+    def get_actuation_output_port(self):
+        """Output ``actuation`` (m,)."""
+        return self._actuation_port
+
+    def get_saturated_output_port(self):
+        """Output ``saturated`` (1,)."""
+        return self._saturated_port

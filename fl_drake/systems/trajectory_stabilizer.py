@@ -1,0 +1,153 @@
+"""Outer loop of the swing-up: u = u_d(t) − K(t)(x − x_d(t)) along a plan, then a fixed LQR around the goal.
+
+The gains are a precomputed schedule (e.g. a time-varying LQR from
+:func:`fl_drake.planning.stabilization.swing_up_feedback`), so this system is a plain LeafSystem that can go into any
+number of diagrams. Position errors are wrapped to (−π, π] (revolute joints), so a goal at π is the same as −π.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+__all__ = ["TrajectoryStabilizer", "wrap_angle"]
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Wrap angles [rad] to (−π, π] elementwise.
+
+    Parameters
+    ----------
+    angle : numpy.ndarray or float
+        Angles [rad], any shape.
+    """
+    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
+
+
+class TrajectoryStabilizer(LeafSystem):
+    """Time-varying full-state feedback along a sampled plan, switching to a goal regulator at the plan's end.
+
+    For t < times[-1]: u = u_d(t) − K(t) e with e = x − x_d(t); afterwards u = u_goal − K_goal (x − x_goal).
+    x_d, u_d and K are interpolated linearly between the samples. Position entries of e are wrapped.
+
+    Parameters
+    ----------
+    times : numpy.ndarray
+        (N,) strictly increasing sample times [s], N >= 2.
+    states : numpy.ndarray
+        (N, 2n) planned states x_d = (q, q̇) [rad, rad/s].
+    commands : numpy.ndarray
+        (N, m) planned acceleration commands u_d [rad/s²].
+    gains : numpy.ndarray
+        (N, m, 2n) feedback gains K(t).
+    goal_state : numpy.ndarray
+        (2n,) state regulated after the plan.
+    goal_gain : numpy.ndarray
+        (m, 2n) regulator gain after the plan.
+    goal_command : numpy.ndarray, optional
+        (m,) feed-forward after the plan (default zeros).
+
+    Notes
+    -----
+    Ports: input ``estimated_state`` (2n,); outputs ``acceleration_command`` (m,) [rad/s²] and ``reference_state``
+    (2n,) (the x_d(t) or goal in use). Both outputs are direct feedthrough (the command of the estimate at t_k).
+    """
+
+    def __init__(
+        self,
+        times: np.ndarray,
+        states: np.ndarray,
+        commands: np.ndarray,
+        gains: np.ndarray,
+        goal_state: np.ndarray,
+        goal_gain: np.ndarray,
+        goal_command: np.ndarray | None = None,
+    ) -> None:
+        super().__init__()
+        times = np.asarray(times, dtype=float).ravel()
+        if times.size < 2 or not np.all(np.diff(times) > 0):
+            raise ValueError(f"times: expected >= 2 strictly increasing values, received {times.size} values")
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[0] != times.size or states.shape[1] % 2:
+            raise ValueError(f"states: expected shape ({times.size}, 2n), received {states.shape}")
+        nx = states.shape[1]
+        commands = np.asarray(commands, dtype=float)
+        if commands.ndim == 1:
+            commands = commands[:, None]
+        if commands.shape[0] != times.size:
+            raise ValueError(f"commands: expected shape ({times.size}, m), received {commands.shape}")
+        m = commands.shape[1]
+        gains = np.asarray(gains, dtype=float)
+        if gains.shape != (times.size, m, nx):
+            raise ValueError(f"gains: expected shape {(times.size, m, nx)}, received {gains.shape}")
+        goal_state = np.asarray(goal_state, dtype=float).ravel()
+        goal_gain = np.asarray(goal_gain, dtype=float)
+        if goal_state.shape != (nx,):
+            raise ValueError(f"goal_state: expected shape ({nx},), received {goal_state.shape}")
+        if goal_gain.shape != (m, nx):
+            raise ValueError(f"goal_gain: expected shape {(m, nx)}, received {goal_gain.shape}")
+        goal_command = np.zeros(m) if goal_command is None else np.asarray(goal_command, dtype=float).ravel()
+        if goal_command.shape != (m,):
+            raise ValueError(f"goal_command: expected shape ({m},), received {goal_command.shape}")
+        for name, arr in (("states", states), ("commands", commands), ("gains", gains), ("goal_gain", goal_gain)):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name}: expected finite values, received non-finite entries")
+        self._times, self._states, self._commands, self._gains = times, states, commands, gains
+        self._goal_state, self._goal_gain, self._goal_command = goal_state, goal_gain, goal_command
+        self._nq = nx // 2
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
+        prereqs = {self.input_port_ticket(self._state_port.get_index())}
+        self._command_port = self.DeclareVectorOutputPort(
+            "acceleration_command", m, self._calc_command, prerequisites_of_calc=prereqs
+        )
+        self._reference_port = self.DeclareVectorOutputPort(
+            "reference_state", nx, self._calc_reference, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    @property
+    def end_time(self) -> float:
+        """Time at which the goal regulator takes over [s]."""
+        return float(self._times[-1])
+
+    def _interpolate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        times = self._times
+        if t >= times[-1]:
+            return self._goal_state, self._goal_command, self._goal_gain
+        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
+        s = (t - times[i]) / (times[i + 1] - times[i])
+        s = min(max(s, 0.0), 1.0)
+        lerp = lambda a: (1.0 - s) * a[i] + s * a[i + 1]  # noqa: E731
+        return lerp(self._states), lerp(self._commands), lerp(self._gains)
+
+    def command(self, t: float, x: np.ndarray) -> np.ndarray:
+        """The acceleration command (m,) [rad/s²].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : numpy.ndarray
+            State estimate (2n,).
+        """
+        x_ref, u_ref, K = self._interpolate(float(t))
+        error = np.asarray(x, dtype=float) - x_ref
+        error[: self._nq] = wrap_angle(error[: self._nq])
+        return u_ref - K @ error
+
+    def _calc_command(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.command(context.get_time(), self._state_port.Eval(context)))
+
+    def _calc_reference(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._interpolate(context.get_time())[0])
+
+    def get_estimated_state_input_port(self):
+        """Input ``estimated_state`` (2n,)."""
+        return self._state_port
+
+    def get_acceleration_command_output_port(self):
+        """Output ``acceleration_command`` (m,)."""
+        return self._command_port
+
+    def get_reference_state_output_port(self):
+        """Output ``reference_state`` (2n,)."""
+        return self._reference_port
