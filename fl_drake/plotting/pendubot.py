@@ -10,15 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from fl_drake.experiments.pendubot_swingup import IterationResult, SwingUpResult  # noqa: E402
-from fl_drake.systems.trajectory_stabilizer import wrap_angle  # noqa: E402
+from fl_drake.experiments.pendubot_swingup import IterationResult, SwingUpResult
+from fl_drake.systems.trajectory_stabilizer import wrap_angle
 
 __all__ = ["plot_swingup_frames", "plot_swingup_iterations", "write_swingup_html"]
 
