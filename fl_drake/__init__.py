@@ -1,0 +1,85 @@
+"""fl_drake: learning feedback-linearization control without torque measurements, on Drake.
+
+The public names below are imported lazily (on first attribute access), so that ``fl-drake`` can set
+``OPENBLAS_NUM_THREADS`` before numpy loads. Subpackages: :mod:`fl_drake.learning` (GP, numpy/scipy only),
+:mod:`fl_drake.systems` (LeafSystems), :mod:`fl_drake.planning`, :mod:`fl_drake.diagrams` (builders),
+:mod:`fl_drake.experiments`, :mod:`fl_drake.plotting`, :mod:`fl_drake.cli`.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    # models and nominal models
+    "PendubotParameters": "fl_drake.models",
+    "add_iiwa7": "fl_drake.models",
+    "add_pendubot": "fl_drake.models",
+    "pendubot_urdf": "fl_drake.models",
+    "register_model_package": "fl_drake.models",
+    "IIWA7_URDF": "fl_drake.models",
+    "PENDUBOT_URDF": "fl_drake.models",
+    "MODELS_DIR": "fl_drake.models",
+    "ParameterPerturbation": "fl_drake.perturbation",
+    "perturb_inertial_parameters": "fl_drake.perturbation",
+    # learning
+    "GPConfig": "fl_drake.learning",
+    "OnlineGaussianProcess": "fl_drake.learning",
+    "SquaredExponentialKernel": "fl_drake.learning",
+    # systems
+    "EncoderConfig": "fl_drake.systems",
+    "JointEncoder": "fl_drake.systems",
+    "FiniteDifferenceConfig": "fl_drake.systems",
+    "FiniteDifferenceEstimator": "fl_drake.systems",
+    "FrictionParameters": "fl_drake.systems",
+    "JointFriction": "fl_drake.systems",
+    "FLGains": "fl_drake.systems",
+    "FeedbackLinearizationController": "fl_drake.systems",
+    "CollocatedPFLController": "fl_drake.systems",
+    "TorqueResidualTarget": "fl_drake.systems",
+    "ActuatedResidualTarget": "fl_drake.systems",
+    "GaussianProcessResidualLearner": "fl_drake.systems",
+    "ResidualLearnerConfig": "fl_drake.systems",
+    "SinusoidalTrajectory": "fl_drake.systems",
+    "SinusoidalTrajectoryConfig": "fl_drake.systems",
+    "TrajectoryStabilizer": "fl_drake.systems",
+    # planning
+    "PlanningError": "fl_drake.planning",
+    "SwingUpConfig": "fl_drake.planning",
+    "SwingUpPlanner": "fl_drake.planning",
+    # diagrams
+    "LearnerOptions": "fl_drake.diagrams",
+    "TrackingDiagramConfig": "fl_drake.diagrams",
+    "build_tracking_diagram": "fl_drake.diagrams",
+    "build_swingup_diagram": "fl_drake.diagrams",
+    "residual_gp_for_task": "fl_drake.diagrams",
+    # experiments
+    "IiwaTrackingConfig": "fl_drake.experiments",
+    "TrackingResult": "fl_drake.experiments",
+    "run_iiwa_tracking": "fl_drake.experiments",
+    "run_iiwa_comparison": "fl_drake.experiments",
+    "PendubotSwingUpConfig": "fl_drake.experiments",
+    "SwingUpResult": "fl_drake.experiments",
+    "run_pendubot_swingup": "fl_drake.experiments",
+    "ReproduceConfig": "fl_drake.experiments",
+    "reproduce": "fl_drake.experiments",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name on first access (PEP 562)."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'fl_drake' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """Public names plus the module's own attributes."""
+    return sorted(set(globals()) | set(__all__))
