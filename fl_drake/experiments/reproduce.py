@@ -29,6 +29,8 @@ from fl_drake.experiments.pendubot_swingup import PendubotSwingUpConfig, SwingUp
 
 __all__ = ["ReproduceConfig", "ReproduceResult", "reproduce"]
 
+_ORACLE_FLOOR = 1e-9  # [rad]: below this the oracle's error is round-off (a joint at rest), not a tracking floor
+
 
 @dataclass(frozen=True)
 class ReproduceConfig:
@@ -158,7 +160,12 @@ def _iiwa_tables(iiwa: dict[str, IiwaComparison]) -> list[str]:
     paper = iiwa["paper_input"].results["learned"].final_period_rms_error
     lines.append(_row(["nominal / learned", *_fmt(nominal / ideal["learned"].final_period_rms_error, ".3g"), ""]))
     lines.append(_row(["nominal / learned (paper's input)", *_fmt(nominal / paper, ".3g"), ""]))
-    lines.append(_row(["learned / oracle", *_fmt(iiwa["ideal"].ratio("learned", "oracle"), ".3g"), ""]))
+    oracle = ideal["oracle"].final_period_rms_error
+    ratio = [format(float(r), ".3g") if o > _ORACLE_FLOOR else "–" for r, o in
+             zip(iiwa["ideal"].ratio("learned", "oracle"), oracle, strict=True)]
+    lines.append(_row(["learned / oracle", *ratio, ""]))
+    if np.any(oracle <= _ORACLE_FLOOR):
+        lines += ["", "–: the oracle holds this joint (at rest in the task) exactly, so the ratio is not meaningful."]
     sensing = [(k, label) for k, label in (("20bit_friction", "20-bit encoder + unmodeled friction"),
                                            ("16bit", "16-bit encoder")) if k in iiwa]
     if sensing:
@@ -174,8 +181,8 @@ def _pendubot_table(result: SwingUpResult) -> list[str]:
         f"### Pendubot swing-up, {100 * result.config.mismatch:.0f} % mismatch, seed {result.config.seed}: "
         f"success = {result.success}, iterations to success = {result.iterations_to_success}",
         "",
-        _row(["iteration", "success", "final |q - q_g| [rad]", "final |q̇| [rad/s]", "tracking RMS [rad]",
-              "planner time [s]", "ε_u points"]),
+        _row(["iteration", "success", "final position error q1, q2 [rad]", "final velocity q̇1, q̇2 [rad/s]",
+              "tracking RMS q1, q2 [rad]", "planner time [s]", "ε_u points"]),
         _row(["---"] * 7),
     ]
     for it in result.iterations:
@@ -190,10 +197,13 @@ def _pendubot_table(result: SwingUpResult) -> list[str]:
 
 def _environment() -> dict[str, object]:
     import os
+    from importlib import metadata
 
-    import pydrake
-
-    return {"python": platform.python_version(), "drake": getattr(pydrake, "__version__", "unknown"),
+    try:
+        drake_version = metadata.version("drake")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a source build of drake
+        drake_version = "unknown"
+    return {"python": platform.python_version(), "drake": drake_version,
             "machine": platform.machine(), "cpus": os.cpu_count(),
             "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
 
