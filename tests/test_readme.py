@@ -1,0 +1,31 @@
+"""The README's code example runs, and the README states the two set-up commands that CI uses."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+CI = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
+
+
+def _blocks(language: str) -> list[str]:
+    return re.findall(rf"```{language}\n(.*?)```", README, flags=re.DOTALL)
+
+
+def test_readme_has_the_two_setup_commands_and_ci_uses_them():
+    commands = _blocks("bash")
+    assert len(commands) >= 2
+    install, tests = commands[0].strip(), commands[1].strip()
+    assert "pip install" in install and "fl-drake reproduce" in install
+    assert "pytest" in tests
+    pip_part = re.search(r"pip install [^&]+", install).group(0).strip()
+    assert pip_part in CI
+    assert "python -m pytest -q" in tests and "python -m pytest -q" in CI
+
+
+def test_readme_python_example_runs(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    (example,) = [b for b in _blocks("python") if "# README example" in b]
+    namespace: dict[str, object] = {}
+    exec(compile(example, "README-example", "exec"), namespace)  # noqa: S102 - the point is to run the README
