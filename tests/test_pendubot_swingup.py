@@ -8,6 +8,7 @@ import pytest
 from fl_drake.experiments.pendubot_swingup import (
     PendubotSwingUpConfig,
     ResidualGPOptions,
+    actuated_residual_samples,
     passive_residual_samples,
     run_pendubot_swingup,
 )
@@ -54,6 +55,34 @@ def test_passive_samples_vanish_on_a_trajectory_of_the_nominal_model():
     X, Y = passive_residual_samples(dyn, np.array(q), period, 31, 3)
     assert X.shape == (400, 5) and Y.shape == (400, 1)
     assert np.abs(Y[20:-20]).max() < 0.05 * np.abs(X[20:-20, 4]).max()
+
+
+def test_actuated_samples_measure_the_torque_the_nominal_model_misses():
+    true, nominal = PendubotParameters(), PendubotParameters(m2=0.65, I2=0.9 * PendubotParameters().I2)
+    dyn = PendubotDynamics(true)
+    period = 1e-3
+    x = np.array([0.2, -0.1, 0.0, 0.0])
+    q, torque = [], []
+    for k in range(400):
+        q.append(x[:2].copy())
+        tau = 0.5 * np.sin(5 * k * period)
+        torque.append(tau)
+        for _ in range(10):
+            x = x + (period / 10) * dyn.state_derivative(x, tau)
+    q, torque = np.array(q), np.array(torque)
+    X, Y = actuated_residual_samples(dyn, q, torque, period, 31, 3)
+    assert X.shape == (400, 5) and Y.shape == (400, 1)
+    assert np.abs(Y[20:-20]).max() < 0.02 * np.abs(torque).max()  # exact model: nothing missing
+    # a wrong model misses exactly M̄ q̈_a + n̄ (true) − M̄ q̈_a − n̄ (nominal), evaluated independently
+    _, Y_wrong = actuated_residual_samples(PendubotDynamics(nominal), q, torque, period, 31, 3)
+    xs = np.vstack([X[:, :2].T, X[:, 2:4].T])
+    m_t, n_t = PendubotDynamics(true).reduced_actuated_terms(xs)
+    m_n, n_n = PendubotDynamics(nominal).reduced_actuated_terms(xs)
+    expected = (m_t - m_n) * X[:, 4] + n_t - n_n
+    assert np.allclose(Y_wrong[20:-20, 0], expected[20:-20] + Y[20:-20, 0], atol=1e-9)
+    assert np.abs(expected).max() > 0.05
+    with pytest.raises(ValueError, match="torque"):
+        actuated_residual_samples(dyn, q, torque[:-1], period, 31, 3)
 
 
 @pytest.mark.parametrize("mismatch", [-0.1, 1.0, 1.5])

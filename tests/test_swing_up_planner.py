@@ -138,3 +138,76 @@ def test_autodiff_gradient_with_gp_matches_finite_differences():
          - nominal.state_derivative(x0 - h * e[:4], tau0 - h * e[4])) / (2 * h) for e in np.eye(5)
     ])
     assert np.abs(jac - fd0).max() > 1e-2  # the GP's gradient is really in the Jacobian
+
+
+def _actuated_gp():
+    rng = np.random.default_rng(1)
+    gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((2.0, 2.0, 10.0, 10.0, 50.0), 1.0), GPConfig(capacity=60))
+    X = rng.uniform(-4.0, 4.0, size=(60, 5))
+    gp.add_batch(X, 0.3 * np.cos(X[:, :1]) + 0.01 * X[:, 4:5])
+    return gp
+
+
+def test_acceleration_plan_bounds_the_torque_the_pfl_needs_including_eps_a():
+    gp = _actuated_gp()
+    dynamics = PendubotDynamics(TRUE, actuated_residual=gp)
+    planner = SwingUpPlanner(dynamics, SwingUpConfig(input_kind="acceleration", num_starts=1, seed=0))
+    plan = planner.plan()
+    assert plan.input_kind == "acceleration"
+    assert np.allclose(plan.states[:, 0], planner.config.x_start, atol=1e-6)
+    assert np.allclose(plan.states[:, -1], planner.config.x_goal, atol=1e-6)
+    # independent torque: the true plant's inverse dynamics for q̈_a = u with the passive row free, plus ε_a
+    plant = MultibodyPlant(0.0)
+    add_pendubot(plant)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+
+    def damping(x):
+        return np.array([TRUE.b1, TRUE.b2]) * x[2:]
+
+    torques = []
+    for i in range(plan.times.size):
+        x, u = plan.states[:, i], plan.inputs[0, i]
+        plant.SetPositionsAndVelocities(context, x)
+        M = plant.CalcMassMatrix(context)
+        bias = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context) + damping(x)
+        qdd_u = -(bias[1] + M[1, 0] * u) / M[1, 1]
+        torques.append(M[0, 0] * u + M[0, 1] * qdd_u + bias[0] + gp.predict(np.r_[x, u])[0])
+    torques = np.array(torques)
+    assert np.allclose(plan.torques[0], torques, atol=1e-8)
+    assert np.abs(torques).max() <= planner.planned_torque_limit + 1e-5
+    # the plan's dynamics are the exact-PFL model: the Hermite state trajectory's q̈_a at every knot is the input,
+    # and its q̈_u is the nominal passive prediction (no ε_u here)
+    xdot = plan.state_trajectory.derivative(1)
+    for i in range(plan.times.size):
+        d = np.asarray(xdot.value(plan.times[i])).ravel()
+        x, u = plan.states[:, i], plan.inputs[0, i]
+        assert d[2] == pytest.approx(u, abs=1e-6)
+        plant.SetPositionsAndVelocities(context, x)
+        M = plant.CalcMassMatrix(context)
+        bias = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context) + damping(x)
+        assert d[3] == pytest.approx(-(bias[1] + M[1, 0] * u) / M[1, 1], abs=1e-6)
+    again = planner.plan(plan)
+    assert again.attempts[0].kind == "warm" and again.attempts[0].success
+
+
+def test_pfl_torque_autodiff_gradient_includes_eps_a():
+    gp = _actuated_gp()
+    dyn = PendubotDynamics(TRUE, actuated_residual=gp)
+    z0 = np.array([0.3, -0.5, 0.2, 0.1, 1.5])
+    z = [AutoDiffXd(v, np.eye(5)[i]) for i, v in enumerate(z0)]
+    tau = dyn.pfl_torque(np.array(z[:4], dtype=object), z[4])
+    h = 1e-6
+    fd = np.array([(dyn.pfl_torque(z0[:4] + h * e[:4], z0[4] + h * e[4])
+                    - dyn.pfl_torque(z0[:4] - h * e[:4], z0[4] - h * e[4])) / (2 * h) for e in np.eye(5)])
+    assert tau.value() == pytest.approx(dyn.pfl_torque(z0[:4], z0[4]), abs=1e-12)
+    assert np.allclose(tau.derivatives(), fd, atol=1e-6)
+    nominal = PendubotDynamics(TRUE).pfl_torque(z0[:4], z0[4])
+    assert dyn.pfl_torque(z0[:4], z0[4]) - nominal == pytest.approx(gp.predict(z0)[0], abs=1e-12)
+
+
+def test_bad_input_kind_and_residual_are_rejected():
+    with pytest.raises(ValueError, match="input_kind"):
+        SwingUpConfig(input_kind="jerk")
+    with pytest.raises(ValueError, match="actuated_residual"):
+        PendubotDynamics(TRUE, actuated_residual="gp")

@@ -5,13 +5,15 @@ The nominal model is the true Pendubot's model file with its inertial parameters
 ``true_parameters``. Each iteration:
 
 1. plan a rest-to-rest swing-up (0, 0, 0, 0) → (π, 0, 0, 0) on nominal + ε_u (:class:`SwingUpPlanner`, warm-started
-   from the previous plan, cold multi-start fallback);
+   from the previous plan, cold multi-start fallback); by default the decision input is q̈_a and the torque bound
+   applies to τ = M̄u + n̄ + ε_a with the offline ε_a GP of the previous trials, i.e. to the torque the PFL will need;
 2. compute time-varying LQR gains along it and the goal LQR on the same model (:func:`swing_up_feedback`);
 3. execute one trial (:func:`~fl_drake.diagrams.swingup.build_swingup_diagram`): plan duration + ``balance_duration``;
 4. success = at the plan's end |q − q_g| ≤ ``position_tolerance`` and |q̇| ≤ ``velocity_tolerance`` per joint, and the
    tip then stays above ``height_fraction``·(l1 + l2) for ``balance_duration``;
 5. otherwise smooth the trial's measured positions non-causally (Savitzky–Golay), form
-   X_u = (q, q̇, q̈_a), Y_u = q̈_u − q̈_u^pred, decimate, add to the ε_u dataset, refit the GP and re-plan.
+   X_u = (q, q̇, q̈_a), Y_u = q̈_u − q̈_u^pred and Y_a = τ − M̄ q̈_a − n̄ (:func:`actuated_residual_samples`),
+   decimate, add to the ε_u / ε_a datasets (kept across trials), refit both GPs and re-plan.
 
 With ``learn=False`` (the baseline) neither ε_a nor ε_u is learned: the same controller runs on the nominal model
 for one trial (repeating it would reproduce the same trial exactly).
@@ -45,6 +47,7 @@ __all__ = [
     "PendubotSwingUpConfig",
     "ResidualGPOptions",
     "SwingUpResult",
+    "actuated_residual_samples",
     "passive_residual_samples",
     "run_pendubot_swingup",
 ]
@@ -84,6 +87,11 @@ class ResidualGPOptions:
         re-planned problem infeasible.
     passive_signal_variance_bounds : tuple[float, float]
         Bounds of the fitted ε_u signal variance (units of the data's variance), 0 < low <= high.
+    plan_with_actuated_residual : bool
+        Also fit, from each trial's whole record, an offline ε_a GP (same inputs X_u, target
+        Y_a = τ − M̄ q̈_a − n̄ with the applied torque) and give it to the planner, whose torque bound then sees the
+        torque the PFL will need (with ``SwingUpConfig.input_kind="acceleration"``). Uses the same selection,
+        capacity and bounds as ε_u.
     data_error_limit : float
         ε_u samples are taken up to the first time the tracking error exceeds this [rad] (plus 0.2 s); > 0.
     smoothing_window, smoothing_polyorder : int
@@ -103,6 +111,7 @@ class ResidualGPOptions:
     fit_passive_hyperparameters: bool = True
     passive_lengthscale_bounds: tuple[float, float] = (0.3, 2.0)
     passive_signal_variance_bounds: tuple[float, float] = (1e-3, 4.0)
+    plan_with_actuated_residual: bool = True
     data_error_limit: float = 1.0
     smoothing_window: int = 31
     smoothing_polyorder: int = 3
@@ -164,7 +173,8 @@ class PendubotSwingUpConfig:
     gp : ResidualGPOptions
         GP settings.
     planner : SwingUpConfig
-        Planner settings (its ``seed`` is replaced by ``seed``).
+        Planner settings (its ``seed`` is replaced by ``seed``); default: decision input q̈_a
+        (``input_kind="acceleration"``), so the torque bound includes the learned ε_a.
     feedback : FeedbackConfig
         TVLQR / goal LQR weights.
     period_s : float
@@ -190,7 +200,7 @@ class PendubotSwingUpConfig:
     perturbation: str = "signs"
     learn: bool = True
     gp: ResidualGPOptions = field(default_factory=ResidualGPOptions)
-    planner: SwingUpConfig = field(default_factory=SwingUpConfig)
+    planner: SwingUpConfig = field(default_factory=lambda: SwingUpConfig(input_kind="acceleration"))
     feedback: FeedbackConfig = field(default_factory=FeedbackConfig)
     period_s: float = 1e-3
     balance_duration: float = 3.0
@@ -407,7 +417,46 @@ def passive_residual_samples(
     return np.column_stack([q, qd, qdd[:, 0]]), (qdd[:, 1] - pred)[:, None]
 
 
+def actuated_residual_samples(
+    dynamics: PendubotDynamics, measured: np.ndarray, torque: np.ndarray, period_s: float, window: int, polyorder: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Offline ε_a samples of a whole trial: X = (q, q̇, q̈_a), Y_a = τ − M̄(q) q̈_a − n̄(q, q̇) (nominal model).
+
+    The torque logged at step k is the one the discrete plant applied over [t_k, t_k+1], which is what the
+    centred second difference of the positions at k measures, so the pairs are index-aligned.
+
+    Parameters
+    ----------
+    dynamics : PendubotDynamics
+        Nominal model (its residuals are ignored).
+    measured : numpy.ndarray
+        (N, 2) measured positions every ``period_s`` [rad].
+    torque : numpy.ndarray
+        (N,) applied (saturated) shoulder torque at the same steps [N·m].
+    period_s : float
+        [s].
+    window, polyorder : int
+        Savitzky–Golay settings (centred, non-causal).
+
+    Returns
+    -------
+    tuple[numpy.ndarray, numpy.ndarray]
+        X (N, 5), Y (N, 1) [N·m].
+    """
+    measured = np.asarray(measured, dtype=float)
+    torque = np.asarray(torque, dtype=float).ravel()
+    if torque.shape[0] != measured.shape[0]:
+        raise ValueError(
+            f"torque: expected {measured.shape[0]} samples (one per measured position), received {torque.shape[0]}"
+        )
+    q, qd, qdd = savgol_derivatives(measured, period_s, window, polyorder)
+    x = np.vstack([q.T, qd.T])
+    m_bar, n_bar = PendubotDynamics(dynamics.params).reduced_actuated_terms(x)
+    return np.column_stack([q, qd, qdd[:, 0]]), (torque - m_bar * qdd[:, 0] - n_bar)[:, None]
+
+
 def _fit_passive_gp(options: ResidualGPOptions, X: np.ndarray, Y: np.ndarray, seed: int) -> OnlineGaussianProcess:
+    """GP of one offline trial dataset (ε_u or ε_a) with the bounded hyperparameter fit of ``options``."""
     scale = max(float(np.std(Y)), 1e-3)
     gp = OnlineGaussianProcess(
         5,
@@ -562,14 +611,16 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None) -> SwingUp
     nominal_params = pendubot_parameters_from_plant(nominal_plant, nominal_context, true_params)
     planner_config = replace(config.planner, seed=config.seed)
     X_u, Y_u = np.zeros((0, 5)), np.zeros((0, 1))
+    Y_a = np.zeros((0, 1))
     passive_gp = None
+    planner_actuated_gp = None
     actuated_gp = _actuated_gp(config.gp) if config.learn else None
     previous: SwingUpPlan | None = None
     iterations: list[IterationResult] = []
     without = None
     num_iterations = config.max_iterations if config.learn else 1
     for iteration in range(1, num_iterations + 1):
-        dynamics = PendubotDynamics(nominal_params, passive_gp)
+        dynamics = PendubotDynamics(nominal_params, passive_gp, planner_actuated_gp)
         planner = SwingUpPlanner(dynamics, planner_config)
         t0 = time.perf_counter()
         try:
@@ -599,6 +650,8 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None) -> SwingUp
         if measured.shape[0] >= opts.smoothing_window:
             X_new, Y_new = passive_residual_samples(dynamics, measured, config.period_s, opts.smoothing_window,
                                                     opts.smoothing_polyorder)
+            _, Ya_new = actuated_residual_samples(dynamics, measured, result.torque[: measured.shape[0]],
+                                                  config.period_s, opts.smoothing_window, opts.smoothing_polyorder)
             error = np.abs(wrap_angle(result.actual[:, :2] - result.reference[:, :2])).max(axis=1)
             beyond = np.flatnonzero(error > opts.data_error_limit)
             t_end = result.times[beyond[0]] + 0.2 if beyond.size else result.times[-1]
@@ -608,7 +661,10 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None) -> SwingUp
                 pick = keep[np.linspace(0, keep.size - 1, min(opts.passive_points_per_trial, keep.size)).astype(int)]
                 X_u = np.vstack([X_u, X_new[pick]])[-opts.passive_capacity:]
                 Y_u = np.vstack([Y_u, Y_new[pick]])[-opts.passive_capacity:]
+                Y_a = np.vstack([Y_a, Ya_new[pick]])[-opts.passive_capacity:]
                 passive_gp = _fit_passive_gp(opts, X_u, Y_u, config.seed)
+                if opts.plan_with_actuated_residual:
+                    planner_actuated_gp = _fit_passive_gp(opts, X_u, Y_a, config.seed)
         previous = plan
     success_at = next((it.iteration for it in iterations if it.success), None)
     return SwingUpResult(

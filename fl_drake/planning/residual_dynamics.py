@@ -90,6 +90,11 @@ def pendubot_parameters_from_plant(
     return PendubotParameters(l2=base.l2, **values)
 
 
+def _as_autodiff(value) -> AutoDiffXd:
+    """``value`` as an AutoDiffXd (a float becomes a constant)."""
+    return value if isinstance(value, AutoDiffXd) else AutoDiffXd(float(value))
+
+
 def _gp_mean(gp: OnlineGaussianProcess, z: np.ndarray):
     """ε_u(z) for a (5,) input of floats or AutoDiffXd (value and chain-ruled gradient)."""
     if not isinstance(z[0], AutoDiffXd):
@@ -120,23 +125,32 @@ class PendubotDynamics:
     residual : OnlineGaussianProcess, optional
         ε_u: GP with input (q1, q2, q̇1, q̇2, q̈_a) [rad, rad/s, rad/s²] and output the passive-acceleration
         residual [rad/s²]. None = nominal model only.
+    actuated_residual : OnlineGaussianProcess, optional
+        ε_a: GP with the same input and output the actuated-row torque the nominal collocated model misses
+        [N·m] (τ = M̄ q̈_a + n̄ + ε_a); it enters :meth:`pfl_torque` only. None = no actuated residual.
     """
 
-    def __init__(self, params: PendubotParameters, residual: OnlineGaussianProcess | None = None) -> None:
+    def __init__(
+        self,
+        params: PendubotParameters,
+        residual: OnlineGaussianProcess | None = None,
+        actuated_residual: OnlineGaussianProcess | None = None,
+    ) -> None:
         if not isinstance(params, PendubotParameters):
             raise ValueError(f"params: expected PendubotParameters, received {type(params).__name__}")
-        if residual is not None:
-            if not isinstance(residual, OnlineGaussianProcess):
+        for name, gp in (("residual", residual), ("actuated_residual", actuated_residual)):
+            if gp is None:
+                continue
+            if not isinstance(gp, OnlineGaussianProcess):
+                raise ValueError(f"{name}: expected an OnlineGaussianProcess or None, received {type(gp).__name__}")
+            if gp.input_dim != 5 or gp.output_dim != 1:
                 raise ValueError(
-                    f"residual: expected an OnlineGaussianProcess or None, received {type(residual).__name__}"
-                )
-            if residual.input_dim != 5 or residual.output_dim != 1:
-                raise ValueError(
-                    "residual: expected a GP with input_dim 5 (q, qdot, qddot_a) and output_dim 1, received "
-                    f"input_dim {residual.input_dim}, output_dim {residual.output_dim}"
+                    f"{name}: expected a GP with input_dim 5 (q, qdot, qddot_a) and output_dim 1, received "
+                    f"input_dim {gp.input_dim}, output_dim {gp.output_dim}"
                 )
         self.params = params
         self.residual = residual
+        self.actuated_residual = actuated_residual
         p = params
         self._j1 = p.I1 + p.m1 * p.lc1**2
         self._j2 = p.I2 + p.m2 * p.lc2**2
@@ -259,17 +273,25 @@ class PendubotDynamics:
         return np.array([x[2], x[3], u, qdd_u], dtype=dtype)
 
     def pfl_torque(self, x, u):
-        """Collocated PFL torque M̄ u + n̄ of this model (no ε_a) [N·m].
+        """Collocated PFL torque M̄ u + n̄ + ε_a(q, q̇, u) of this model [N·m] (ε_a = 0 without ``actuated_residual``).
 
         Parameters
         ----------
         x : array-like
-            State (4,).
-        u : float
+            State (4,) of floats or AutoDiffXd (or symbolic, without ``actuated_residual``).
+        u : float or AutoDiffXd
             Actuated acceleration command [rad/s²].
         """
         m_bar, n_bar = self.reduced_actuated_terms(x)
-        return m_bar * u + n_bar
+        tau = m_bar * u + n_bar
+        if self.actuated_residual is None:
+            return tau
+        autodiff = isinstance(x[0], AutoDiffXd) or isinstance(u, AutoDiffXd)
+        if autodiff:
+            z = np.array([_as_autodiff(e) for e in (x[0], x[1], x[2], x[3], u)], dtype=object)
+        else:
+            z = np.array([x[0], x[1], x[2], x[3], u], dtype=float)
+        return tau + _gp_mean(self.actuated_residual, z)
 
     def pfl_linearization(self, x: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) = ∂/∂(x, u) of :meth:`pfl_state_derivative` at (x, u); shapes (4, 4) and (4, 1).

@@ -2,8 +2,9 @@
 
 Under an exact PFL the closed loop is ẋ = f(x, u) with q̈_a = u and q̈_u = q̈_u^pred(q, q̇, u) + ε_u
 (:meth:`~fl_drake.planning.residual_dynamics.PendubotDynamics.pfl_state_derivative`). Linearising along the plan
-(x_d(t), u_d(t) = planned q̈_a) gives A(t), B(t); the Riccati equation −Ṡ = Q + SA + AᵀS − S B R⁻¹ Bᵀ S is
-integrated backward from S(T) = S_goal (the goal LQR's cost-to-go), and K(t) = R⁻¹ Bᵀ S(t).
+(x_d(t), u_d(t) = planned q̈_a: the plan's input, or M̄⁻¹(τ_d − n̄) for a torque plan) gives A(t), B(t); the
+Riccati equation −Ṡ = Q + SA + AᵀS − S B R⁻¹ Bᵀ S is integrated backward from S(T) = S_goal (the goal LQR's
+cost-to-go), and K(t) = R⁻¹ Bᵀ S(t).
 """
 
 from __future__ import annotations
@@ -122,8 +123,10 @@ def swing_up_feedback(
 
     def reference(t: float) -> tuple[np.ndarray, float, float]:
         x = np.asarray(plan.state_trajectory.value(t)).ravel()
-        tau = float(plan.input_trajectory.value(t)[0, 0])
-        return x, float(dynamics.actuated_acceleration(x, tau)), tau
+        w = float(plan.input_trajectory.value(t)[0, 0])
+        if plan.input_kind == "acceleration":
+            return x, w, float(dynamics.pfl_torque(x, w))
+        return x, float(dynamics.actuated_acceleration(x, w)), w
 
     def riccati(t: float, s: np.ndarray) -> np.ndarray:
         S = s.reshape(4, 4)

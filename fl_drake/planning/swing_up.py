@@ -1,9 +1,15 @@
 """Rest-to-rest Pendubot swing-up by DirectCollocation on the nominal model plus the learned passive residual.
 
 The planner is a pure function of (model, config, previous plan): :meth:`SwingUpPlanner.plan` builds a
-DirectCollocation problem on :class:`~fl_drake.planning.residual_dynamics.PendubotResidualDynamics` (input = shoulder
-torque), with rest-to-rest boundary conditions x(0) = x_start, x(T) = x_goal, |τ| ≤ (1 − torque_margin)·limit at
-every knot, T within the duration bounds and the cost ∫ τ² dt + time_weight·T. Many local optima exist, so cold
+DirectCollocation problem on :class:`~fl_drake.planning.residual_dynamics.PendubotResidualDynamics`, with rest-to-rest
+boundary conditions x(0) = x_start, x(T) = x_goal, |τ| ≤ (1 − torque_margin)·limit at every knot, T within the
+duration bounds and the cost ∫ τ² dt + time_weight·T. Two input parametrisations (``SwingUpConfig.input_kind``):
+
+* ``"torque"``: the decision input is the shoulder torque τ, q̈_a = M̄⁻¹(τ − n̄) (nominal actuated row);
+* ``"acceleration"``: the decision input is u = q̈_a (what the collocated PFL imposes once ε_a is learned), the
+  passive row is nominal + ε_u, and the torque the PFL will need, τ = M̄(q)u + n̄(q, q̇) + ε_a(q, q̇, u) with the
+  model's learned ``actuated_residual``, is what the torque bound constrains (the cost uses the nominal
+  M̄u + n̄, a smooth symbolic expression). Many local optima exist, so cold
 starts are multi-started from seeded random guesses and the cheapest feasible solution is kept; with a previous
 plan the warm start is tried first and the cold starts are the fallback.
 """
@@ -24,6 +30,7 @@ from fl_drake.planning.residual_dynamics import PendubotDynamics, PendubotResidu
 __all__ = ["PlanningAttempt", "PlanningError", "SwingUpConfig", "SwingUpPlan", "SwingUpPlanner"]
 
 _SOLVERS = ("snopt", "ipopt")
+_INPUT_KINDS = ("torque", "acceleration")
 
 
 @dataclass(frozen=True)
@@ -59,6 +66,8 @@ class SwingUpConfig:
         |q_i| ≤ position_bound at every knot [rad] (> 0); forbids spinning solutions.
     max_solver_iterations : int
         Major-iteration (SNOPT) / iteration (IPOPT) limit per solve.
+    input_kind : {"torque", "acceleration"}
+        Decision input of the collocation (see the module docstring).
     x_start, x_goal : tuple[float, float, float, float]
         Boundary states (q1, q2, q̇1, q̇2) [rad, rad/s].
     """
@@ -79,8 +88,11 @@ class SwingUpConfig:
     max_solver_iterations: int = 150
     x_start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     x_goal: tuple[float, float, float, float] = (math.pi, 0.0, 0.0, 0.0)
+    input_kind: str = "torque"
 
     def __post_init__(self) -> None:
+        if self.input_kind not in _INPUT_KINDS:
+            raise ValueError(f"SwingUpConfig.input_kind: expected one of {_INPUT_KINDS}, received {self.input_kind!r}")
         if not isinstance(self.num_knots, int) or self.num_knots < 5:
             raise ValueError(f"SwingUpConfig.num_knots: expected an int >= 5, received {self.num_knots!r}")
         if not (math.isfinite(self.min_duration) and 0.0 < self.min_duration <= self.max_duration < math.inf):
@@ -162,11 +174,11 @@ class SwingUpPlan:
     states : numpy.ndarray
         Knot states (4, N) = (q1, q2, q̇1, q̇2) [rad, rad/s].
     inputs : numpy.ndarray
-        Knot torques (1, N) [N·m].
+        Knot values (1, N) of the decision input: torques [N·m] (``input_kind="torque"``) or q̈_a [rad/s²].
     state_trajectory : PiecewisePolynomial
         Cubic-Hermite state trajectory x(t), (4,).
     input_trajectory : PiecewisePolynomial
-        First-order-hold torque trajectory τ(t), (1,).
+        First-order-hold trajectory of the decision input, (1,): τ(t) [N·m] or q̈_a(t) [rad/s²].
     cost : float
         Objective value.
     solve_time : float
@@ -175,6 +187,10 @@ class SwingUpPlan:
         Solver name.
     attempts : tuple[PlanningAttempt, ...]
         Every solve that was tried, in order.
+    torques : numpy.ndarray
+        Knot torques (1, N) the planning model needs [N·m] (= ``inputs`` for ``input_kind="torque"``).
+    input_kind : {"torque", "acceleration"}
+        What ``inputs`` and ``input_trajectory`` hold.
     """
 
     times: np.ndarray
@@ -186,6 +202,8 @@ class SwingUpPlan:
     solve_time: float
     solver: str
     attempts: tuple[PlanningAttempt, ...]
+    torques: np.ndarray
+    input_kind: str = "torque"
 
     @property
     def duration(self) -> float:
@@ -253,7 +271,7 @@ class SwingUpPlanner:
 
     def _build(self):
         cfg = self._config
-        system = PendubotResidualDynamics(self._dynamics)
+        system = PendubotResidualDynamics(self._dynamics, input_kind=cfg.input_kind)
         context = system.CreateDefaultContext()
         n = cfg.num_knots
         dircol = DirectCollocation(
@@ -268,9 +286,22 @@ class SwingUpPlanner:
         dircol.AddEqualTimeIntervalsConstraints()
         dircol.AddDurationBounds(cfg.min_duration, cfg.max_duration)
         u = dircol.input()
-        dircol.AddConstraintToAllKnotPoints(u[0] <= self._limit)
-        dircol.AddConstraintToAllKnotPoints(-self._limit <= u[0])
         x = dircol.state()
+        if cfg.input_kind == "torque":
+            tau = u[0]
+            dircol.AddConstraintToAllKnotPoints(u[0] <= self._limit)
+            dircol.AddConstraintToAllKnotPoints(-self._limit <= u[0])
+        else:
+            tau = PendubotDynamics(self._dynamics.params).pfl_torque(x, u[0])
+            torque = self._dynamics.pfl_torque
+            for k in range(n):
+                prog.AddConstraint(
+                    lambda z: np.array([torque(z[:4], z[4])]),
+                    [-self._limit],
+                    [self._limit],
+                    np.r_[dircol.state(k), dircol.input(k)],
+                    description=f"torque_{k}",
+                )
         for i in range(2):
             dircol.AddConstraintToAllKnotPoints(x[i] <= cfg.position_bound)
             dircol.AddConstraintToAllKnotPoints(-cfg.position_bound <= x[i])
@@ -278,7 +309,7 @@ class SwingUpPlanner:
             dircol.AddConstraintToAllKnotPoints(-cfg.velocity_bound <= x[2 + i])
         prog.AddBoundingBoxConstraint(np.array(cfg.x_start), np.array(cfg.x_start), dircol.initial_state())
         prog.AddBoundingBoxConstraint(np.array(cfg.x_goal), np.array(cfg.x_goal), dircol.final_state())
-        dircol.AddRunningCost(u[0] * u[0])
+        dircol.AddRunningCost(tau * tau)
         if cfg.time_weight > 0:
             dircol.AddFinalCost(cfg.time_weight * dircol.time()[0])
         return system, dircol, prog
@@ -295,8 +326,21 @@ class SwingUpPlanner:
         q += swings[:, None] * np.sin(np.pi * s)[None, :] * np.sin(2 * np.pi * cycles * s)[None, :]
         qd = np.gradient(q, times, axis=1)
         states = np.vstack([q, qd])
-        inputs = rng.uniform(-0.5, 0.5, size=(1, cfg.num_knots)) * self._limit
+        if cfg.input_kind == "torque":
+            inputs = rng.uniform(-0.5, 0.5, size=(1, cfg.num_knots)) * self._limit
+        else:
+            inputs = np.gradient(qd[:1], times, axis=1)
         return PiecewisePolynomial.FirstOrderHold(times, inputs), PiecewisePolynomial.FirstOrderHold(times, states)
+
+    def _warm_input(self, previous: SwingUpPlan) -> PiecewisePolynomial:
+        """``previous``'s input in this planner's parametrisation (knot torques or knot q̈_a)."""
+        if previous.input_kind == self._config.input_kind:
+            return previous.input_trajectory
+        if self._config.input_kind == "torque":
+            return PiecewisePolynomial.FirstOrderHold(previous.times, previous.torques)
+        qdd = [float(self._dynamics.actuated_acceleration(previous.states[:, i], previous.inputs[0, i]))
+               for i in range(previous.times.size)]
+        return PiecewisePolynomial.FirstOrderHold(previous.times, np.array([qdd]))
 
     def _solve_once(self, guess, kind: str, index: int):
         cfg = self._config
@@ -353,7 +397,7 @@ class SwingUpPlanner:
         attempts: list[PlanningAttempt] = []
         best = None
         if previous is not None:
-            guess = (previous.input_trajectory, previous.state_trajectory)
+            guess = (self._warm_input(previous), previous.state_trajectory)
             attempt, solution = self._solve_once(guess, "warm", 0)
             attempts.append(attempt)
             if solution is not None:
@@ -380,14 +424,23 @@ class SwingUpPlanner:
             )
         cost, (dircol, result) = best
         times = np.asarray(dircol.GetSampleTimes(result))
+        states = np.asarray(dircol.GetStateSamples(result))
+        inputs = np.asarray(dircol.GetInputSamples(result))
+        if cfg.input_kind == "torque":
+            torques = inputs.copy()
+        else:
+            torques = np.array([[float(self._dynamics.pfl_torque(states[:, i], inputs[0, i]))
+                                 for i in range(times.size)]])
         return SwingUpPlan(
             times=times - times[0],
-            states=np.asarray(dircol.GetStateSamples(result)),
-            inputs=np.asarray(dircol.GetInputSamples(result)),
+            states=states,
+            inputs=inputs,
             state_trajectory=dircol.ReconstructStateTrajectory(result),
             input_trajectory=dircol.ReconstructInputTrajectory(result),
             cost=cost,
             solve_time=total,
             solver=cfg.solver,
             attempts=tuple(attempts),
+            torques=torques,
+            input_kind=cfg.input_kind,
         )

@@ -22,6 +22,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, MultibodyForces_
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
+from fl_drake._validation import _check_plant
+
 __all__ = ["CONTROL_MODES", "FLGains", "FeedbackLinearizationController"]
 
 CONTROL_MODES = ("computed_torque", "pd")
@@ -142,14 +144,7 @@ class FeedbackLinearizationController(LeafSystem):
         saturate: bool = True,
     ) -> None:
         super().__init__()
-        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-            raise ValueError(f"plant: expected a finalized MultibodyPlant, received {plant!r}")
-        n = plant.num_velocities()
-        if plant.num_positions() != n or n == 0:
-            raise ValueError(f"plant: expected nq == nv >= 1, received nq={plant.num_positions()}, nv={n}")
-        if plant.num_actuated_dofs() != n:
-            raise ValueError(f"plant: expected a fully actuated plant ({n} actuators), received "
-                             f"{plant.num_actuated_dofs()} actuators")
+        n = _check_plant(plant, fully_actuated=True)
         B = plant.MakeActuationMatrix()
         if not (np.all((B == 0.0) | (B == 1.0)) and np.all(B.sum(0) == 1.0) and np.all(B.sum(1) == 1.0)):
             raise ValueError("plant: expected an actuation matrix that is a permutation (one unit actuator per joint)")

@@ -43,6 +43,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
+from fl_drake._validation import _check_plant
+
 __all__ = ["ACCELERATION_INPUTS", "STATE_SOURCES", "ResidualTargetConfig", "TorqueResidualTarget"]
 
 STATE_SOURCES = ("applied", "sample")
@@ -147,11 +149,7 @@ class TorqueResidualTarget(LeafSystem):
         config: ResidualTargetConfig | None = None,
     ) -> None:
         super().__init__()
-        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-            raise ValueError(f"plant: expected a finalized MultibodyPlant, received {plant!r}")
-        n = plant.num_velocities()
-        if plant.num_positions() != n or n == 0:
-            raise ValueError(f"plant: expected nq == nv >= 1, received nq={plant.num_positions()}, nv={n}")
+        n = _check_plant(plant)
         config = ResidualTargetConfig() if config is None else config
         if not isinstance(config, ResidualTargetConfig):
             raise ValueError(f"config: expected a ResidualTargetConfig, received {type(config).__name__}")
