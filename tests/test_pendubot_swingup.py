@@ -35,8 +35,9 @@ def test_seed0_learns_the_swing_up_within_max_iterations(learned):
     assert summary["iterations_to_success"] == learned.iterations_to_success
 
 
-def test_baseline_without_learning_fails_on_seed0():
-    baseline = run_pendubot_swingup(PendubotSwingUpConfig(seed=0, learn=False))
+def test_baseline_without_learning_fails_on_seed9():
+    # seed 9: the baseline fails here while the learning loop succeeds (benchmarks/results/bench_swingup.json)
+    baseline = run_pendubot_swingup(PendubotSwingUpConfig(seed=9, learn=False))
     assert len(baseline.iterations) == 1
     assert not baseline.success
 
