@@ -24,6 +24,7 @@ from fl_drake.experiments.iiwa_tracking import IiwaComparison, IiwaTrackingConfi
 __all__ = ["GP_INPUTS", "add_parser", "format_table", "run"]
 
 CONTROLLERS = ("nominal", "learned", "oracle")
+_ROUND_OFF_RAD = 1e-9  # a denominator error below this is round-off (a joint held at rest): its ratio is shown as –
 GP_INPUTS = ("commanded", "measured")
 
 
@@ -51,6 +52,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def format_table(comparison: IiwaComparison) -> str:
     """Markdown table of the per-joint final-period RMS errors and the nominal/learned, learned/oracle ratios.
 
+    A ratio whose denominator error is below 1e-9 rad (round-off: the oracle holds a joint at rest exactly) is
+    shown as "–".
+
     Parameters
     ----------
     comparison : IiwaComparison
@@ -70,7 +74,9 @@ def format_table(comparison: IiwaComparison) -> str:
         lines.append(f"| {name} RMS, last period [rad] | {cells} | {result.real_time_factor:.2f} |")
     for num, den in (("nominal", "learned"), ("learned", "oracle")):
         if {num, den} <= results.keys():
-            cells = " | ".join(f"{v:.3g}" for v in comparison.ratio(num, den))
+            floor = results[den].final_period_rms_error <= _ROUND_OFF_RAD
+            cells = " | ".join("–" if at_floor else f"{v:.3g}"
+                               for v, at_floor in zip(comparison.ratio(num, den), floor, strict=True))
             lines.append(f"| {num} / {den} | {cells} | |")
     return "\n".join(lines)
 
