@@ -18,10 +18,11 @@ from fl_drake.planning.residual_dynamics import PendubotDynamics
 
 @pytest.fixture(scope="module")
 def learned():
+    # seed 0 (the paper's scenario): fails at iteration 1 and learns the swing-up in 3 (benchmarks/bench_swingup.py)
     return run_pendubot_swingup(PendubotSwingUpConfig(seed=0, max_iterations=5))
 
 
-def test_seed0_learns_the_swing_up_within_max_iterations(learned):
+def test_loop_learns_the_swing_up_within_max_iterations(learned):
     assert learned.success
     assert learned.iterations_to_success is not None and learned.iterations_to_success <= 5
     last = learned.iterations[-1]
@@ -35,9 +36,9 @@ def test_seed0_learns_the_swing_up_within_max_iterations(learned):
     assert summary["iterations_to_success"] == learned.iterations_to_success
 
 
-def test_baseline_without_learning_fails_on_seed9():
-    # seed 9: the baseline fails here while the learning loop succeeds (benchmarks/results/bench_swingup.json)
-    baseline = run_pendubot_swingup(PendubotSwingUpConfig(seed=9, learn=False))
+def test_baseline_without_learning_fails_on_seed0():
+    # seed 0: the same controller on the nominal model (no ε_a, no ε_u) fails where the learning loop succeeds
+    baseline = run_pendubot_swingup(PendubotSwingUpConfig(seed=0, learn=False))
     assert len(baseline.iterations) == 1
     assert not baseline.success
 

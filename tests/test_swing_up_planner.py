@@ -90,7 +90,7 @@ def test_tiny_torque_limit_raises_planning_error():
     ("kwargs", "field"),
     [({"num_knots": 3}, "num_knots"), ({"min_duration": 5.0, "max_duration": 2.0}, "min_duration"),
      ({"torque_margin": 1.0}, "torque_margin"), ({"solver": "gurobi"}, "solver"), ({"num_starts": 0}, "num_starts"),
-     ({"x_goal": (1.0, 2.0)}, "x_goal")],
+     ({"x_goal": (1.0, 2.0)}, "x_goal"), ({"bound_midpoint_torque": 1}, "bound_midpoint_torque")],
 )
 def test_bad_config_is_rejected(kwargs, field):
     with pytest.raises(ValueError, match=field):
@@ -165,17 +165,22 @@ def test_acceleration_plan_bounds_the_torque_the_pfl_needs_including_eps_a():
     def damping(x):
         return np.array([TRUE.b1, TRUE.b2]) * x[2:]
 
-    torques = []
-    for i in range(plan.times.size):
-        x, u = plan.states[:, i], plan.inputs[0, i]
+    def needed_torque(x, u):
         plant.SetPositionsAndVelocities(context, x)
         M = plant.CalcMassMatrix(context)
         bias = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context) + damping(x)
         qdd_u = -(bias[1] + M[1, 0] * u) / M[1, 1]
-        torques.append(M[0, 0] * u + M[0, 1] * qdd_u + bias[0] + gp.predict(np.r_[x, u])[0])
-    torques = np.array(torques)
+        return M[0, 0] * u + M[0, 1] * qdd_u + bias[0] + gp.predict(np.r_[x, u])[0]
+
+    torques = np.array([needed_torque(plan.states[:, i], plan.inputs[0, i]) for i in range(plan.times.size)])
     assert np.allclose(plan.torques[0], torques, atol=1e-8)
     assert np.abs(torques).max() <= planner.planned_torque_limit + 1e-5
+    # bound_midpoint_torque: the executed (cubic-Hermite state, first-order-hold input) plan also respects the bound
+    # halfway between the knots
+    mids = 0.5 * (plan.times[:-1] + plan.times[1:])
+    mid_torques = np.array([needed_torque(np.asarray(plan.state_trajectory.value(t)).ravel(),
+                                          float(plan.input_trajectory.value(t)[0, 0])) for t in mids])
+    assert np.abs(mid_torques).max() <= planner.planned_torque_limit + 1e-5
     # the plan's dynamics are the exact-PFL model: the Hermite state trajectory's q̈_a at every knot is the input,
     # and its q̈_u is the nominal passive prediction (no ε_u here)
     xdot = plan.state_trajectory.derivative(1)

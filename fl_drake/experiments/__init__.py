@@ -12,6 +12,7 @@ from fl_drake.experiments.pendubot_swingup import (
     PendubotSwingUpConfig,
     ResidualGPOptions,
     SwingUpResult,
+    actuated_residual_samples,
     passive_residual_samples,
     run_pendubot_swingup,
 )
@@ -31,6 +32,7 @@ __all__ = [
     "ResidualGPOptions",
     "SwingUpResult",
     "TrackingResult",
+    "actuated_residual_samples",
     "passive_residual_samples",
     "reproduce",
     "run_iiwa_comparison",

@@ -6,7 +6,9 @@ The nominal model is the true Pendubot's model file with its inertial parameters
 
 1. plan a rest-to-rest swing-up (0, 0, 0, 0) → (π, 0, 0, 0) on nominal + ε_u (:class:`SwingUpPlanner`, warm-started
    from the previous plan, cold multi-start fallback); by default the decision input is q̈_a and the torque bound
-   applies to τ = M̄u + n̄ + ε_a with the offline ε_a GP of the previous trials, i.e. to the torque the PFL will need;
+   applies to τ = M̄u + n̄ + ε_a with the offline ε_a GP of the previous trials, i.e. to the torque the PFL will need,
+   at the knots and the collocation midpoints (``SwingUpConfig.bound_midpoint_torque``); if no plan is found with
+   the midpoint bound, the iteration re-plans once with the bound at the knots only (logged with ``verbose``);
 2. compute time-varying LQR gains along it and the goal LQR on the same model (:func:`swing_up_feedback`);
 3. execute one trial (:func:`~fl_drake.diagrams.swingup.build_swingup_diagram`): plan duration + ``balance_duration``;
 4. success = at the plan's end |q − q_g| ≤ ``position_tolerance`` and |q̇| ≤ ``velocity_tolerance`` per joint, and the
@@ -92,6 +94,9 @@ class ResidualGPOptions:
         Y_a = τ − M̄ q̈_a − n̄ with the applied torque) and give it to the planner, whose torque bound then sees the
         torque the PFL will need (with ``SwingUpConfig.input_kind="acceleration"``). Uses the same selection,
         capacity and bounds as ε_u.
+    carry_actuated_dataset : bool
+        Start each trial's online ε_a GP from the dataset the previous trial ended with (its last
+        ``actuated_capacity`` samples); False = every trial starts from an empty ε_a dataset.
     data_error_limit : float
         ε_u samples are taken up to the first time the tracking error exceeds this [rad] (plus 0.2 s); > 0.
     smoothing_window, smoothing_polyorder : int
@@ -112,6 +117,7 @@ class ResidualGPOptions:
     passive_lengthscale_bounds: tuple[float, float] = (0.3, 2.0)
     passive_signal_variance_bounds: tuple[float, float] = (1e-3, 4.0)
     plan_with_actuated_residual: bool = True
+    carry_actuated_dataset: bool = True
     data_error_limit: float = 1.0
     smoothing_window: int = 31
     smoothing_polyorder: int = 3
@@ -174,7 +180,9 @@ class PendubotSwingUpConfig:
         GP settings.
     planner : SwingUpConfig
         Planner settings (its ``seed`` is replaced by ``seed``); default: decision input q̈_a
-        (``input_kind="acceleration"``), so the torque bound includes the learned ε_a.
+        (``input_kind="acceleration"``), so the torque bound includes the learned ε_a, bounded at knots and interval
+        midpoints, and a duration of at most 8 s (with 6 s seed 0 did not succeed within 5 iterations: the learned
+        torque need no longer fits a 6 s swing-up inside the limit).
     feedback : FeedbackConfig
         TVLQR / goal LQR weights.
     period_s : float
@@ -200,7 +208,7 @@ class PendubotSwingUpConfig:
     perturbation: str = "signs"
     learn: bool = True
     gp: ResidualGPOptions = field(default_factory=ResidualGPOptions)
-    planner: SwingUpConfig = field(default_factory=lambda: SwingUpConfig(input_kind="acceleration"))
+    planner: SwingUpConfig = field(default_factory=lambda: SwingUpConfig(input_kind="acceleration", max_duration=8.0))
     feedback: FeedbackConfig = field(default_factory=FeedbackConfig)
     period_s: float = 1e-3
     balance_duration: float = 3.0
@@ -285,6 +293,9 @@ class IterationResult:
         Fraction of steps with a clipped torque.
     num_passive_points : int
         ε_u dataset size used by this iteration's plan.
+    planner_fallback : bool
+        True if no plan was found with the midpoint torque bound and the executed plan bounds the torque at the
+        knots only (see :func:`run_pendubot_swingup`).
     """
 
     iteration: int
@@ -305,6 +316,7 @@ class IterationResult:
     success: bool
     saturation_fraction: float
     num_passive_points: int
+    planner_fallback: bool = False
 
 
 @dataclass(frozen=True)
@@ -356,6 +368,7 @@ class SwingUpResult:
                     "min_tip_height_m": it.min_tip_height,
                     "saturation_fraction": it.saturation_fraction,
                     "num_passive_points": it.num_passive_points,
+                    "planner_fallback": it.planner_fallback,
                 }
             )
         return {
@@ -478,6 +491,29 @@ def _fit_passive_gp(options: ResidualGPOptions, X: np.ndarray, Y: np.ndarray, se
     else:
         gp.add_batch(X, Y)
     return gp
+
+
+def _plan_with_fallback(
+    config: PendubotSwingUpConfig, dynamics: PendubotDynamics, planner: SwingUpPlanner, previous: SwingUpPlan | None
+) -> tuple[SwingUpPlan, bool]:
+    """Plan; if that fails with the midpoint torque bound, plan once more with the bound at the knots only.
+
+    Returns the plan and whether the retry was needed (logged with ``verbose``, stored in the IterationResult). If
+    both fail, the PlanningError of the retry is raised with the first failure's message prepended.
+    """
+    try:
+        return planner.plan(previous), False
+    except PlanningError as error:
+        cfg = planner.config
+        if not (cfg.input_kind == "acceleration" and cfg.bound_midpoint_torque):
+            raise
+        _log(config, f"[pendubot] planning with the midpoint torque bound failed; retrying with knots only: {error}")
+        retry = SwingUpPlanner(dynamics, replace(cfg, bound_midpoint_torque=False))
+        try:
+            return retry.plan(previous), True
+        except PlanningError as second:
+            raise PlanningError(f"with midpoint torque bound: {error}; knots only: {second}", second.status,
+                                second.attempts) from second
 
 
 def _run_trial(
@@ -624,7 +660,7 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None) -> SwingUp
         planner = SwingUpPlanner(dynamics, planner_config)
         t0 = time.perf_counter()
         try:
-            plan = planner.plan(previous)
+            plan, fallback = _plan_with_fallback(config, dynamics, planner, previous)
         except PlanningError as error:
             iterations.append(_failed_iteration(iteration, str(error), time.perf_counter() - t0, X_u.shape[0]))
             _log(config, f"[pendubot] iteration {iteration}: planning failed: {error}")
@@ -634,7 +670,8 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None) -> SwingUp
                      f"in {planner_time:.1f} s; simulating ...")
         logs, learned = _run_trial(config, true_params, nominal_plant, nominal_context, dynamics, plan,
                                    actuated_gp, config.learn)
-        result = _evaluate(config, true_params, iteration, plan, planner_time, logs, X_u.shape[0])
+        result = replace(_evaluate(config, true_params, iteration, plan, planner_time, logs, X_u.shape[0]),
+                         planner_fallback=fallback)
         iterations.append(result)
         _log(config, f"[pendubot] iteration {iteration}: success={result.success} final error="
                      f"{np.round(result.final_state_error, 3)} min tip={result.min_tip_height:.2f} m")
@@ -643,7 +680,7 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None) -> SwingUp
             without = _evaluate(config, true_params, iteration, plan, planner_time, logs0, X_u.shape[0])
         if result.success or not config.learn:
             break
-        if learned is not None:
+        if learned is not None and config.gp.carry_actuated_dataset:
             actuated_gp = learned
         measured = logs["measured_log"].data().T
         opts = config.gp

@@ -9,7 +9,10 @@ duration bounds and the cost ∫ τ² dt + time_weight·T. Two input parametrisa
 * ``"acceleration"``: the decision input is u = q̈_a (what the collocated PFL imposes once ε_a is learned), the
   passive row is nominal + ε_u, and the torque the PFL will need, τ = M̄(q)u + n̄(q, q̇) + ε_a(q, q̇, u) with the
   model's learned ``actuated_residual``, is what the torque bound constrains (the cost uses the nominal
-  M̄u + n̄, a smooth symbolic expression). Many local optima exist, so cold
+  M̄u + n̄, a smooth symbolic expression). That torque is nonlinear in the state, so by default
+  (``bound_midpoint_torque``) it is also bounded at every interval's collocation midpoint: with 41 knots and the
+  bound at the knots only, plans passed through 4–5× the limit between knots (measured: 15 N·m on seed 3, 19 N·m
+  on seed 1 at 30 % mismatch) and their execution saturated and diverged. Many local optima exist, so cold
 starts are multi-started from seeded random guesses and the cheapest feasible solution is kept; with a previous
 plan the warm start is tried first and the cold starts are the fallback.
 """
@@ -68,6 +71,12 @@ class SwingUpConfig:
         Major-iteration (SNOPT) / iteration (IPOPT) limit per solve.
     input_kind : {"torque", "acceleration"}
         Decision input of the collocation (see the module docstring).
+    bound_midpoint_torque : bool
+        With ``input_kind="acceleration"``, also bound the torque at every interval's collocation midpoint
+        (x_c = (x_k + x_k+1)/2 + h (ẋ_k − ẋ_k+1)/8, u_c = (u_k + u_k+1)/2, the cubic-Hermite / first-order-hold
+        values the executed plan passes through). The torque M̄(x)u + n̄(x) is nonlinear in x, so a bound at the
+        knots alone let executed plans reach 4–5× the limit between knots (N = 41). No effect for ``"torque"``
+        (a first-order-hold torque bounded at the knots is bounded everywhere).
     x_start, x_goal : tuple[float, float, float, float]
         Boundary states (q1, q2, q̇1, q̇2) [rad, rad/s].
     """
@@ -89,8 +98,13 @@ class SwingUpConfig:
     x_start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     x_goal: tuple[float, float, float, float] = (math.pi, 0.0, 0.0, 0.0)
     input_kind: str = "torque"
+    bound_midpoint_torque: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.bound_midpoint_torque, bool):
+            raise ValueError(
+                f"SwingUpConfig.bound_midpoint_torque: expected a bool, received {self.bound_midpoint_torque!r}"
+            )
         if self.input_kind not in _INPUT_KINDS:
             raise ValueError(f"SwingUpConfig.input_kind: expected one of {_INPUT_KINDS}, received {self.input_kind!r}")
         if not isinstance(self.num_knots, int) or self.num_knots < 5:
@@ -302,6 +316,16 @@ class SwingUpPlanner:
                     np.r_[dircol.state(k), dircol.input(k)],
                     description=f"torque_{k}",
                 )
+            if cfg.bound_midpoint_torque:
+                for k in range(n - 1):
+                    prog.AddConstraint(
+                        self._midpoint_torque,
+                        [-self._limit],
+                        [self._limit],
+                        np.r_[dircol.state(k), dircol.input(k), dircol.state(k + 1), dircol.input(k + 1),
+                              dircol.time_step(k)],
+                        description=f"midpoint_torque_{k}",
+                    )
         for i in range(2):
             dircol.AddConstraintToAllKnotPoints(x[i] <= cfg.position_bound)
             dircol.AddConstraintToAllKnotPoints(-cfg.position_bound <= x[i])
@@ -313,6 +337,14 @@ class SwingUpPlanner:
         if cfg.time_weight > 0:
             dircol.AddFinalCost(cfg.time_weight * dircol.time()[0])
         return system, dircol, prog
+
+    def _midpoint_torque(self, z: np.ndarray) -> np.ndarray:
+        """PFL torque at the collocation midpoint of one interval, z = (x_k, u_k, x_k+1, u_k+1, h), (1,) [N·m]."""
+        x0, u0, x1, u1, h = z[:4], z[4], z[5:9], z[9], z[10]
+        f0 = self._dynamics.pfl_state_derivative(x0, u0)
+        f1 = self._dynamics.pfl_state_derivative(x1, u1)
+        xc = 0.5 * (x0 + x1) + (h / 8.0) * (f0 - f1)
+        return np.array([self._dynamics.pfl_torque(xc, 0.5 * (u0 + u1))])
 
     def _cold_guess(self, rng: np.random.Generator) -> tuple[PiecewisePolynomial, PiecewisePolynomial]:
         cfg = self._config
