@@ -35,3 +35,9 @@ def _check_plant(plant: object, fully_actuated: bool = False) -> int:
         raise ValueError(f"plant: expected a fully actuated plant ({n} actuators), received "
                          f"{plant.num_actuated_dofs()} actuators")
     return n
+
+
+def _check_choice(owner: str, name: str, value: object, choices: tuple[str, ...]) -> None:
+    """Raise ``ValueError("{owner}.{name}: expected one of {choices}, received {value!r}")`` unless value in choices."""
+    if value not in choices:
+        raise ValueError(f"{owner}.{name}: expected one of {choices}, received {value!r}")

@@ -21,7 +21,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 from pydrake.systems.framework import Context
 
-from fl_drake._validation import _positive, _positive_int
+from fl_drake._validation import _check_choice, _positive, _positive_int
 from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
 from fl_drake.systems.residual_targets import ACCELERATION_INPUTS, STATE_SOURCES
 from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
@@ -98,15 +98,9 @@ class LearnerOptions:
                            _positive("LearnerOptions", "noise_variance", self.noise_variance, allow_zero=True))
         for name in ("signal_variance", "lengthscale_factor"):
             object.__setattr__(self, name, _positive("LearnerOptions", name, getattr(self, name)))
-        if self.acceleration_input not in ACCELERATION_INPUTS:
-            raise ValueError(f"LearnerOptions.acceleration_input: expected one of {ACCELERATION_INPUTS}, "
-                             f"received {self.acceleration_input!r}")
-        if self.acceleration_scale not in ACCELERATION_SCALES:
-            raise ValueError(f"LearnerOptions.acceleration_scale: expected one of {ACCELERATION_SCALES}, "
-                             f"received {self.acceleration_scale!r}")
-        if self.state_source not in STATE_SOURCES:
-            raise ValueError(f"LearnerOptions.state_source: expected one of {STATE_SOURCES}, "
-                             f"received {self.state_source!r}")
+        _check_choice("LearnerOptions", "acceleration_input", self.acceleration_input, ACCELERATION_INPUTS)
+        _check_choice("LearnerOptions", "acceleration_scale", self.acceleration_scale, ACCELERATION_SCALES)
+        _check_choice("LearnerOptions", "state_source", self.state_source, STATE_SOURCES)
         if not isinstance(self.skip_saturated, bool):
             raise ValueError(f"LearnerOptions.skip_saturated: expected a bool, received {self.skip_saturated!r}")
 

@@ -39,7 +39,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from fl_drake._validation import _positive
+from fl_drake._validation import _check_choice, _positive
 from fl_drake.diagrams.residual_gp import (
     ACCELERATION_SCALES,
     LearnerOptions,
@@ -129,16 +129,13 @@ class TrackingDiagramConfig:
         owner = "TrackingDiagramConfig"
         if not isinstance(self.trajectory, SinusoidalTrajectoryConfig):
             raise ValueError(f"{owner}.trajectory: expected a SinusoidalTrajectoryConfig, received {self.trajectory!r}")
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"{owner}.controller: expected one of {CONTROLLERS}, received {self.controller!r}")
+        _check_choice(owner, "controller", self.controller, CONTROLLERS)
         m = self.mismatch
         if isinstance(m, bool) or not isinstance(m, int | float) or not (math.isfinite(m) and 0.0 <= m < 1.0):
             raise ValueError(f"{owner}.mismatch: expected a value in [0, 1), received {m!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise ValueError(f"{owner}.seed: expected an int >= 0, received {self.seed!r}")
-        if self.perturbation_distribution not in _DISTRIBUTIONS:
-            raise ValueError(f"{owner}.perturbation_distribution: expected one of {_DISTRIBUTIONS}, "
-                             f"received {self.perturbation_distribution!r}")
+        _check_choice(owner, "perturbation_distribution", self.perturbation_distribution, _DISTRIBUTIONS)
         period = _positive(owner, "control_period_s", self.control_period_s)
         for name, cls in (("gains", FLGains), ("learner", LearnerOptions)):
             if not isinstance(getattr(self, name), cls):

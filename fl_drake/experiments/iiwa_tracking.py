@@ -49,6 +49,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
+from fl_drake._validation import _check_choice
 from fl_drake.diagrams.tracking import CONTROLLERS, LearnerOptions, TrackingDiagramConfig, build_tracking_diagram
 from fl_drake.perturbation import ParameterPerturbation
 from fl_drake.systems.feedback_linearization import FLGains
@@ -119,8 +120,7 @@ class IiwaTrackingConfig:
         m = self.mismatch
         if isinstance(m, bool) or not isinstance(m, int | float) or not (math.isfinite(m) and 0.0 <= m < 1.0):
             raise ValueError(f"{owner}.mismatch: expected a value in [0, 1), received {m!r}")
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"{owner}.controller: expected one of {CONTROLLERS}, received {self.controller!r}")
+        _check_choice(owner, "controller", self.controller, CONTROLLERS)
         for name in ("duration_s", "control_period_s"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0.0):

@@ -43,7 +43,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
-from fl_drake._validation import _check_plant
+from fl_drake._validation import _check_choice, _check_plant
 
 __all__ = ["ACCELERATION_INPUTS", "STATE_SOURCES", "ResidualTargetConfig", "TorqueResidualTarget"]
 
@@ -84,12 +84,8 @@ class ResidualTargetConfig:
             raise ValueError(f"ResidualTargetConfig.period_s: expected a finite value > 0 [s], received {p!r}")
         if isinstance(self.lag, bool) or not isinstance(self.lag, int | np.integer) or self.lag < 1:
             raise ValueError(f"ResidualTargetConfig.lag: expected an int >= 1, received {self.lag!r}")
-        if self.state_source not in STATE_SOURCES:
-            raise ValueError(f"ResidualTargetConfig.state_source: expected one of {STATE_SOURCES}, "
-                             f"received {self.state_source!r}")
-        if self.acceleration_input not in ACCELERATION_INPUTS:
-            raise ValueError(f"ResidualTargetConfig.acceleration_input: expected one of {ACCELERATION_INPUTS}, "
-                             f"received {self.acceleration_input!r}")
+        _check_choice("ResidualTargetConfig", "state_source", self.state_source, STATE_SOURCES)
+        _check_choice("ResidualTargetConfig", "acceleration_input", self.acceleration_input, ACCELERATION_INPUTS)
         if not isinstance(self.skip_saturated, bool):
             raise ValueError(f"ResidualTargetConfig.skip_saturated: expected a bool, received {self.skip_saturated!r}")
 
