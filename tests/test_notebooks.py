@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import nbformat
@@ -38,5 +37,7 @@ def test_notebook_executes_in_short_mode(path, tmp_path, monkeypatch):
     notebook = nbformat.read(path, as_version=4)
     client = NotebookClient(notebook, timeout=300, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}})
-    client.execute()
-    assert os.environ["FL_DRAKE_SHORT"] == "1"
+    client.execute()  # raises CellExecutionError on any failing cell, including the notebooks' own asserts
+    executed = [cell for cell in notebook.cells if cell.cell_type == "code"]
+    assert executed and all(cell.execution_count is not None for cell in executed)
+    assert not any(output.get("output_type") == "error" for cell in executed for output in cell.outputs)
