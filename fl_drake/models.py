@@ -129,7 +129,8 @@ class PendubotParameters:
     lc1, lc2 : float
         Joint-to-centre-of-mass distances along each link [m].
     I1, I2 : float
-        Rotational inertia of each link about its centre of mass, around the joint axis [kg·m²].
+        Rotational inertia of each link about its centre of mass, around the joint axis [kg·m²], >= 0 (0 = a point
+        mass).
     b1, b2 : float
         Viscous joint damping [N·m·s/rad] (in the model file, so it belongs to the nominal model).
     torque_limit : float
@@ -157,11 +158,11 @@ class PendubotParameters:
             if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
                 raise ValueError(f"PendubotParameters.{field.name}: expected a real number, received {value!r}")
             object.__setattr__(self, field.name, float(value))
-        for name in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "torque_limit"):
+        for name in ("m1", "m2", "l1", "l2", "lc1", "lc2", "torque_limit"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"PendubotParameters.{name}: expected a finite value > 0, received {value!r}")
-        for name in ("b1", "b2", "gravity"):
+        for name in ("I1", "I2", "b1", "b2", "gravity"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"PendubotParameters.{name}: expected a finite value >= 0, received {value!r}")
@@ -169,6 +170,71 @@ class PendubotParameters:
     def as_dict(self) -> dict[str, float]:
         """Return the parameters as a plain dict (for reports and JSON)."""
         return asdict(self)
+
+    @property
+    def pivot_inertias(self) -> tuple[float, float]:
+        """(I1 + m1 lc1², I2 + m2 lc2²): each link's inertia about its own joint axis [kg·m²]."""
+        return self.I1 + self.m1 * self.lc1**2, self.I2 + self.m2 * self.lc2**2
+
+    @classmethod
+    def from_pivot_inertias(cls, m1: float, m2: float, l1: float, l2: float, r1: float, r2: float, I1_pivot: float,
+                            I2_pivot: float, **others: float) -> PendubotParameters:
+        """A physical Pendubot with the planar dynamics of DFKI-convention parameters (COM distance r, pivot inertia).
+
+        The planar dynamics depend on link 2 only through m2 (as a mass at the elbow), m2 r2 and I2_pivot. When the
+        identified values violate the parallel-axis theorem (I2_pivot < m2 r2², a negative COM inertia, as the
+        DFKI C.0 identification does), link 2 is given the smallest mass that makes it a point mass with the same
+        m2 r2 and I2_pivot, m2' = (m2 r2)² / I2_pivot, and the surplus Δm = m2' − m2 is taken off link 1 *at the
+        elbow* (m1 r1 − Δm l1, I1_pivot − Δm l1²). M(q) and g(q) are unchanged exactly (tested); the returned
+        fields then differ from the inputs, which :meth:`pivot_inertias` and the products m r make visible.
+
+        Parameters
+        ----------
+        m1, m2 : float
+            Link masses [kg].
+        l1, l2 : float
+            Link lengths [m].
+        r1, r2 : float
+            Joint-to-COM distances [m].
+        I1_pivot, I2_pivot : float
+            Link inertias about their joint axes [kg·m²].
+        **others : float
+            Any other field (``b1``, ``b2``, ``torque_limit``, ``gravity``).
+
+        Raises
+        ------
+        ValueError
+            If no physical Pendubot has these planar dynamics (link 1 would need a negative COM inertia or mass).
+        """
+        mr1, mr2 = m1 * r1, m2 * r2
+        if I2_pivot < m2 * r2**2:
+            surplus = mr2**2 / I2_pivot - m2
+            m2, m1, mr1, I1_pivot = m2 + surplus, m1 - surplus, mr1 - surplus * l1, I1_pivot - surplus * l1**2
+            r2 = mr2 / m2
+            if m1 <= 0.0 or I1_pivot - mr1**2 / m1 < 0.0:
+                raise ValueError(f"PendubotParameters.from_pivot_inertias: expected parameters of a physical "
+                                 f"Pendubot (I_pivot >= m r² per link after moving mass to the elbow), received "
+                                 f"m1={m1 + surplus!r}, I1_pivot={I1_pivot + surplus * l1**2!r}, I2_pivot={I2_pivot!r}")
+            r1 = mr1 / m1
+        return cls(m1=m1, m2=m2, l1=l1, l2=l2, lc1=r1, lc2=r2, I1=max(I1_pivot - m1 * r1**2, 0.0),
+                   I2=max(I2_pivot - m2 * r2**2, 0.0), **others)
+
+    @classmethod
+    def dfki_c0(cls) -> PendubotParameters:
+        """The DFKI hardware pendubot design C.0 / model 3.0 in the *simulation leaderboard* setting.
+
+        Identified masses, lengths, COM distances and pivot inertias of ``benchmarks.md`` section 2 (source:
+        ``dfki-ric-underactuated-lab/double_pendulum``, ``data/system_identification/identified_parameters/
+        design_C.0/model_3.0``); torque limit 6 N·m on the shoulder; damping 0 and no rotor inertia or Coulomb
+        friction (the simulation leaderboard sets them to 0; the identified b = 0.001 N·m·s/rad,
+        cf = (0.093, 0.078) N·m and Ir = 9.937e-5 kg·m² with gear ratio 6 enter as :class:`~fl_drake.Disturbances`).
+        The identified I2_pivot = 0.053878 is below m2 r2² = 0.058207 (no rigid body has it), so
+        :meth:`from_pivot_inertias` returns the physical equivalent: link 2 a point mass of 0.6093 kg at 0.2974 m,
+        link 1 0.5963 kg at 0.2 m with I1_pivot = 0.024895 (same M(q), g(q)).
+        """
+        return cls.from_pivot_inertias(m1=0.64169, m2=0.56394, l1=0.2, l2=0.3, r1=0.2, r2=0.32127,
+                                       I1_pivot=0.026711, I2_pivot=0.053878, b1=0.0, b2=0.0, torque_limit=6.0,
+                                       gravity=9.81)
 
 
 def pendubot_urdf(params: PendubotParameters | None = None) -> str:

@@ -173,11 +173,44 @@ def test_robot_summaries():
     assert pendubot.torque_limits == (3.5,)
 
 
-@pytest.mark.parametrize("field", ["m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "torque_limit"])
+@pytest.mark.parametrize("field", ["m1", "m2", "l1", "l2", "lc1", "lc2", "torque_limit"])
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan")])
 def test_pendubot_parameters_reject_non_positive_values(field, value):
     with pytest.raises(ValueError, match=rf"PendubotParameters\.{field}: expected a finite value > 0, received"):
         dataclasses.replace(PendubotParameters(), **{field: value})
+
+
+@pytest.mark.parametrize("field", ["I1", "I2"])
+def test_pendubot_point_mass_links_are_allowed_negative_inertia_is_not(field):
+    assert getattr(dataclasses.replace(PendubotParameters(), **{field: 0.0}), field) == 0.0
+    with pytest.raises(ValueError, match=rf"PendubotParameters\.{field}: expected a finite value >= 0, received -1"):
+        dataclasses.replace(PendubotParameters(), **{field: -1.0})
+
+
+def test_dfki_c0_has_the_identified_planar_dynamics():
+    # benchmarks.md section 2, design C.0 / model 3.0: m, l, r and inertias about the joints (I2_pivot < m2 r2²).
+    m1, m2, l1, r1, r2, i1, i2, g = 0.64169, 0.56394, 0.2, 0.2, 0.32127, 0.026711, 0.053878, 9.81
+    params = PendubotParameters.dfki_c0()
+    assert params.torque_limit == 6.0 and params.l2 == 0.3 and params.I2 >= 0.0
+    plant = MultibodyPlant(0.0)
+    add_pendubot(plant, params)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    for q in ([0.3, 1.1], [-2.0, 0.4], [3.0, -2.5]):
+        plant.SetPositions(context, q)
+        c2 = np.cos(q[1])
+        expected_m = [[i1 + i2 + m2 * l1**2 + 2 * m2 * l1 * r2 * c2, i2 + m2 * l1 * r2 * c2],
+                      [i2 + m2 * l1 * r2 * c2, i2]]
+        np.testing.assert_allclose(plant.CalcMassMatrix(context), expected_m, atol=1e-12)
+        s1, s12 = np.sin(q[0]), np.sin(q[0] + q[1])
+        expected_g = [(m1 * r1 + m2 * l1) * g * s1 + m2 * r2 * g * s12, m2 * r2 * g * s12]
+        np.testing.assert_allclose(-plant.CalcGravityGeneralizedForces(context), expected_g, atol=1e-12)
+
+
+def test_from_pivot_inertias_refuses_an_unphysical_pendubot():
+    with pytest.raises(ValueError, match=r"PendubotParameters\.from_pivot_inertias: expected parameters of a physical"):
+        PendubotParameters.from_pivot_inertias(m1=0.1, m2=1.0, l1=0.5, l2=0.5, r1=0.25, r2=0.5, I1_pivot=0.01,
+                                               I2_pivot=0.01)
 
 
 def test_pendubot_parameters_reject_negative_damping():

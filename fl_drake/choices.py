@@ -1,0 +1,140 @@
+"""Every choice of fl_drake as an :class:`enum.StrEnum` (one place; configs, systems and the CLI read them here).
+
+A member compares equal to its string value (``Controller.LEARNED == "learned"``), so configs accept plain strings:
+:func:`fl_drake._validation.choice` turns a string into the member or raises ``ValueError`` naming the config, the
+field, the expected values and the received one. The CLI's ``choices=`` come from :func:`values`.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+__all__ = [
+    "AccelerationInput",
+    "AccelerationScale",
+    "ControlMode",
+    "Controller",
+    "Distribution",
+    "InputKind",
+    "PlannerCost",
+    "Robot",
+    "SampleVelocity",
+    "ScoreVersion",
+    "Selection",
+    "Solver",
+    "StateSource",
+    "values",
+]
+
+
+class Controller(StrEnum):
+    """Controller of an iiwa tracking run.
+
+    ``NOMINAL``: FL on the mismatched model (ε = 0); ``LEARNED``: FL + online GP ε (the paper); ``ORACLE``: FL on
+    the true inertial model; ``PD``: PD with nominal gravity compensation; ``ADAPTIVE``: Slotine–Li adaptive
+    computed torque; ``DRAKE_IDC``: Drake's C++ ``InverseDynamicsController`` on the nominal model.
+    """
+
+    NOMINAL = "nominal"
+    LEARNED = "learned"
+    ORACLE = "oracle"
+    PD = "pd"
+    ADAPTIVE = "adaptive"
+    DRAKE_IDC = "drake_idc"
+
+
+class ControlMode(StrEnum):
+    """Control law of :class:`~fl_drake.systems.FeedbackLinearizationController`."""
+
+    COMPUTED_TORQUE = "computed_torque"
+    PD = "pd"
+
+
+class AccelerationInput(StrEnum):
+    """Acceleration block of a residual GP's training input: the finite-difference q̈ (the paper) or the command u."""
+
+    MEASURED = "measured"
+    COMMANDED = "commanded"
+
+
+class StateSource(StrEnum):
+    """(q, q̇) of a training input: the estimate the controller applied at that step, or the a-posteriori sample."""
+
+    APPLIED = "applied"
+    SAMPLE = "sample"
+
+
+class AccelerationScale(StrEnum):
+    """Input scale of the acceleration block: one common scale (the task's largest range) or per joint."""
+
+    COMMON = "common"
+    PER_JOINT = "per_joint"
+
+
+class Distribution(StrEnum):
+    """How nominal-model parameter errors are drawn: exactly ±e (``SIGNS``) or uniform in [−e, e]."""
+
+    SIGNS = "signs"
+    UNIFORM = "uniform"
+
+
+class SampleVelocity(StrEnum):
+    """Velocity of an a-posteriori sample: centred estimate, or the backward (semi-implicit Euler) velocity."""
+
+    CENTRAL = "central"
+    BACKWARD = "backward"
+
+
+class Selection(StrEnum):
+    """GP dataset admission: every kept sample (FIFO window) or only where the predictive std is large."""
+
+    FIFO = "fifo"
+    VARIANCE = "variance"
+
+
+class InputKind(StrEnum):
+    """Decision input of the swing-up planner: the shoulder torque or the actuated acceleration q̈_a."""
+
+    TORQUE = "torque"
+    ACCELERATION = "acceleration"
+
+
+class Solver(StrEnum):
+    """Nonlinear solver of the swing-up planner (SNOPT = SQP, the paper's)."""
+
+    SNOPT = "snopt"
+    IPOPT = "ipopt"
+
+
+class PlannerCost(StrEnum):
+    """Running cost of the swing-up plan (see :class:`~fl_drake.planning.SwingUpConfig`)."""
+
+    MIN_TIME = "min_time"
+    EFFORT = "effort"
+    ENERGY = "energy"
+    LEADERBOARD = "leaderboard"
+
+
+class ScoreVersion(StrEnum):
+    """Version of the RealAIGym / DFKI pendubot leaderboard score."""
+
+    V1 = "v1"
+    V2 = "v2"
+
+
+class Robot(StrEnum):
+    """The robots of the experiments and sweeps."""
+
+    IIWA = "iiwa"
+    PENDUBOT = "pendubot"
+
+
+def values(enum: type[StrEnum]) -> tuple[str, ...]:
+    """The string values of an enum, in declaration order (for argparse ``choices=`` and messages).
+
+    Parameters
+    ----------
+    enum : type[enum.StrEnum]
+        One of the enums of this module.
+    """
+    return tuple(member.value for member in enum)
