@@ -1,0 +1,18 @@
+"""The shared, composed configurations of fl_drake -- one per concept, used by both robots.
+
+* :class:`SensingConfig` -- what the user states about the position sensors (resolution, noise, delay), and the rule
+  that turns it into estimator and GP-noise defaults;
+* :class:`EstimatorConfig` -- how positions are differentiated into the a-posteriori samples;
+* :class:`ResidualLearningConfig` -- how one residual GP learns (training pairs, dataset, kernel, scaling);
+
+The experiment configs (:class:`fl_drake.IiwaTrackingConfig`, :class:`fl_drake.PendubotSwingUpConfig`) hold these
+instead of copying their fields. Every choice is an enum of :mod:`fl_drake.choices`; every config is frozen and
+rejects a wrong type or value with a ``ValueError`` naming the config, the field, the expected and the received
+value.
+"""
+
+from fl_drake.config.estimation import EstimatorConfig
+from fl_drake.config.learning import ResidualLearningConfig
+from fl_drake.config.sensing import SensingConfig
+
+__all__ = ["EstimatorConfig", "ResidualLearningConfig", "SensingConfig"]

@@ -1,0 +1,114 @@
+"""How a residual is learned: training-pair choices, the GP's dataset and numerics, kernel and input scaling.
+
+One :class:`ResidualLearningConfig` per residual, shared by both robots: the iiwa's torque residual ε
+(``IiwaTrackingConfig.learning``), the Pendubot's online actuated residual ε_a and its passive residual ε_u fitted
+between trials (``PendubotSwingUpConfig.actuated`` / ``.passive``). The GP's own numerics are one
+:class:`~fl_drake.learning.GPConfig`; left as None it is chosen from what the run states about its sensors
+(:meth:`fl_drake.config.SensingConfig.recommended_gp`), so a user who states a 16-bit encoder gets GP noise settings
+that fit it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from fl_drake import _validation as v
+from fl_drake.choices import AccelerationInput, AccelerationScale, StateSource
+from fl_drake.learning import GPConfig
+
+__all__ = ["ResidualLearningConfig"]
+
+
+def _bounds(owner: str, name: str, value: object) -> tuple[float, float]:
+    pair = v.real_tuple(owner, name, value, size=2, low=0.0, low_open=True)
+    if pair[0] > pair[1]:
+        raise v.fail(owner, name, "a pair (low, high) with 0 < low <= high", value)
+    return pair
+
+
+@dataclass(frozen=True)
+class ResidualLearningConfig:
+    """One residual GP: what its training pairs are, how its dataset behaves, how its inputs are scaled.
+
+    Parameters
+    ----------
+    acceleration_input : AccelerationInput
+        Acceleration block of the training input X: ``"commanded"`` u of the step (no finite-difference noise in X;
+        the default for both robots) or ``"measured"`` q̈ (the paper's X = (q, q̇, q̈)). Queries are (q, q̇, u) either
+        way.
+    state_source : StateSource
+        (q, q̇) of X: ``"applied"`` (the estimate the controller used at that step) or ``"sample"`` (the estimator's
+        a-posteriori, possibly smoothed, sample).
+    skip_saturated : bool
+        Drop the pairs of steps whose actuation was clipped (the identity behind Y needs the unclipped torque).
+    gp : GPConfig or None
+        Dataset policy and numerics (capacity [samples], noise variance [scaled output units²], selection,
+        decimation, refactorisation period, jitter). None = chosen from the sensing
+        (:meth:`~fl_drake.config.SensingConfig.recommended_gp`).
+    lengthscale_factor : float
+        Every lengthscale, in units of its input's scale; > 0.
+    signal_variance : float
+        GP prior variance [scaled output units²]; > 0.
+    acceleration_scale : AccelerationScale
+        Input scale of the acceleration block when scales come from the task: one common scale, the task's largest
+        acceleration range (default), or each joint's own range.
+    input_scale : tuple[float, ...] or None
+        Explicit input scales (one per GP input, > 0) [rad, rad/s, rad/s²]; None = from the task (the iiwa
+        rule of :func:`fl_drake.diagrams.residual_gp_for_task`).
+    output_scale : float or tuple[float, ...] or None
+        Explicit output scale(s) (> 0) [N·m or rad/s²]; None = from the task (``max(mismatch, 0.05)`` times the RMS
+        nominal torque per joint, floor 0.1 N·m) or, for an offline fit, from the data's standard deviation.
+    fit_hyperparameters : bool
+        Maximise the marginal likelihood (L-BFGS-B) whenever the GP is refitted offline (between Pendubot trials);
+        online GPs keep their kernel.
+    lengthscale_bounds, signal_variance_bounds, noise_variance_bounds : tuple[float, float]
+        Bounds (0 < low <= high) of that fit, in scaled units. A finite upper lengthscale bound keeps an offline
+        residual local: with long lengthscales the passive fit extrapolated tens of rad/s² to the unvisited goal.
+    """
+
+    acceleration_input: AccelerationInput = AccelerationInput.COMMANDED
+    state_source: StateSource = StateSource.APPLIED
+    skip_saturated: bool = True
+    gp: GPConfig | None = None
+    lengthscale_factor: float = 1.0
+    signal_variance: float = 1.0
+    acceleration_scale: AccelerationScale = AccelerationScale.COMMON
+    input_scale: tuple[float, ...] | None = None
+    output_scale: float | tuple[float, ...] | None = None
+    fit_hyperparameters: bool = False
+    lengthscale_bounds: tuple[float, float] = (1e-2, 1e3)
+    signal_variance_bounds: tuple[float, float] = (1e-4, 1e4)
+    noise_variance_bounds: tuple[float, float] = (1e-8, 1e1)
+
+    def __post_init__(self) -> None:
+        o = "ResidualLearningConfig"
+        set_ = object.__setattr__
+        set_(self, "acceleration_input", v.choice(o, "acceleration_input", self.acceleration_input,
+                                                  AccelerationInput))
+        set_(self, "state_source", v.choice(o, "state_source", self.state_source, StateSource))
+        set_(self, "skip_saturated", v.boolean(o, "skip_saturated", self.skip_saturated))
+        v.instance(o, "gp", self.gp, GPConfig, optional=True)
+        set_(self, "lengthscale_factor", v.positive(o, "lengthscale_factor", self.lengthscale_factor))
+        set_(self, "signal_variance", v.positive(o, "signal_variance", self.signal_variance))
+        set_(self, "acceleration_scale", v.choice(o, "acceleration_scale", self.acceleration_scale,
+                                                  AccelerationScale))
+        if self.input_scale is not None:
+            set_(self, "input_scale", v.real_tuple(o, "input_scale", self.input_scale, low=0.0, low_open=True))
+        if self.output_scale is not None:
+            set_(self, "output_scale", v.per_joint(o, "output_scale", self.output_scale, 0.0, low_open=True))
+        set_(self, "fit_hyperparameters", v.boolean(o, "fit_hyperparameters", self.fit_hyperparameters))
+        for name in ("lengthscale_bounds", "signal_variance_bounds", "noise_variance_bounds"):
+            set_(self, name, _bounds(o, name, getattr(self, name)))
+        if not math.isfinite(self.lengthscale_bounds[1]):  # pragma: no cover - real_tuple rejects inf already
+            raise v.fail(o, "lengthscale_bounds", "finite bounds", self.lengthscale_bounds)
+
+    def with_gp(self, **changes: object) -> ResidualLearningConfig:
+        """A copy whose GP config has ``changes`` (starting from ``GPConfig()`` if ``gp`` is None).
+
+        Parameters
+        ----------
+        **changes
+            :class:`~fl_drake.learning.GPConfig` fields, e.g. ``capacity=500``.
+        """
+        return replace(self, gp=replace(GPConfig() if self.gp is None else self.gp, **changes))
