@@ -1,0 +1,288 @@
+"""AdaptiveComputedTorqueController: τ = Yθ̂ − K_D s against M, C, g from Drake; one adaptation step; closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from fl_drake.models import add_iiwa7, add_pendubot
+from fl_drake.perturbation import perturb_inertial_parameters
+from fl_drake.systems.adaptive_computed_torque import AdaptiveComputedTorqueController, AdaptiveGains
+from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
+
+N, P, TC = 7, 70, 1e-3
+URDF_MASSES = (2.7025, 2.7258, 3.175, 2.73, 1.69, 1.8, 0.4)  # models/iiwa7/iiwa7.urdf
+# Two links in space (joint axes y then x), actuators declared in reverse joint order.
+REVERSED_TWO_LINK = """<?xml version="1.0"?>
+<robot name="two_link">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.02 0 -0.2"/><mass value="1.3"/>
+    <inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.05 0.01 -0.15"/><mass value="0.7"/>
+    <inertia ixx="0.01" ixy="0" ixz="0.002" iyy="0.012" iyz="0" izz="0.004"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="30" velocity="10"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 -0.4"/>
+    <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="12" velocity="10"/></joint>
+  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def iiwa():
+    plant = MultibodyPlant(0.0)
+    add_iiwa7(plant)
+    plant.Finalize()
+    return plant
+
+
+def _reference_torque(plant, context, q, v, v_r, a_r):
+    """M(q) a_r + C(q, v) v_r + g(q): M from CalcMassMatrix, C v_r by polarisation of CalcBiasTerm, g = −τ_g."""
+    plant.SetPositionsAndVelocities(context, np.concatenate((q, v + v_r)))
+    bias_plus = plant.CalcBiasTerm(context)
+    plant.SetVelocities(context, v - v_r)
+    bias_minus = plant.CalcBiasTerm(context)
+    return (plant.CalcMassMatrix(context) @ a_r + 0.25 * (bias_plus - bias_minus)
+            - plant.CalcGravityGeneralizedForces(context))
+
+
+def _independent_regressor(plant, q, v, v_r, a_r):
+    """Columns of Y by linearity: τ(θ + e_k) − τ(θ) on double contexts (bodies link 1..7, θ as the controller's)."""
+    context = plant.CreateDefaultContext()
+    base = _reference_torque(plant, context, q, v, v_r, a_r)
+    columns = []
+    for name in (f"iiwa_link_{i}" for i in range(1, 8)):
+        body = plant.GetBodyByName(name)
+        spatial = body.default_spatial_inertia()
+        m = spatial.get_mass()
+        h = m * np.asarray(spatial.get_com())
+        inertia = spatial.CalcRotationalInertia().CopyToFullMatrix3()
+        for k in range(10):
+            m_k, h_k, i_k = m, h.copy(), inertia.copy()
+            if k == 0:
+                m_k += 1.0
+            elif k < 4:
+                h_k[k - 1] += 1.0
+            else:
+                a, b = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))[k - 4]
+                i_k[a, b] += 1.0
+                i_k[b, a] = i_k[a, b]
+            unit = UnitInertia(i_k[0, 0] / m_k, i_k[1, 1] / m_k, i_k[2, 2] / m_k, i_k[0, 1] / m_k, i_k[0, 2] / m_k,
+                               i_k[1, 2] / m_k)
+            trial = plant.CreateDefaultContext()
+            body.SetSpatialInertiaInBodyFrame(trial, SpatialInertia(m_k, h_k / m_k, unit, True))
+            columns.append(_reference_torque(plant, trial, q, v, v_r, a_r) - base)
+    return np.column_stack(columns)
+
+
+def _fixed(controller, x, desired):
+    context = controller.CreateDefaultContext()
+    controller.get_estimated_state_input_port().FixValue(context, x)
+    controller.get_desired_state_input_port().FixValue(context, desired)
+    return context
+
+
+def _random_inputs(seed):
+    rng = np.random.default_rng(seed)
+    x = np.concatenate((rng.uniform(-1.5, 1.5, N), rng.uniform(-1, 1, N)))
+    desired = np.concatenate((x[:N] + rng.uniform(-0.05, 0.05, N), x[N:] + rng.uniform(-0.2, 0.2, N),
+                              rng.uniform(-2, 2, N)))
+    return x, desired
+
+
+def _references(x, desired, sliding):
+    q, v = x[:N], x[N:]
+    e, e_dot = q - desired[:N], v - desired[N:2 * N]
+    v_r = desired[N:2 * N] - sliding * e
+    a_r = desired[2 * N:] - sliding * e_dot
+    return q, v, v_r, a_r, v - v_r
+
+
+def test_actuation_equals_the_slotine_li_law_with_true_parameters(iiwa):
+    sliding = np.array([8.0, 9, 10, 11, 12, 13, 14])
+    kd = np.array([20.0, 25, 6, 6, 0.2, 0.1, 0.01])
+    gains = AdaptiveGains(sliding_gain=tuple(sliding), kd=tuple(kd), gamma=0.0)
+    controller = AdaptiveComputedTorqueController(iiwa, iiwa.CreateDefaultContext(), gains, period_s=TC)
+    reference = iiwa.CreateDefaultContext()
+    for seed in range(3):
+        x, desired = _random_inputs(seed)
+        context = _fixed(controller, x, desired)
+        q, v, v_r, a_r, s = _references(x, desired, sliding)
+        expected = _reference_torque(iiwa, reference, q, v, v_r, a_r) - kd * s
+        assert np.max(np.abs(expected)) > 1.0
+        np.testing.assert_allclose(controller.get_actuation_output_port().Eval(context), expected, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(controller.get_generalized_force_output_port().Eval(context), expected, rtol=0,
+                                   atol=1e-9)
+        assert controller.get_saturated_output_port().Eval(context)[0] == 0.0
+    estimate = controller.get_parameter_estimate_output_port().Eval(context)
+    np.testing.assert_allclose(estimate[::10], URDF_MASSES, rtol=0, atol=1e-12)
+
+
+def test_actuator_order_differs_from_joint_order():
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(REVERSED_TWO_LINK, "urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
+    plant.Finalize()
+    controller = AdaptiveComputedTorqueController(plant, gains=AdaptiveGains(sliding_gain=5.0, kd=(2.0, 3.0)),
+                                                  period_s=TC)
+    x, desired = np.array([0.3, -0.5, 1.0, -2.0]), np.array([0.25, -0.45, 0.5, -1.0, 2.0, 3.0])
+    context = _fixed(controller, x, desired)
+    e, e_dot = x[:2] - desired[:2], x[2:] - desired[2:4]
+    v_r, a_r = desired[2:4] - 5.0 * e, desired[4:] - 5.0 * e_dot
+    tau = _reference_torque(plant, plant.CreateDefaultContext(), x[:2], x[2:], v_r, a_r) - np.array([2.0, 3.0]) * (
+        x[2:] - v_r)
+    np.testing.assert_allclose(controller.get_generalized_force_output_port().Eval(context), tau, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(controller.get_actuation_output_port().Eval(context), tau[::-1], rtol=0, atol=1e-12)
+
+
+def test_default_kd_is_sliding_gain_times_nominal_mass_diagonal_and_saturation(iiwa):
+    context = iiwa.CreateDefaultContext()
+    perturb_inertial_parameters(iiwa, context, 0.2, 4, distribution="signs")
+    q0 = np.array([0.0, 0.7, 0.0, -1.2, 0.0, 0.6, 0.0])
+    iiwa.SetPositions(context, q0)
+    controller = AdaptiveComputedTorqueController(iiwa, context, period_s=TC)
+    np.testing.assert_allclose(controller.kd, 10.0 * np.diag(iiwa.CalcMassMatrix(context)), rtol=1e-14)
+    x = np.concatenate((q0, np.zeros(N)))
+    desired = np.concatenate((q0, np.zeros(N), np.full(N, 400.0)))  # far beyond every effort limit
+    fixed = _fixed(controller, x, desired)
+    limits = np.array([176.0, 176, 110, 110, 110, 40, 40])  # the model file's effort limits
+    actuation = controller.get_actuation_output_port().Eval(fixed)
+    assert controller.get_saturated_output_port().Eval(fixed)[0] == 1.0
+    assert np.all(np.abs(actuation) <= limits) and np.any(np.abs(actuation) == limits)
+
+
+def test_one_adaptation_step_is_minus_tc_gamma_y_transpose_s(iiwa):
+    context = iiwa.CreateDefaultContext()
+    perturb_inertial_parameters(iiwa, context, 0.2, 7)
+    probe = AdaptiveComputedTorqueController(iiwa, context, period_s=TC)
+    theta0 = probe.get_parameter_estimate_output_port().Eval(probe.CreateDefaultContext()).copy()
+    x, desired = _random_inputs(11)
+    q, v, v_r, a_r, s = _references(x, desired, 10.0)
+    Y = _independent_regressor(iiwa, q, v, v_r, a_r)
+    gamma = np.linspace(0.5, 2.0, P)
+    free = theta0 - TC * gamma * (Y.T @ s)
+    # Box bounds, one of them active after the step: the parameter that moves most stops half-way.
+    lower, upper = np.full(P, -np.inf), np.full(P, np.inf)
+    k = int(np.argmax(np.abs(free - theta0)))
+    bound = 0.5 * (free[k] + theta0[k])
+    (lower if free[k] < theta0[k] else upper)[k] = bound
+    gains = AdaptiveGains(sliding_gain=10.0, kd=5.0, gamma=tuple(gamma), theta_lower=tuple(lower),
+                          theta_upper=tuple(upper))
+    controller = AdaptiveComputedTorqueController(iiwa, context, gains, period_s=TC)
+    simulator = Simulator(controller, _fixed(controller, x, desired))
+    simulator.AdvanceTo(0.5 * TC)  # exactly one periodic update, at t = 0
+    estimate = controller.get_parameter_estimate_output_port().Eval(simulator.get_context())
+    expected = free.copy()
+    expected[k] = bound
+    assert np.count_nonzero(np.abs(free - theta0) > 1e-9) > 30
+    np.testing.assert_allclose(estimate, expected, rtol=0, atol=1e-12)
+
+
+def _loop(nominal, nominal_context, gains, duration, offset=0.0):
+    config = SinusoidalTrajectoryConfig.iiwa_default()
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(TC))
+    add_iiwa7(plant)
+    plant.Finalize()
+    trajectory = builder.AddSystem(SinusoidalTrajectory(config))
+    controller = builder.AddSystem(AdaptiveComputedTorqueController(nominal, nominal_context, gains, period_s=TC))
+    builder.Connect(plant.get_state_output_port(), controller.get_estimated_state_input_port())
+    builder.Connect(trajectory.get_desired_state_output_port(), controller.get_desired_state_input_port())
+    builder.Connect(controller.get_actuation_output_port(), plant.get_actuation_input_port())
+    state_log = LogVectorOutput(plant.get_state_output_port(), builder, TC)
+    theta_log = LogVectorOutput(controller.get_parameter_estimate_output_port(), builder, TC)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    q0, v0, _ = config.evaluate(0.0)
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(root), np.concatenate((q0 + offset, v0)))
+    simulator.AdvanceTo(duration)
+    log = state_log.FindLog(root)
+    desired = np.column_stack(config.evaluate(log.sample_times()))
+    return log.data().T, desired, theta_log.FindLog(root).data().T
+
+
+def _perturbed(iiwa, seed=0):
+    context = iiwa.CreateDefaultContext()
+    perturb_inertial_parameters(iiwa, context, 0.2, seed, distribution="signs")
+    iiwa.SetPositions(context, np.array([0.0, 0.7, 0.0, -1.2, 0.0, 0.6, 0.0]))
+    return context
+
+
+def test_closed_loop_adaptation_uses_the_state_that_acted(iiwa):
+    gamma = 2.0
+    x, desired, theta = _loop(iiwa, _perturbed(iiwa), AdaptiveGains(gamma=gamma), 3.5 * TC, offset=0.02)
+    assert x.shape[0] == 4
+    for k in range(3):
+        q, v, v_r, a_r, s = _references(x[k], desired[k], 10.0)
+        expected = theta[k] - TC * gamma * (_independent_regressor(iiwa, q, v, v_r, a_r).T @ s)
+        np.testing.assert_allclose(theta[k + 1], expected, rtol=0, atol=1e-12)
+        q, v, v_r, a_r, s = _references(x[k + 1], desired[k], 10.0)  # the plant's next state: must not be used
+        skewed = theta[k] - TC * gamma * (_independent_regressor(iiwa, q, v, v_r, a_r).T @ s)
+        assert np.max(np.abs(theta[k + 1] - skewed)) > 1e-8
+
+
+def test_closed_loop_with_perturbed_model_adaptation_reduces_the_error(iiwa):
+    duration = 1.2
+    errors = {}
+    for gamma in (0.0, 1.0):
+        x, desired, theta = _loop(iiwa, _perturbed(iiwa), AdaptiveGains(gamma=gamma), duration)
+        window = slice(int(0.7 / TC), None)
+        errors[gamma] = np.sqrt(np.mean((x[window, :N] - desired[window, :N]) ** 2, axis=0))
+        assert np.all(np.isfinite(theta))
+    assert np.max(errors[0.0]) > 0.02  # the 20 % wrong model leaves a large error without adaptation
+    assert np.linalg.norm(errors[1.0]) < 0.2 * np.linalg.norm(errors[0.0])
+    assert np.max(errors[1.0]) < 0.2 * np.max(errors[0.0])
+
+
+def test_bad_gains():
+    cases = {
+        "sliding_gain": ({"sliding_gain": -1.0}, {"sliding_gain": "10"}, {"sliding_gain": (1.0, np.nan)}),
+        "kd": ({"kd": 0.0}, {"kd": [True]}),
+        "gamma": ({"gamma": -0.1}, {"gamma": None}),
+        "theta_lower": ({"theta_lower": (np.nan,)}, {"theta_lower": "low"}, {"theta_lower": ()}),
+        "theta_upper": ({"theta_lower": (0.0, 1.0), "theta_upper": (1.0,)},
+                        {"theta_lower": (0.0, 1.0), "theta_upper": (1.0, 0.5)}),
+    }
+    for field, kwargs_list in cases.items():
+        for kwargs in kwargs_list:
+            with pytest.raises(ValueError, match=rf"^AdaptiveGains\.{field}: expected"):
+                AdaptiveGains(**kwargs)
+    unbounded = AdaptiveGains(theta_lower=(-np.inf,) * P, theta_upper=(np.inf,) * P)
+    assert unbounded.as_arrays(N, P)[3][0] == -np.inf
+
+
+def test_bad_controller_inputs(iiwa):
+    with pytest.raises(ValueError, match=r"AdaptiveComputedTorqueController\.period_s: expected a finite number > 0"):
+        AdaptiveComputedTorqueController(iiwa, period_s=0.0)
+    with pytest.raises(ValueError, match=r"AdaptiveComputedTorqueController\.gains: expected a AdaptiveGains"):
+        AdaptiveComputedTorqueController(iiwa, gains={"gamma": 1.0}, period_s=TC)
+    with pytest.raises(ValueError, match=r"AdaptiveGains\.gamma: expected a scalar or 70 values"):
+        AdaptiveComputedTorqueController(iiwa, gains=AdaptiveGains(gamma=(1.0, 2.0)), period_s=TC)
+    with pytest.raises(ValueError, match=r"AdaptiveGains\.kd: expected a scalar or 7 values"):
+        AdaptiveComputedTorqueController(iiwa, gains=AdaptiveGains(kd=(1.0, 2.0)), period_s=TC)
+    with pytest.raises(ValueError, match="gains: expected theta bounds that contain the initial estimate"):
+        AdaptiveComputedTorqueController(iiwa, gains=AdaptiveGains(theta_lower=(5.0,) * P), period_s=TC)
+    with pytest.raises(ValueError, match=r"AdaptiveComputedTorqueController\.saturate: expected a bool"):
+        AdaptiveComputedTorqueController(iiwa, period_s=TC, saturate=1)
+    pendubot = MultibodyPlant(0.0)
+    add_pendubot(pendubot)
+    pendubot.Finalize()
+    with pytest.raises(ValueError, match="plant: expected a fully actuated plant"):
+        AdaptiveComputedTorqueController(pendubot, period_s=TC)
+    with pytest.raises(ValueError, match="plant_context: expected a Context of plant"):
+        AdaptiveComputedTorqueController(iiwa, pendubot.CreateDefaultContext(), period_s=TC)
+    with pytest.raises(ValueError, match="plant_context: expected a Context of plant"):
+        AdaptiveComputedTorqueController(iiwa, "context", period_s=TC)
