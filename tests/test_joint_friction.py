@@ -11,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from fl_drake.config.disturbances import CoulombProfile
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
 
@@ -35,6 +36,34 @@ def test_friction_law_one_system():
     # Dissipative: never pushes in the direction of motion; saturates at ±f_c away from zero velocity.
     friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), [1.0, -1.0, 0.0]]))
     np.testing.assert_allclose(friction.get_generalized_force_output_port().Eval(context), [-0.5, 0.7, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("profile", ["tanh", "arctan"])
+def test_signed_coefficients_zero_at_rest_and_odd(profile):
+    """Negative b and signed f_c: 0 at q̇ = 0; at ±q̇ the force is ∓(b q̇ + f_c s(q̇/v_s)) (s = tanh or arctan)."""
+    b, f_c, v_s = (-0.1, 0.05, 0.0), (0.2, -0.2, -0.15), 0.01
+    params = FrictionParameters(viscous=b, coulomb=f_c, smoothing_velocity=v_s, profile=profile)
+    assert params.profile is CoulombProfile(profile)
+    friction = JointFriction(3, params)
+    context = friction.CreateDefaultContext()
+    port = friction.get_generalized_force_output_port()
+    friction.get_plant_state_input_port().FixValue(context, np.concatenate([[0.3, -1.0, 2.0], np.zeros(3)]))
+    np.testing.assert_array_equal(port.Eval(context), np.zeros(3))
+    smooth = math.tanh if profile == "tanh" else math.atan
+    for qdot in (0.004, 0.5, 3.0):
+        for sign in (1.0, -1.0):
+            v = sign * qdot * np.ones(3)
+            friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), v]))
+            expected = [-(bj * vj + fj * smooth(vj / v_s)) for bj, fj, vj in zip(b, f_c, v, strict=True)]
+            np.testing.assert_allclose(port.Eval(context), expected, rtol=1e-14, atol=1e-16)
+    # Joint 0 (b < 0, f_c > 0): Coulomb dominates at low speed (opposes motion), negative damping wins at high speed.
+    friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), [0.5, 0.0, 0.0]]))
+    assert port.Eval(context)[0] < 0.0
+    friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), [5.0, 0.0, 0.0]]))
+    assert port.Eval(context)[0] > 0.0
+    # arctan tends to (π/2) f_c (DFKI's cf·arctan(100 q̇)); tanh to f_c.
+    level = params.generalized_force(np.array([0.0, 1e6, 0.0]))[1] + 0.05 * 1e6
+    assert level == pytest.approx(0.2 * (1.0 if profile == "tanh" else math.pi / 2), rel=1e-6)
 
 
 def test_iiwa_default_values():
@@ -81,10 +110,12 @@ def test_friction_acts_on_a_discrete_plant_as_an_applied_force():
 
 
 def test_bad_friction_parameters():
-    with pytest.raises(ValueError, match="viscous"):
-        FrictionParameters(viscous=(-0.1, 0.2), coulomb=(0.1, 0.1))
-    with pytest.raises(ValueError, match="coulomb"):
-        FrictionParameters(viscous=(0.1, 0.2), coulomb=(0.1, -0.1))
+    with pytest.raises(ValueError, match=r"FrictionParameters\.viscous"):
+        FrictionParameters(viscous=(float("inf"), 0.2), coulomb=(0.1, 0.1))
+    with pytest.raises(ValueError, match=r"FrictionParameters\.coulomb"):
+        FrictionParameters(viscous=(0.1, 0.2), coulomb=(0.1, None))
+    with pytest.raises(ValueError, match=r"FrictionParameters\.profile"):
+        FrictionParameters(viscous=(0.1,), coulomb=(0.1,), profile="sign")
     with pytest.raises(ValueError, match="coulomb"):
         FrictionParameters(viscous=(0.1, 0.2), coulomb=(0.1,))
     with pytest.raises(ValueError, match="viscous"):

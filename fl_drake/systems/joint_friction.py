@@ -1,23 +1,31 @@
 """Unmodeled joint friction of the *true* plant: viscous damping plus smooth Coulomb friction.
 
-:class:`JointFriction` outputs the generalized force ``tau_f = -(b ⊙ q̇ + f_c ⊙ tanh(q̇ / v_s))`` per velocity, to be
-connected to ``plant.get_applied_generalized_force_input_port()`` of the simulated (true) plant only. The nominal
-model a controller believes in does not contain it, so it acts as unmodeled dynamics.
+:class:`JointFriction` outputs the generalized force ``tau_f = -(b ⊙ q̇ + f_c ⊙ s(q̇ / v_s))`` per velocity, with
+``s = tanh`` (default) or ``s = arctan`` (the DFKI ``double_pendulum`` plant's ``cf·arctan(100 q̇)``, i.e.
+``v_s = 0.01 rad/s``), to be connected to ``plant.get_applied_generalized_force_input_port()`` of the simulated
+(true) plant only. The nominal model a controller believes in does not contain it, so it acts as unmodeled dynamics.
 
-The tanh smoothing replaces the discontinuous ``f_c·sign(q̇)`` by a function that reaches 76 % of ``f_c`` at
-``|q̇| = v_s`` and 99.5 % at ``3 v_s``; it keeps the simulation free of chattering with a fixed-step discrete plant.
-The friction force is a direct-feedthrough function of the plant state; for a discrete plant the state output does
-not depend on the applied force, so this closes no algebraic loop. Friction is evaluated explicitly at the step's
-state ``(q_k, v_k)`` by the discrete plant.
+Sign convention: positive ``b`` and ``f_c`` dissipate (the force opposes q̇); negative values are allowed and inject
+energy (the DFKI robustness benchmark sweeps ``b ∈ [−0.1, 0.1]`` and ``cf ∈ [−0.2, 0.2]``). The force is 0 at
+``q̇ = 0`` and odd in q̇.
+
+The smoothing replaces the discontinuous ``f_c·sign(q̇)``: tanh reaches 76 % of ``f_c`` at ``|q̇| = v_s`` and 99.5 %
+at ``3 v_s``; arctan reaches ``(π/4) f_c`` at ``v_s`` and tends to ``(π/2) f_c``. It keeps the simulation free of
+chattering with a fixed-step discrete plant. The friction force is a direct-feedthrough function of the plant state;
+for a discrete plant the state output does not depend on the applied force, so this closes no algebraic loop.
+Friction is evaluated explicitly at the step's state ``(q_k, v_k)`` by the discrete plant (unlike a joint's own
+damping, which Drake's discrete solver treats implicitly and requires to be >= 0).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from fl_drake import _validation as v
+from fl_drake.config.disturbances import CoulombProfile
 
 __all__ = ["FrictionParameters", "JointFriction"]
 
@@ -31,47 +39,35 @@ _STURZ_2017_COULOMB = (0.31909, 0.18130, 0.07302, 0.17671, 0.03463, 0.13391, 0.0
 class FrictionParameters:
     """Viscous and smooth Coulomb friction per joint velocity.
 
-    ``tau_f = -(viscous ⊙ q̇ + coulomb ⊙ tanh(q̇ / smoothing_velocity))``.
+    ``tau_f = -(viscous ⊙ q̇ + coulomb ⊙ s(q̇ / smoothing_velocity))`` with ``s`` = tanh or arctan (``profile``).
+    Positive coefficients dissipate; negative ones inject energy (see the module docstring).
 
     Parameters
     ----------
     viscous : tuple of float
-        Viscous coefficients b [N·m·s/rad], one per velocity, each finite and >= 0.
+        Viscous coefficients b [N·m·s/rad], one per velocity, each finite (either sign).
     coulomb : tuple of float
-        Coulomb friction levels f_c [N·m], one per velocity, each finite and >= 0.
+        Coulomb friction levels f_c [N·m], one per velocity, each finite (either sign).
     smoothing_velocity : float
-        v_s [rad/s], finite and > 0: the velocity scale of the tanh that smooths sign(q̇).
+        v_s [rad/s], finite and > 0: the velocity scale of the function that smooths sign(q̇).
+    profile : CoulombProfile
+        ``"tanh"`` (default: the force tends to ``f_c``) or ``"arctan"`` (DFKI's law: tends to ``(π/2) f_c``).
     """
 
     viscous: tuple[float, ...]
     coulomb: tuple[float, ...]
     smoothing_velocity: float = 0.01
+    profile: CoulombProfile = CoulombProfile.TANH
 
     def __post_init__(self) -> None:
+        owner = type(self).__name__
         for name in ("viscous", "coulomb"):
-            values = getattr(self, name)
-            try:
-                array = np.asarray(values, dtype=float)
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"FrictionParameters.{name}: expected a sequence of finite values >= 0, received {values!r}"
-                ) from None
-            if array.ndim != 1 or array.size == 0 or not np.all(np.isfinite(array)) or np.any(array < 0):
-                raise ValueError(
-                    f"FrictionParameters.{name}: expected a non-empty sequence of finite values >= 0, "
-                    f"received {values!r}"
-                )
-            object.__setattr__(self, name, tuple(float(v) for v in array))
+            object.__setattr__(self, name, v.real_tuple(owner, name, getattr(self, name)))
         if len(self.viscous) != len(self.coulomb):
-            raise ValueError(
-                f"FrictionParameters.coulomb: expected {len(self.viscous)} values (as many as viscous), "
-                f"received {len(self.coulomb)}"
-            )
-        v_s = self.smoothing_velocity
-        if not (isinstance(v_s, int | float) and math.isfinite(v_s) and v_s > 0):
-            raise ValueError(
-                f"FrictionParameters.smoothing_velocity: expected a finite value > 0 [rad/s], received {v_s!r}"
-            )
+            raise v.fail(owner, "coulomb", f"{len(self.viscous)} values (as many as viscous)", self.coulomb)
+        object.__setattr__(self, "smoothing_velocity",
+                           v.positive(owner, "smoothing_velocity", self.smoothing_velocity, unit="rad/s"))
+        object.__setattr__(self, "profile", v.choice(owner, "profile", self.profile, CoulombProfile))
 
     @property
     def num_velocities(self) -> int:
@@ -93,7 +89,7 @@ class FrictionParameters:
         return cls(viscous=_STURZ_2017_VISCOUS, coulomb=_STURZ_2017_COULOMB, smoothing_velocity=0.01)
 
     def generalized_force(self, qdot: np.ndarray) -> np.ndarray:
-        """The friction generalized force ``-(b ⊙ q̇ + f_c ⊙ tanh(q̇ / v_s))``.
+        """The friction generalized force ``-(b ⊙ q̇ + f_c ⊙ s(q̇ / v_s))``.
 
         Parameters
         ----------
@@ -106,18 +102,19 @@ class FrictionParameters:
             Generalized friction force [N·m].
         """
         qdot = np.asarray(qdot, dtype=float)
-        return -(np.asarray(self.viscous) * qdot + np.asarray(self.coulomb) * np.tanh(qdot / self.smoothing_velocity))
+        smooth = np.tanh if self.profile == CoulombProfile.TANH else np.arctan
+        return -(np.asarray(self.viscous) * qdot + np.asarray(self.coulomb) * smooth(qdot / self.smoothing_velocity))
 
 
 class JointFriction(LeafSystem):
-    """Generalized friction force of viscous + smooth Coulomb friction, from a plant's state.
+    """Generalized friction force of viscous + smooth Coulomb friction (either sign), from a plant's state.
 
     Ports
     -----
     input ``plant_state`` : (nq + nv,)
         The plant's state ``(q, v)``; only ``v`` is used.
     output ``generalized_force`` : (nv,)
-        ``-(b ⊙ v + f_c ⊙ tanh(v / v_s))`` [N·m]; connect to ``plant.get_applied_generalized_force_input_port()``.
+        ``-(b ⊙ v + f_c ⊙ s(v / v_s))`` [N·m]; connect to ``plant.get_applied_generalized_force_input_port()``.
 
     Parameters
     ----------
@@ -155,8 +152,6 @@ class JointFriction(LeafSystem):
         self._nq = int(num_positions)
         self._nv = int(num_velocities)
         self._params = params
-        self._viscous = np.asarray(params.viscous)
-        self._coulomb = np.asarray(params.coulomb)
         self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
         self._generalized_force_port = self.DeclareVectorOutputPort(
             "generalized_force",
@@ -179,5 +174,5 @@ class JointFriction(LeafSystem):
         return self._generalized_force_port
 
     def _calc_generalized_force(self, context: Context, output: BasicVector) -> None:
-        v = self._plant_state_port.Eval(context)[self._nq :]
-        output.SetFromVector(-(self._viscous * v + self._coulomb * np.tanh(v / self._params.smoothing_velocity)))
+        velocity = self._plant_state_port.Eval(context)[self._nq :]
+        output.SetFromVector(self._params.generalized_force(velocity))

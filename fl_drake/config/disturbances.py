@@ -1,0 +1,445 @@
+"""What a real robot adds to the simulation: one frozen :class:`Disturbances`, shared by the iiwa and the Pendubot.
+
+Every condition of the DFKI ``double_pendulum`` robustness benchmark (``leaderboard/pendubot/robustness_v2``) has a
+field here; the systems that realise them live in :mod:`fl_drake.systems` (noise source, torque response, torque
+pulses, joint friction), the true-plant changes in :mod:`fl_drake.plant_disturbances`, the wiring in
+:mod:`fl_drake.diagrams.disturbances`. ``Disturbances()`` is "no disturbance": the builders add nothing.
+
+Definitions, and where they differ from DFKI's simulator (``double_pendulum.simulation.simulation.Simulator``)
+----------------------------------------------------------------------------------------------------------------
+* Measurement delay: the positions the estimator receives during step k are those of step ``k − d`` with
+  ``d = delay_s / Tc`` (whole periods; the first samples repeat the oldest one, as DFKI repeats ``x0``). DFKI's
+  ``"posvel"`` mode delays the measured positions and velocities by ``int(delay / dt)`` steps; our velocity is
+  estimated from the delayed positions, so it carries the same delay. ``int()`` truncates, so DFKI's swept
+  delays ``linspace(0, 0.04, 21)`` are sometimes one step short of their nominal value (0.014 s / 0.002 s
+  gives 6); we require a whole number of periods instead (``ValueError`` otherwise).
+* Position / velocity noise: additive white Gaussian noise after the delay, per step (DFKI: ``N(x_meas, σ)``
+  on the delayed measurement; its "velocity measurement noise" is noise on the controller's velocity only,
+  which is ``velocity_noise_std`` here: noise on the velocity half of the estimated state).
+* Torque response and torque noise (DFKI ``u_responsiveness``, ``u_noise_sigmas``): the motor torque is
+  ``τ_k = clip(τ_{k−1} + k_r (τ_des,k − τ_{k−1}) + w_k)``, ``τ_{−1} = 0``, where ``τ_{k−1}`` is the previous
+  *motor* torque (noise and clipping included, as DFKI's previous applied torque). DFKI's previous torque also
+  contains the previous step's pulse; ours does not (pulses are generalized forces on the plant, not motor
+  torque). The benchmark varies one condition at a time, where both agree.
+* Viscous / Coulomb friction: the generalized force ``−(b q̇ + f_c s(q̇ / v_s))``; DFKI subtracts
+  ``b q̇ + cf·arctan(100 q̇)``, i.e. ``s = arctan`` with ``v_s = 0.01 rad/s`` (the default profile here, so
+  ``coulomb_friction`` is DFKI's ``cf``; note that arctan tends to π/2, so the force at speed is ``1.571 cf``).
+  Positive values dissipate, negative ones inject energy (the benchmark sweeps ``b ∈ [−0.1, 0.1]``,
+  ``cf ∈ [−0.2, 0.2]``).
+* Rotor inertia: Drake's reflected inertia ``gr² Ir`` added to the diagonal of M on every joint (a passive joint
+  gets an actuator whose input stays 0). DFKI's plant adds ``Ir [[1 + gr², −gr], [−gr, gr²]]`` (the elbow motor
+  riding on link 1); the difference ``Ir [[1, −gr], [−gr, 0]]`` is 1e-4 and −6e-4 kg·m² at their largest
+  Ir = 1e-4, gr = 6, against 3.6e-3 on the diagonal.
+* Pulses: Gaussian torque pulses ``a exp(−(t − μ)² / (2σ²))`` per joint, as DFKI's
+  ``get_random_gauss_perturbation_array``; ours are generalized forces and so also act on the passive elbow, where
+  DFKI's pendubot plant multiplies the whole torque, pulses included, by ``B = diag(1, 0)`` (elbow pulses are lost
+  there). Restrict :func:`random_torque_pulses` to ``joints=(0,)`` to reproduce that.
+* Parameter scaling (DFKI ``m1r1, I1, m2r2, m2, I2``; ``I`` about the joint): ``m1r1`` scales r1 at fixed m1 and
+  pivot inertia I1; ``I1`` scales the pivot inertia of link 1; ``m2r2`` scales r2 at fixed m2 and I2; ``m2`` scales
+  m2 at fixed r2 and I2; ``I2`` scales the pivot inertia of link 2. Any MultibodyPlant body: ``<body>.mass`` (at
+  fixed COM and central inertia), ``<body>.com`` (the COM vector in the body frame), ``<body>.inertia`` (the
+  rotational inertia about the COM).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import asdict, dataclass, field, fields
+from enum import StrEnum
+
+import numpy as np
+
+from fl_drake import _validation as v
+
+__all__ = [
+    "PENDUBOT_SCALING_NAMES",
+    "BODY_SCALING_ATTRIBUTES",
+    "CoulombProfile",
+    "Disturbances",
+    "ParameterScaling",
+    "TorquePulse",
+    "random_torque_pulses",
+]
+
+PENDUBOT_SCALING_NAMES: tuple[str, ...] = ("m1r1", "I1", "m2r2", "m2", "I2")
+"""DFKI's names of the Pendubot's scalable parameters (I = inertia about the joint)."""
+BODY_SCALING_ATTRIBUTES: tuple[str, ...] = ("mass", "com", "inertia")
+"""Scalable attributes of a body of any MultibodyPlant, as ``"<body>.<attribute>"``."""
+
+
+class CoulombProfile(StrEnum):
+    """Smooth sign function s of Coulomb friction ``f_c s(q̇ / v_s)``.
+
+    ``TANH``: tanh (reaches ``f_c``); ``ARCTAN``: arctan, DFKI's law (reaches ``π/2 · f_c``).
+    """
+
+    TANH = "tanh"
+    ARCTAN = "arctan"
+
+
+@dataclass(frozen=True)
+class TorquePulse:
+    """One Gaussian torque pulse ``a exp(−(t − μ)² / (2σ²))`` on one joint.
+
+    Attributes
+    ----------
+    joint : int
+        Generalized-velocity index of the joint (>= 0).
+    time_s : float
+        Centre μ [s], finite.
+    width_s : float
+        Standard deviation σ of the Gaussian [s], > 0 (DFKI's "sigma"; the benchmark draws it in [0.05, 0.1] s).
+    amplitude : float
+        Peak generalized force a [N·m], finite, either sign.
+    """
+
+    joint: int
+    time_s: float
+    width_s: float
+    amplitude: float
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        object.__setattr__(self, "joint", v.integer(owner, "joint", self.joint, 0))
+        object.__setattr__(self, "time_s", v.real(owner, "time_s", self.time_s, unit="s"))
+        object.__setattr__(self, "width_s", v.positive(owner, "width_s", self.width_s, unit="s"))
+        object.__setattr__(self, "amplitude", v.real(owner, "amplitude", self.amplitude, unit="N·m"))
+
+    def value(self, time: float | np.ndarray) -> float | np.ndarray:
+        """The pulse's generalized force at ``time`` [s] (scalar or array) [N·m].
+
+        Parameters
+        ----------
+        time : float or numpy.ndarray
+            Time(s) [s].
+        """
+        return self.amplitude * np.exp(-((np.asarray(time, dtype=float) - self.time_s) ** 2)
+                                       / (2.0 * self.width_s**2))
+
+    def as_dict(self) -> dict[str, float | int]:
+        """The pulse as a plain dict (JSON)."""
+        return asdict(self)
+
+
+def random_torque_pulses(seed: int | np.random.Generator, num_joints: int = 2, per_joint: int = 3,
+                         duration_s: float = 10.0, min_separation_s: float = 1.0,
+                         width_range_s: tuple[float, float] = (0.05, 0.1),
+                         amplitude_range: tuple[float, float] = (0.5, 5.0),
+                         joints: tuple[int, ...] | None = None) -> tuple[TorquePulse, ...]:
+    """Random pulses drawn as the DFKI robustness-v2 benchmark draws them (its defaults are the defaults here).
+
+    ``N = num_joints · per_joint`` centres: the first at ``d + U·w``, each next one ``d + U·w`` after the previous,
+    with ``d = min_separation_s`` and ``w = (duration_s − (N + 1) d) / N``; they are shuffled and dealt ``per_joint``
+    to each joint. Widths σ are uniform in ``width_range_s``; amplitudes have a uniform magnitude in
+    ``amplitude_range`` and a random sign.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.Generator
+        Seed (>= 0) or generator of the draw.
+    num_joints : int
+        Joints that receive pulses (>= 1), indices ``0 .. num_joints − 1`` unless ``joints`` is given.
+    per_joint : int
+        Pulses per joint (>= 1).
+    duration_s : float
+        Length of the run [s] (> (N + 1) · min_separation_s).
+    min_separation_s : float
+        Smallest distance between consecutive centres [s] (>= 0).
+    width_range_s : tuple of float
+        (low, high) of σ [s], 0 < low <= high.
+    amplitude_range : tuple of float
+        (low, high) of |a| [N·m], 0 <= low <= high.
+    joints : tuple of int, optional
+        Keep only the pulses of these joints (e.g. ``(0,)``: DFKI's pendubot, whose elbow pulses have no effect).
+
+    Returns
+    -------
+    tuple of TorquePulse
+        Sorted by time.
+    """
+    owner = "random_torque_pulses"
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(v.integer(owner, "seed", seed, 0))
+    num_joints = v.integer(owner, "num_joints", num_joints, 1)
+    per_joint = v.integer(owner, "per_joint", per_joint, 1)
+    separation = v.positive(owner, "min_separation_s", min_separation_s, allow_zero=True, unit="s")
+    count = num_joints * per_joint
+    duration = v.real(owner, "duration_s", duration_s, (count + 1) * separation, low_open=True, unit="s")
+    widths = v.real_tuple(owner, "width_range_s", width_range_s, size=2, low=0.0, low_open=True)
+    amplitudes = v.real_tuple(owner, "amplitude_range", amplitude_range, size=2, low=0.0)
+    for name, pair in (("width_range_s", widths), ("amplitude_range", amplitudes)):
+        if pair[0] > pair[1]:
+            raise v.fail(owner, name, "a pair (low, high) with low <= high", pair)
+    wiggle = (duration - (count + 1) * separation) / count
+    centres = np.cumsum(separation + rng.random(count) * wiggle)
+    rng.shuffle(centres)
+    sigma = widths[0] + rng.random(count) * (widths[1] - widths[0])
+    magnitude = amplitudes[0] + rng.random(count) * (amplitudes[1] - amplitudes[0])
+    sign = np.where(rng.random(count) < 0.5, -1.0, 1.0)
+    pulses = [TorquePulse(i // per_joint, float(centres[i]), float(sigma[i]), float(sign[i] * magnitude[i]))
+              for i in range(count)]
+    if joints is not None:
+        keep = {v.integer(owner, "joints", j, 0) for j in v.instance(owner, "joints", joints, (tuple, list))}
+        pulses = [p for p in pulses if p.joint in keep]
+    return tuple(sorted(pulses, key=lambda p: p.time_s))
+
+
+class ParameterScaling(Mapping):
+    """An immutable, hashable, picklable ``Mapping[str, float]`` of parameter scale factors (each finite > 0).
+
+    Keys are DFKI's Pendubot names (:data:`PENDUBOT_SCALING_NAMES`) or ``"<body>.<attribute>"`` with an attribute
+    of :data:`BODY_SCALING_ATTRIBUTES` (see the module docstring for their meaning).
+
+    Parameters
+    ----------
+    items : Mapping[str, float], optional
+        The factors; empty = no scaling.
+    owner : str
+        Name used in error messages (``"{owner}: expected ..."``).
+    """
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items: Mapping[str, float] | None = None, owner: str = "ParameterScaling"):
+        if items is None:
+            items = {}
+        if not isinstance(items, Mapping):
+            raise ValueError(f"{owner}: expected a mapping of parameter names to factors, received {items!r}")
+        checked = []
+        for key, factor in items.items():
+            if not isinstance(key, str) or not _is_scaling_key(key):
+                raise ValueError(f"{owner}: expected keys in {PENDUBOT_SCALING_NAMES} or '<body>.<attribute>' with "
+                                 f"an attribute in {BODY_SCALING_ATTRIBUTES}, received {key!r}")
+            checked.append((key, v.positive(owner, key, factor)))
+        object.__setattr__(self, "_items", tuple(sorted(checked)))
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("ParameterScaling is immutable")
+
+    def __getitem__(self, key: str) -> float:
+        for name, factor in self._items:
+            if name == key:
+                return factor
+        raise KeyError(key)
+
+    def __iter__(self) -> Iterator[str]:
+        return (name for name, _ in self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        return hash(self._items)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Mapping):
+            return dict(self._items) == dict(other)
+        return NotImplemented
+
+    def __repr__(self) -> str:
+        return f"ParameterScaling({dict(self._items)!r})"
+
+    def __reduce__(self) -> tuple[type, tuple[dict[str, float]]]:
+        return (ParameterScaling, (dict(self._items),))
+
+    @property
+    def pendubot(self) -> ParameterScaling:
+        """The entries with DFKI Pendubot names (for :func:`fl_drake.plant_disturbances.scaled_pendubot_parameters`)."""
+        return ParameterScaling({k: f for k, f in self._items if k in PENDUBOT_SCALING_NAMES})
+
+    @property
+    def bodies(self) -> ParameterScaling:
+        """The ``"<body>.<attribute>"`` entries (for :func:`fl_drake.plant_disturbances.apply_body_scaling`)."""
+        return ParameterScaling({k: f for k, f in self._items if k not in PENDUBOT_SCALING_NAMES})
+
+
+def _is_scaling_key(key: str) -> bool:
+    if key in PENDUBOT_SCALING_NAMES:
+        return True
+    body, dot, attribute = key.rpartition(".")
+    return bool(dot) and bool(body) and attribute in BODY_SCALING_ATTRIBUTES
+
+
+_PER_JOINT = {  # field: (lower bound, open, unit)
+    "position_noise_std": (0.0, False, "rad"),
+    "velocity_noise_std": (0.0, False, "rad/s"),
+    "torque_noise_std": (0.0, False, "N·m"),
+    "torque_response": (0.0, True, ""),
+    "damping": (-math.inf, False, "N·m·s/rad"),
+    "coulomb_friction": (-math.inf, False, "N·m"),
+    "rotor_inertia": (0.0, False, "kg·m²"),
+    "gear_ratio": (0.0, True, ""),
+}
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """The disturbances of a real robot, applied to the *true* plant and the sensing chain (never the nominal model).
+
+    Per-joint fields take a scalar ("every joint") or a tuple, one value per joint in generalized-velocity order
+    (or per actuator of the controller, in its order, where said); sizes are checked when a diagram is built. See
+    the module docstring for each definition and how it relates to the DFKI benchmark's.
+
+    Attributes
+    ----------
+    position_noise_std : float or tuple of float
+        σ of white Gaussian noise on the measured positions [rad], >= 0, per joint.
+    velocity_noise_std : float or tuple of float
+        σ of white Gaussian noise on the velocity estimate the controller uses [rad/s], >= 0, per joint (DFKI's
+        "velocity measurement noise", swept 0 → 0.5 rad/s).
+    delay_s : float
+        Measurement delay [s], >= 0; a whole number of control periods (checked at build time, swept 0 → 0.04 s).
+    torque_noise_std : float or tuple of float
+        σ of white Gaussian noise on the motor torque [N·m], >= 0, per actuator (swept 0 → 1.1 N·m).
+    torque_response : float or tuple of float
+        Response factor k_r ∈ (0, 2] of ``τ_k = τ_{k−1} + k_r (τ_des − τ_{k−1})``, per actuator; 1 = ideal (swept
+        0.1 → 2).
+    damping : float or tuple of float
+        Extra viscous friction b of the true plant [N·m·s/rad], any sign, per joint (swept −0.1 → 0.1).
+    coulomb_friction : float or tuple of float
+        Extra Coulomb friction f_c of the true plant [N·m], any sign, per joint (swept −0.2 → 0.2).
+    coulomb_profile : CoulombProfile
+        Smooth sign function of the Coulomb term: ``"arctan"`` (DFKI's ``cf·arctan(100 q̇)`` with the default
+        smoothing velocity) or ``"tanh"``.
+    coulomb_smoothing_velocity : float
+        v_s of ``f_c s(q̇ / v_s)`` [rad/s], > 0 (DFKI: 0.01).
+    rotor_inertia : float or tuple of float
+        Motor rotor inertia Ir [kg·m²], >= 0, per joint (swept 0 → 1e-4).
+    gear_ratio : float or tuple of float
+        Gear ratio gr, > 0, per joint: the joint sees the reflected inertia ``gr² Ir`` (DFKI hardware: 6).
+    pulses : tuple of TorquePulse
+        Gaussian generalized-force pulses (see :func:`random_torque_pulses`).
+    plant_scaling : Mapping[str, float]
+        Scale factors of true-plant parameters (stored as a :class:`ParameterScaling`), e.g. ``{"m2": 1.25}`` or
+        ``{"iiwa_link_7.mass": 1.3}``.
+    seed : int
+        Seed of the noise sources, in [0, 2**64); the noise of step k is a function of (seed, source, k).
+    """
+
+    position_noise_std: float | tuple[float, ...] = 0.0
+    velocity_noise_std: float | tuple[float, ...] = 0.0
+    delay_s: float = 0.0
+    torque_noise_std: float | tuple[float, ...] = 0.0
+    torque_response: float | tuple[float, ...] = 1.0
+    damping: float | tuple[float, ...] = 0.0
+    coulomb_friction: float | tuple[float, ...] = 0.0
+    coulomb_profile: CoulombProfile = CoulombProfile.ARCTAN
+    coulomb_smoothing_velocity: float = 0.01
+    rotor_inertia: float | tuple[float, ...] = 0.0
+    gear_ratio: float | tuple[float, ...] = 1.0
+    pulses: tuple[TorquePulse, ...] = ()
+    plant_scaling: Mapping[str, float] = field(default_factory=ParameterScaling)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name, (low, low_open, unit) in _PER_JOINT.items():
+            object.__setattr__(self, name, v.per_joint(owner, name, getattr(self, name), low, low_open, unit))
+        response = self.torque_response
+        if any(k > 2.0 for k in (response if isinstance(response, tuple) else (response,))):
+            raise v.fail(owner, "torque_response", "values in (0, 2]", response)
+        object.__setattr__(self, "delay_s", v.positive(owner, "delay_s", self.delay_s, allow_zero=True, unit="s"))
+        object.__setattr__(self, "coulomb_profile", v.choice(owner, "coulomb_profile", self.coulomb_profile,
+                                                             CoulombProfile))
+        object.__setattr__(self, "coulomb_smoothing_velocity", v.positive(
+            owner, "coulomb_smoothing_velocity", self.coulomb_smoothing_velocity, unit="rad/s"))
+        pulses = self.pulses
+        if isinstance(pulses, str | bytes) or not isinstance(pulses, tuple | list):
+            raise v.fail(owner, "pulses", "a tuple of TorquePulse", pulses)
+        if not all(isinstance(p, TorquePulse) for p in pulses):
+            raise v.fail(owner, "pulses", "a tuple of TorquePulse", pulses)
+        object.__setattr__(self, "pulses", tuple(pulses))
+        object.__setattr__(self, "plant_scaling", ParameterScaling(self.plant_scaling, f"{owner}.plant_scaling"))
+        object.__setattr__(self, "seed", v.integer(owner, "seed", self.seed, 0, 2**64 - 1))
+
+    # --- sizes and periods, checked when a diagram is built ---------------------------------------------------
+
+    def per_joint(self, name: str, size: int) -> np.ndarray:
+        """The ``(size,)`` array of per-joint field ``name`` (a scalar is broadcast).
+
+        Parameters
+        ----------
+        name : str
+            A per-joint field (``"damping"``, ``"torque_noise_std"``, ...).
+        size : int
+            Number of joints (or actuators) of the diagram being built.
+
+        Raises
+        ------
+        ValueError
+            ``"Disturbances.{name}: expected a scalar or {size} values ..."`` for a tuple of another length.
+        """
+        if name not in _PER_JOINT:
+            raise ValueError(f"Disturbances.per_joint: name: expected one of {tuple(_PER_JOINT)}, received {name!r}")
+        return v.broadcast(type(self).__name__, name, getattr(self, name), size)
+
+    def delay_steps(self, period_s: float) -> int:
+        """``delay_s`` in control periods.
+
+        Parameters
+        ----------
+        period_s : float
+            Control period Tc [s], > 0.
+
+        Raises
+        ------
+        ValueError
+            ``"Disturbances.delay_s: ..."`` if ``delay_s`` is not a whole number of periods (to 1e-6 Tc).
+        """
+        period = v.positive("Disturbances.delay_steps", "period_s", period_s, unit="s")
+        steps = round(self.delay_s / period)
+        if abs(steps * period - self.delay_s) > 1e-6 * period:
+            raise v.fail("Disturbances", "delay_s", f"a whole number of control periods (Tc = {period:g} s)",
+                         self.delay_s)
+        return int(steps)
+
+    # --- description ----------------------------------------------------------------------------------------
+
+    @property
+    def active(self) -> tuple[str, ...]:
+        """Names of the fields that differ from ``Disturbances()`` and change the simulation (seed excluded)."""
+        neutral = {"position_noise_std": 0.0, "velocity_noise_std": 0.0, "delay_s": 0.0, "torque_noise_std": 0.0,
+                   "torque_response": 1.0, "damping": 0.0, "coulomb_friction": 0.0, "rotor_inertia": 0.0}
+        names = [name for name, x in neutral.items() if np.any(np.asarray(getattr(self, name)) != x)]
+        names += [name for name in ("pulses", "plant_scaling") if len(getattr(self, name))]
+        return tuple(sorted(names))
+
+    def as_dict(self) -> dict[str, object]:
+        """The configuration as JSON-ready plain values (tuples as lists, pulses as dicts, enums as strings)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out = {k: list(x) if isinstance(x, tuple) else x.value if isinstance(x, StrEnum) else x for k, x in out.items()}
+        out["pulses"] = [p.as_dict() for p in self.pulses]
+        out["plant_scaling"] = dict(self.plant_scaling)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> Disturbances:
+        """The inverse of :meth:`as_dict` (unknown keys are a ``ValueError``).
+
+        Parameters
+        ----------
+        data : Mapping[str, object]
+            A dict as returned by :meth:`as_dict` (any subset of the fields).
+        """
+        if not isinstance(data, Mapping):
+            raise ValueError(f"Disturbances.from_dict: data: expected a mapping, received {data!r}")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"Disturbances.from_dict: data: expected keys among {sorted(names)}, received {unknown}")
+        kwargs = {k: (tuple(x) if isinstance(x, list) and k != "pulses" else x) for k, x in data.items()}
+        if "pulses" in kwargs:
+            raw = kwargs["pulses"]
+            if not isinstance(raw, list | tuple) or not all(isinstance(p, Mapping | TorquePulse) for p in raw):
+                raise v.fail("Disturbances", "pulses", "a list of pulse dicts", raw)
+            kwargs["pulses"] = tuple(p if isinstance(p, TorquePulse) else TorquePulse(**p) for p in raw)
+        return cls(**kwargs)
+
+    @classmethod
+    def dfki_c0_unmodeled(cls) -> Disturbances:
+        """What the DFKI C.0 / 3.0 identification has beyond :meth:`fl_drake.models.PendubotParameters.dfki_c0`.
+
+        Viscous b = 0.001 N·m·s/rad and Coulomb cf = (0.093, 0.078) N·m (DFKI's arctan law) on (shoulder, elbow),
+        motor inertia Ir = 9.937e-5 kg·m² with gear ratio 6 on both joints (``benchmarks.md`` section 2).
+        """
+        return cls(damping=0.001, coulomb_friction=(0.093, 0.078), rotor_inertia=9.937e-5, gear_ratio=6.0)
