@@ -14,7 +14,9 @@ __all__ = [
     "AccelerationScale",
     "ControlMode",
     "Controller",
+    "CoulombProfile",
     "Distribution",
+    "FailureOrigin",
     "InputKind",
     "PlannerCost",
     "Robot",
@@ -120,6 +122,29 @@ class ScoreVersion(StrEnum):
 
     V1 = "v1"
     V2 = "v2"
+
+
+class CoulombProfile(StrEnum):
+    """Smooth sign function s of Coulomb friction ``f_c s(q̇ / v_s)``.
+
+    ``TANH``: tanh (reaches ``f_c``); ``ARCTAN``: arctan, DFKI's law (reaches ``π/2 · f_c``).
+    """
+
+    TANH = "tanh"
+    ARCTAN = "arctan"
+
+
+class FailureOrigin(StrEnum):
+    """Where a sweep point failed.
+
+    ``RUNNER``: the runner raised, or its result could not be converted to JSON (recorded as finished; resume
+    retries it only with ``retry_failed=True``). ``EXECUTOR``: the point never reported back -- its worker died
+    (``BrokenProcessPool``, Dask ``KilledWorker``), the task was cancelled, or the runner could not be imported in
+    the worker (not finished: resume always recomputes it).
+    """
+
+    RUNNER = "runner"
+    EXECUTOR = "executor"
 
 
 class Robot(StrEnum):

@@ -11,7 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from fl_drake.config.disturbances import CoulombProfile
+from fl_drake.choices import CoulombProfile
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
 

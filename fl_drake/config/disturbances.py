@@ -51,6 +51,7 @@ from enum import StrEnum
 import numpy as np
 
 from fl_drake import _validation as v
+from fl_drake.choices import CoulombProfile
 
 __all__ = [
     "PENDUBOT_SCALING_NAMES",
@@ -66,16 +67,6 @@ PENDUBOT_SCALING_NAMES: tuple[str, ...] = ("m1r1", "I1", "m2r2", "m2", "I2")
 """DFKI's names of the Pendubot's scalable parameters (I = inertia about the joint)."""
 BODY_SCALING_ATTRIBUTES: tuple[str, ...] = ("mass", "com", "inertia")
 """Scalable attributes of a body of any MultibodyPlant, as ``"<body>.<attribute>"``."""
-
-
-class CoulombProfile(StrEnum):
-    """Smooth sign function s of Coulomb friction ``f_c s(q̇ / v_s)``.
-
-    ``TANH``: tanh (reaches ``f_c``); ``ARCTAN``: arctan, DFKI's law (reaches ``π/2 · f_c``).
-    """
-
-    TANH = "tanh"
-    ARCTAN = "arctan"
 
 
 @dataclass(frozen=True)

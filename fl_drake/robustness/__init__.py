@@ -8,8 +8,9 @@ config type is one line there (``fl_drake/robustness/_runners.py``), or pass ``r
 Importing this package imports neither numpy nor pydrake.
 """
 
+from fl_drake.choices import FailureOrigin
 from fl_drake.robustness._progress import SweepProgress
-from fl_drake.robustness._records import FailureOrigin, SweepError, SweepRecord
+from fl_drake.robustness._records import SweepError, SweepRecord
 from fl_drake.robustness._runners import RUNNERS
 from fl_drake.robustness.sweep import run_sweep
 

@@ -19,6 +19,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from fl_drake.choices import FailureOrigin
+
 __all__ = [
     "FailureOrigin",
     "SweepError",
@@ -28,19 +30,6 @@ __all__ = [
     "read_lines",
     "to_json",
 ]
-
-
-class FailureOrigin(enum.StrEnum):
-    """Where a point failed.
-
-    ``RUNNER``: the runner raised, or its result could not be converted to JSON (recorded as finished; resume
-    retries it only with ``retry_failed=True``). ``EXECUTOR``: the point never reported back -- its worker died
-    (``BrokenProcessPool``, Dask ``KilledWorker``), the task was cancelled, or the runner could not be imported in
-    the worker (not finished: resume always recomputes it).
-    """
-
-    RUNNER = "runner"
-    EXECUTOR = "executor"
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,8 @@ import os
 import socket
 import time
 
-from fl_drake.robustness._records import FailureOrigin, SweepError, to_json
+from fl_drake.choices import FailureOrigin
+from fl_drake.robustness._records import SweepError, to_json
 from fl_drake.robustness._runners import resolve
 
 __all__ = ["THREAD_VARIABLES", "initialize_worker", "run_point", "result_to_json"]

@@ -25,7 +25,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from fl_drake import _validation as v
-from fl_drake.config.disturbances import CoulombProfile
+from fl_drake.choices import CoulombProfile
 
 __all__ = ["FrictionParameters", "JointFriction"]
 
