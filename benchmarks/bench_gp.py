@@ -1,12 +1,19 @@
-"""Benchmark: sliding-window GP update and prediction cost, fl_drake vs scikit-learn.
+"""Benchmark: sliding-window GP update and prediction cost, fl_drake vs scikit-learn; batched mean gradients.
 
 Steady state (dataset full and sliding), 21 inputs, 7 outputs, n in {100, 200, 500, 1000}. For each n:
-microseconds per ``add``, per ``predict`` (mean only, and mean + std) of one point, and per add + predict; the peer is
-scikit-learn's ``GaussianProcessRegressor`` refitted (``optimizer=None``) on the window and queried at every step.
+microseconds per ``add`` (including the amortised refactorisation every ``refactor_every = 200`` updates; the
+slide alone is also shown), per ``predict`` (mean only, and mean + std) of one point, and per step of add + predict
+(target 150 us at n = 500; wall clock, and process CPU time, which other processes on the machine disturb less); the
+peer is scikit-learn's ``GaussianProcessRegressor`` refitted (``optimizer=None``) on the window and queried at every
+step. Each figure is the median over 5 blocks of the mean time per call (the best block is kept in the JSON).
+
+Batched gradients: the swing-up planner's case (d = 5, p = 1, n = 300, m = 100 points per call):
+``mean_gradient`` on ``(m, d)``, ``predict_with_gradient``, ``predict`` + ``mean_gradient``, and the same with a
+Python loop over the points (reference).
 
 Usage::
 
-    python benchmarks/bench_gp.py [--quick] [--out benchmarks/results/bench_gp.json]
+    python benchmarks/bench_gp.py [--quick] [--sizes 200 500] [--no-system] [--out benchmarks/results/bench_gp.json]
 """
 
 from __future__ import annotations
@@ -31,49 +38,96 @@ from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentia
 D, P = 21, 7
 NOISE = 1e-4
 LENGTHSCALE = 3.0
-TARGETS_US = {200: 100.0, 500: 500.0}  # add + predict
+TARGETS_US = {500: 150.0}  # add + predict
+BLOCKS = 5
+
+
+def _blocks(fn, reps: int) -> tuple[list[float], list[float]]:
+    """Mean wall and process-CPU time per call in microseconds, for each of ``BLOCKS`` blocks of ``reps`` calls."""
+    wall, cpu = [], []
+    for _ in range(BLOCKS):
+        t0, c0 = time.perf_counter(), time.process_time()
+        for i in range(reps):
+            fn(i)
+        wall.append((time.perf_counter() - t0) / reps * 1e6)
+        cpu.append((time.process_time() - c0) / reps * 1e6)
+    return wall, cpu
 
 
 def _time_per_call(fn, reps: int) -> float:
-    """Median over 3 blocks of the mean wall time per call, in microseconds."""
-    blocks = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for i in range(reps):
-            fn(i)
-        blocks.append((time.perf_counter() - t0) / reps * 1e6)
-    return float(np.median(blocks))
+    """Median over the blocks of the mean wall time per call, in microseconds."""
+    return float(np.median(_blocks(fn, reps)[0]))
 
 
-def bench_fl_drake(n: int, reps: int, rng: np.random.Generator) -> dict:
+def _filled_gp(n: int, rng: np.random.Generator, extra: int, refactor_every: int = 200):
     gp = OnlineGaussianProcess(
-        D, P, SquaredExponentialKernel((LENGTHSCALE,) * D), GPConfig(capacity=n, noise_variance=NOISE)
+        D, P, SquaredExponentialKernel((LENGTHSCALE,) * D),
+        GPConfig(capacity=n, noise_variance=NOISE, refactor_every=refactor_every),
     )
-    m = n + 3 * reps + 10
-    X = rng.normal(size=(m, D))
+    X = rng.normal(size=(n + extra, D))
     Y = np.sin(X[:, :P]) + 0.1 * X[:, P : 2 * P]
     for i in range(n):
         gp.add(X[i], Y[i])
-    offset = [n]
+    return gp, X, Y
+
+
+def _adder(gp: OnlineGaussianProcess, X: np.ndarray, Y: np.ndarray, start: int):
+    offset = [start]
 
     def add(i):
         gp.add(X[offset[0]], Y[offset[0]])
         offset[0] += 1
 
-    add_us = _time_per_call(add, reps)
+    return add
+
+
+def bench_fl_drake(n: int, reps: int, rng: np.random.Generator) -> dict:
+    gp, X, Y = _filled_gp(n, rng, 2 * BLOCKS * reps + 10)
     Xq = rng.normal(size=(reps, D))
+    add = _adder(gp, X, Y, n)
+    add_us = _time_per_call(add, reps)  # each block holds reps / 200 refactorisations
+
+    def step(i):
+        add(i)
+        gp.predict(Xq[i])
+
+    step_wall, step_cpu = _blocks(step, reps)
+    slide_gp, Xs, Ys = _filled_gp(n, rng, BLOCKS * reps + 10, refactor_every=10**9)
+    slide_us = _time_per_call(_adder(slide_gp, Xs, Ys, n), reps)
     predict_us = _time_per_call(lambda i: gp.predict(Xq[i]), reps)
     predict_std_us = _time_per_call(lambda i: gp.predict(Xq[i], return_std=True), reps)
-    refactor_us = _time_per_call(lambda i: gp._refactor(), 3)  # reference: what refactor_every amortises
+    refactor_us = _time_per_call(lambda i: gp.refactor(), 3)  # reference: what refactor_every amortises
     return {
         "add_us": add_us,
+        "slide_only_us": slide_us,
         "predict_us": predict_us,
         "predict_std_us": predict_std_us,
-        "add_predict_us": add_us + predict_us,
+        "add_predict_us": float(np.median(step_wall)),
+        "add_predict_cpu_us": float(np.median(step_cpu)),
+        "add_predict_best_block_us": min(step_wall),
         "full_refactor_us": refactor_us,
         "reps": reps,
         "refactor_every": gp.config.refactor_every,
         "gp": gp,
+    }
+
+
+def bench_batched_gradient(rng: np.random.Generator, reps: int, d: int = 5, n: int = 300, m: int = 100) -> dict:
+    """Swing-up planner case: single-output GP, ``m`` query points per call."""
+    gp = OnlineGaussianProcess(d, 1, SquaredExponentialKernel((1.0, 1.0, 2.0, 2.0, 5.0)), GPConfig(capacity=n))
+    X = rng.normal(size=(n, d))
+    gp.add_batch(X, np.sin(X[:, :1]) * X[:, 1:2])
+    Q = rng.normal(size=(m, d))
+    loop_reps = max(3, reps // 10)
+    return {
+        "d": d, "p": 1, "n": n, "m": m,
+        "mean_gradient_us": _time_per_call(lambda i: gp.mean_gradient(Q), reps),
+        "predict_with_gradient_us": _time_per_call(lambda i: gp.predict_with_gradient(Q), reps),
+        "predict_plus_mean_gradient_us": _time_per_call(lambda i: (gp.predict(Q), gp.mean_gradient(Q)), reps),
+        "loop_mean_gradient_us": _time_per_call(lambda i: [gp.mean_gradient(q) for q in Q], loop_reps),
+        "loop_predict_and_gradient_us": _time_per_call(
+            lambda i: [(gp.predict(q), gp.mean_gradient(q)) for q in Q], loop_reps
+        ),
     }
 
 
@@ -145,8 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     rows = []
+    gradient = bench_batched_gradient(rng, 50 if args.quick else 500)
     for n in args.sizes:
-        reps = (300 if n <= 200 else 100) if args.quick else (3000 if n <= 200 else 1000 if n <= 500 else 300)
+        reps = (400 if n <= 200 else 200) if args.quick else (2000 if n <= 200 else 1000 if n <= 500 else 400)
         ours = bench_fl_drake(n, reps, rng)
         sk_reps = max(3, (5 if args.quick else 30) * 200 // n)
         peer = bench_sklearn(n, sk_reps, rng, ours.pop("gp"))
@@ -163,10 +218,11 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"\nSliding-window GP, d={D}, p={P}, OPENBLAS_NUM_THREADS=1, {'quick' if args.quick else 'full'} run\n")
     print(
-        "| n | add [us] | predict [us] | predict+std [us] | add+predict [us] | target [us] | full refactor [us] "
-        "| sklearn refit+predict [us] | speed-up | Simulator step, learn / predict-only [us] |"
+        "| n | add [us] | slide only [us] | predict [us] | predict+std [us] | add+predict [us] | add+predict CPU [us] "
+        "| target [us] | full refactor [us] | sklearn refit+predict [us] | speed-up "
+        "| Simulator step, learn / predict-only [us] |"
     )
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         o, s, tgt = r["fl_drake"], r["sklearn"], r["target_add_predict_us"]
         tgt_txt = "-" if tgt is None else f"{tgt:.0f} ({'ok' if o['add_predict_us'] <= tgt else 'MISSED'})"
@@ -174,10 +230,20 @@ def main(argv: list[str] | None = None) -> int:
         sy = r["drake_system"]
         sys_txt = "-" if sy is None else f"{sy['learn_step_us']:.0f} / {sy['predict_only_step_us']:.0f}"
         print(
-            f"| {r['n']} | {o['add_us']:.1f} | {o['predict_us']:.1f} | {o['predict_std_us']:.1f} | "
-            f"{o['add_predict_us']:.1f} | {tgt_txt} | {o['full_refactor_us']:.0f} | {sk:.0f} | "
-            f"{sk / o['add_predict_us']:.0f}x | {sys_txt} |"
+            f"| {r['n']} | {o['add_us']:.1f} | {o['slide_only_us']:.1f} | {o['predict_us']:.1f} | "
+            f"{o['predict_std_us']:.1f} | {o['add_predict_us']:.1f} | {o['add_predict_cpu_us']:.1f} | "
+            f"{tgt_txt} | {o['full_refactor_us']:.0f} | {sk:.0f} | {sk / o['add_predict_us']:.0f}x | {sys_txt} |"
         )
+    print("\nadd+predict: one add (window full, sliding) then one predict per step, wall clock (CPU: process time, "
+          f"insensitive to other processes; load average {os.getloadavg()[0]:.2f})")
+    g = gradient
+    print(f"\nBatched mean gradient, d={g['d']}, p={g['p']}, n={g['n']}, m={g['m']} points per call [us per call]\n")
+    print("| mean_gradient (m, d) | predict_with_gradient | predict + mean_gradient | loop: mean_gradient "
+          "| loop: predict + mean_gradient |")
+    print("|---:|---:|---:|---:|---:|")
+    print(f"| {g['mean_gradient_us']:.0f} | {g['predict_with_gradient_us']:.0f} | "
+          f"{g['predict_plus_mean_gradient_us']:.0f} | {g['loop_mean_gradient_us']:.0f} | "
+          f"{g['loop_predict_and_gradient_us']:.0f} |")
     result = {
         "benchmark": "bench_gp",
         "input_dim": D,
@@ -190,6 +256,7 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_count": os.cpu_count(),
         "load_average": os.getloadavg(),
         "rows": rows,
+        "batched_gradient": gradient,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))

@@ -9,11 +9,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
-from fl_drake.systems.gp_residual_learner import (
-    GaussianProcessResidualLearner,
-    ResidualLearnerConfig,
-    _GPHandle,
-)
+from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
 
 PERIOD = 0.01
 
@@ -116,13 +112,32 @@ def test_context_clone_copies_the_dataset_and_reset_restores_the_template():
     assert learner.gp_in(learner.GetMyContextFromRoot(clone)).n_samples == 0
 
 
-def test_no_dataset_copies_per_step():
+class CopyCounter:
+    """Counts OnlineGaussianProcess.copy calls (what a deep copy of the learner's abstract state makes)."""
+
+    def __init__(self, monkeypatch):
+        self.calls = 0
+        original = OnlineGaussianProcess.copy
+
+        def counting_copy(gp):
+            self.calls += 1
+            return original(gp)
+
+        monkeypatch.setattr(OnlineGaussianProcess, "copy", counting_copy)
+
+
+def test_no_dataset_copies_per_step(monkeypatch):
     diagram, learner = build(make_gp())
     sim = start(diagram)
     sim.AdvanceTo(0.05)
-    before = _GPHandle.clones
+    live = learner.gp_in(learner.GetMyContextFromRoot(sim.get_context()))
+    counter = CopyCounter(monkeypatch)
     sim.AdvanceTo(1.0)
-    assert _GPHandle.clones == before
+    assert counter.calls == 0
+    after = learner.gp_in(learner.GetMyContextFromRoot(sim.get_context()))
+    assert after is live and after.n_samples == 100  # the same object learned all 95 later samples in place
+    sim.get_context().Clone()  # the counter does see a copy of the dataset
+    assert counter.calls == 1
 
 
 def test_learn_false_keeps_the_pretrained_dataset():
@@ -141,6 +156,25 @@ def test_learn_false_keeps_the_pretrained_dataset():
     np.testing.assert_allclose(learner.get_prediction_output_port().Eval(ctx), mean, rtol=1e-9)
     np.testing.assert_allclose(learner.get_prediction_std_output_port().Eval(ctx), std, rtol=1e-9)
     np.testing.assert_array_equal(pretrained.X, X)
+
+
+def test_gp_saved_after_a_run_predicts_identically_in_another_diagram(tmp_path):
+    diagram, learner = build(make_gp(capacity=40))
+    sim = start(diagram)
+    sim.AdvanceTo(0.7)  # 70 samples: window full and sliding
+    learned = learner.gp_in(learner.GetMyContextFromRoot(sim.get_context()))
+    path = tmp_path / "residual.npz"
+    learned.save(path, metadata={"period_s": PERIOD, "inputs": ["x0", "x1"]})
+    assert OnlineGaussianProcess.read_metadata(path) == {"period_s": PERIOD, "inputs": ["x0", "x1"]}
+    config = ResidualLearnerConfig(period_s=PERIOD, learn=False, output_std=True)
+    diagram2, learner2 = build(OnlineGaussianProcess.load(path), config)
+    sim2 = start(diagram2)
+    sim2.AdvanceTo(0.35)
+    ctx2 = learner2.GetMyContextFromRoot(sim2.get_context())
+    mean, std = learned.predict(x_of_t(0.35 - PERIOD), return_std=True)  # the query of the last tick (to 1 ulp)
+    np.testing.assert_allclose(learner2.get_prediction_output_port().Eval(ctx2), mean, rtol=1e-12)
+    np.testing.assert_allclose(learner2.get_prediction_std_output_port().Eval(ctx2), std, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(learner2.gp_in(ctx2).X, learned.X)
 
 
 def test_non_finite_samples_are_skipped():
@@ -180,14 +214,44 @@ def test_ports_and_validation():
     np.testing.assert_allclose(learner.get_prediction_std_output_port().Eval(ctx), np.ones(2))  # prior std
     with pytest.raises(RuntimeError, match="output_std=True"):
         GaussianProcessResidualLearner(make_gp()).get_prediction_std_output_port()
-    with pytest.raises(ValueError, match="query_dim must equal gp.input_dim = 2, received 3"):
-        GaussianProcessResidualLearner(make_gp(), query_dim=3)
-    with pytest.raises(ValueError, match="period_s"):
-        ResidualLearnerConfig(period_s=0.0)
-    with pytest.raises(ValueError, match="learn"):
-        ResidualLearnerConfig(learn=1)
-    with pytest.raises(ValueError, match="gp must be an OnlineGaussianProcess"):
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: ResidualLearnerConfig(period_s=0.0),
+         "ResidualLearnerConfig.period_s: expected a finite number > 0 [s], received 0.0"),
+        (lambda: ResidualLearnerConfig(period_s="1e-3"),
+         "ResidualLearnerConfig.period_s: expected a finite number > 0 [s], received '1e-3'"),
+        (lambda: ResidualLearnerConfig(learn=1), "ResidualLearnerConfig.learn: expected a bool, received 1"),
+        (lambda: ResidualLearnerConfig(output_std="no"),
+         "ResidualLearnerConfig.output_std: expected a bool, received 'no'"),
+        (lambda: GaussianProcessResidualLearner(make_gp(), query_dim=3),
+         "GaussianProcessResidualLearner.query_dim: expected None or gp.input_dim = 2, received 3"),
+        (lambda: GaussianProcessResidualLearner(make_gp(), query_dim="2"),
+         "GaussianProcessResidualLearner.query_dim: expected None or gp.input_dim = 2, received '2'"),
+        (lambda: GaussianProcessResidualLearner(make_gp(), config={"period_s": 1e-3}),
+         "GaussianProcessResidualLearner.config: expected a ResidualLearnerConfig, received {'period_s': 0.001}"),
+    ],
+)
+def test_bad_configuration_raises(make, message):
+    with pytest.raises(ValueError) as info:
+        make()
+    assert str(info.value) == message
+
+
+def test_bad_gp_raises():
+    with pytest.raises(ValueError, match=r"^GaussianProcessResidualLearner\.gp: expected a OnlineGaussianProcess, "
+                                         r"received <object object"):
         GaussianProcessResidualLearner(object())
+    learner = GaussianProcessResidualLearner(make_gp())
+    ctx = learner.CreateDefaultContext()
+    other = OnlineGaussianProcess(3, 2, SquaredExponentialKernel((1.0,) * 3), GPConfig(capacity=5))
+    with pytest.raises(ValueError, match=r"^GaussianProcessResidualLearner\.reset_dataset\.gp: expected None or an "
+                                         r"OnlineGaussianProcess with input_dim 2 and output_dim 2, received "
+                                         r"OnlineGaussianProcess\(input_dim=3, output_dim=2, n_samples=0"):
+        learner.reset_dataset(ctx, other)
+    assert learner.gp_in(ctx).n_samples == 0
 
 
 def test_fresh_context_starts_from_a_copy_of_the_initial_dataset():
@@ -208,7 +272,7 @@ def test_fresh_context_starts_from_a_copy_of_the_initial_dataset():
     np.testing.assert_array_equal(learner.template_gp.X, X)
 
 
-def test_sibling_unrestricted_update_does_not_copy_the_dataset():
+def test_sibling_unrestricted_update_does_not_copy_the_dataset(monkeypatch):
     class Unrestricted(LeafSystem):
         def __init__(self):
             super().__init__()
@@ -225,7 +289,9 @@ def test_sibling_unrestricted_update_does_not_copy_the_dataset():
     builder.ExportInput(learner.get_training_valid_input_port(), "valid")
     sim = start(builder.Build())
     sim.AdvanceTo(0.05)
-    before = _GPHandle.clones
+    live = learner.gp_in(learner.GetMyContextFromRoot(sim.get_context()))
+    counter = CopyCounter(monkeypatch)
     sim.AdvanceTo(0.5)
-    assert _GPHandle.clones == before
-    assert learner.gp_in(learner.GetMyContextFromRoot(sim.get_context())).n_samples == 50
+    assert counter.calls == 0
+    after = learner.gp_in(learner.GetMyContextFromRoot(sim.get_context()))
+    assert after is live and after.n_samples == 50

@@ -5,23 +5,13 @@ Import them from :mod:`fl_drake.learning` or :mod:`fl_drake.learning.gaussian_pr
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fl_drake.learning._kernel_math import _as_matrix, _sq_dist
-
-_SELECTIONS = ("fifo", "variance")
-
-
-def _finite(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+from fl_drake._validation import choice, fail, integer, positive, real_tuple
+from fl_drake.choices import Selection
+from fl_drake.learning._kernel_math import as_matrix, sq_dist
 
 
 @dataclass(frozen=True)
@@ -31,7 +21,8 @@ class SquaredExponentialKernel:
     Parameters
     ----------
     lengthscales : tuple[float, ...]
-        ``(d,)`` lengthscales ``l`` in (input-scaled) input units; each finite and > 0.
+        ``(d,)`` lengthscales ``l`` in (input-scaled) input units; each finite and > 0 (any sequence or array is
+        accepted and stored as a tuple of floats).
     signal_variance : float
         Prior variance of the latent function, in (scaled) output units squared; finite and > 0.
     """
@@ -40,16 +31,10 @@ class SquaredExponentialKernel:
     signal_variance: float = 1.0
 
     def __post_init__(self) -> None:
-        try:
-            ls = tuple(float(v) for v in np.asarray(self.lengthscales, dtype=float).reshape(-1))
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"lengthscales must be a sequence of floats, received {self.lengthscales!r}") from err
-        if len(ls) == 0 or not all(math.isfinite(v) and v > 0.0 for v in ls):
-            raise ValueError(f"lengthscales must be non-empty, finite and > 0, received {self.lengthscales!r}")
-        object.__setattr__(self, "lengthscales", ls)
-        if not _finite(self.signal_variance) or self.signal_variance <= 0.0:
-            raise ValueError(f"signal_variance must be finite and > 0, received {self.signal_variance!r}")
-        object.__setattr__(self, "signal_variance", float(self.signal_variance))
+        owner = "SquaredExponentialKernel"
+        object.__setattr__(self, "lengthscales", real_tuple(owner, "lengthscales", self.lengthscales, low=0.0,
+                                                            low_open=True))
+        object.__setattr__(self, "signal_variance", positive(owner, "signal_variance", self.signal_variance))
 
     @property
     def input_dim(self) -> int:
@@ -64,7 +49,7 @@ class SquaredExponentialKernel:
         lengthscales : tuple[float, ...] or numpy.ndarray
             ``(d,)`` new lengthscales, scaled input units; finite and > 0.
         """
-        return replace(self, lengthscales=tuple(np.asarray(lengthscales, dtype=float).reshape(-1)))
+        return replace(self, lengthscales=lengthscales)
 
     def with_signal_variance(self, signal_variance: float) -> SquaredExponentialKernel:
         """Return a copy with a new signal variance.
@@ -74,7 +59,7 @@ class SquaredExponentialKernel:
         signal_variance : float
             New prior variance, scaled output units squared; finite and > 0.
         """
-        return replace(self, signal_variance=float(signal_variance))
+        return replace(self, signal_variance=signal_variance)
 
     def evaluate(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """Kernel matrix between the rows of two input sets.
@@ -92,9 +77,9 @@ class SquaredExponentialKernel:
             ``(nA, nB)`` kernel values, scaled output units squared.
         """
         ell = np.asarray(self.lengthscales)
-        A = _as_matrix(A, ell.size, "A") / ell
-        B = _as_matrix(B, ell.size, "B") / ell
-        return self.signal_variance * np.exp(-0.5 * _sq_dist(A, B))
+        A = as_matrix(A, ell.size, "SquaredExponentialKernel.evaluate", "A") / ell
+        B = as_matrix(B, ell.size, "SquaredExponentialKernel.evaluate", "B") / ell
+        return self.signal_variance * np.exp(-0.5 * sq_dist(A, B))
 
 
 @dataclass(frozen=True)
@@ -107,39 +92,47 @@ class GPConfig:
         Maximum number of samples in the moving dataset (>= 1); the oldest leaves first.
     noise_variance : float
         Observation-noise variance in (scaled) output units squared (>= 0; ``noise_variance + jitter > 0``).
-    selection : str
+    selection : fl_drake.choices.Selection
         ``"fifo"`` (every kept sample enters) or ``"variance"`` (a kept sample enters only where the predictive
-        standard deviation, scaled output units, exceeds ``variance_threshold``).
+        standard deviation, scaled output units, exceeds ``variance_threshold``); a plain string is stored as the
+        member.
     decimation : int
         Keep every ``decimation``-th offered sample (>= 1); applied before ``selection``.
     variance_threshold : float
-        Threshold on the predictive std for ``selection="variance"`` (>= 0).
+        Threshold on the predictive std for ``selection="variance"`` (>= 0), scaled output units.
     refactor_every : int
-        Number of dataset updates between full refactorisations (>= 1).
+        Number of dataset updates between full ``O(n^3)`` refactorisations (>= 1); bounds round-off drift.
     jitter : float
-        Extra diagonal added to the kernel matrix for numerical safety (>= 0).
+        Extra diagonal added to the kernel matrix for numerical safety (>= 0), scaled output units squared.
     """
 
     capacity: int = 200
     noise_variance: float = 1e-4
-    selection: str = "fifo"
+    selection: Selection = Selection.FIFO
     decimation: int = 1
     variance_threshold: float = 0.0
     refactor_every: int = 200
     jitter: float = 1e-8
 
     def __post_init__(self) -> None:
+        owner = "GPConfig"
         for name in ("capacity", "decimation", "refactor_every"):
-            value = getattr(self, name)
-            if not _is_int(value) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, received {value!r}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(self, name, integer(owner, name, getattr(self, name), 1))
         for name in ("noise_variance", "variance_threshold", "jitter"):
-            value = getattr(self, name)
-            if not _finite(value) or value < 0.0:
-                raise ValueError(f"{name} must be a finite float >= 0, received {value!r}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, positive(owner, name, getattr(self, name), allow_zero=True))
         if self.noise_variance + self.jitter <= 0.0:
-            raise ValueError(f"noise_variance + jitter must be > 0, received {self.noise_variance!r} + {self.jitter!r}")
-        if self.selection not in _SELECTIONS:
-            raise ValueError(f"selection must be one of {_SELECTIONS}, received {self.selection!r}")
+            raise fail(owner, "jitter", f"> 0 when noise_variance = {self.noise_variance!r} "
+                       "(noise_variance + jitter must be > 0)", self.jitter)
+        object.__setattr__(self, "selection", choice(owner, "selection", self.selection, Selection))
+
+    def to_dict(self) -> dict:
+        """The fields as a JSON-ready dict (``selection`` as its string value); ``GPConfig(**d)`` inverts it."""
+        return {
+            "capacity": self.capacity,
+            "noise_variance": self.noise_variance,
+            "selection": self.selection.value,
+            "decimation": self.decimation,
+            "variance_threshold": self.variance_threshold,
+            "refactor_every": self.refactor_every,
+            "jitter": self.jitter,
+        }

@@ -2,8 +2,10 @@
 
 The inverse ``Kinv = (K + (noise_variance + jitter) I)^{-1}`` of the kernel matrix and ``alpha = Kinv @ Y`` are kept in
 capacity-sized ring buffers. A new sample replaces the oldest one in its slot by a Schur-complement downdate
-(removal) followed by a block-inversion bordering update (insertion): ``O(n^2)`` per sample, no per-step
-factorisation. A full Cholesky refactorisation every ``GPConfig.refactor_every`` updates bounds round-off drift.
+(removal) followed by a block-inversion bordering update (insertion), fused into one symmetric rank-2 update of the
+lower triangle of ``Kinv``; these updates are collected and added eight at a time by one BLAS-3 ``dsyr2k``
+(see :mod:`fl_drake.learning._sliding_inverse`): ``O(n^2)`` per sample, no per-step factorisation. A full Cholesky
+refactorisation every ``GPConfig.refactor_every`` updates bounds round-off drift.
 """
 
 from __future__ import annotations
@@ -11,34 +13,41 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import replace
-from os import PathLike
 
 import numpy as np
 
-from fl_drake.learning._gp_io import _load_npz, _save_npz
-from fl_drake.learning._gp_types import GPConfig, SquaredExponentialKernel, _is_int
+from fl_drake._validation import boolean, fail, instance, integer
+from fl_drake.choices import Selection
+from fl_drake.learning._gp_io import GPFileError, GPFileMixin
+from fl_drake.learning._gp_state import build_state, parse_state
+from fl_drake.learning._gp_types import GPConfig, SquaredExponentialKernel
 from fl_drake.learning._kernel_math import (
-    _as_matrix,
-    _as_vector,
-    _maximise_log_marginal_likelihood,
-    _neg_log_marginal_likelihood,
-    _positive_scale,
-    _sq_dist,
+    array_error,
+    as_matrix,
+    as_points,
+    as_vector,
+    check_bounds,
+    maximise_log_marginal_likelihood,
+    neg_log_marginal_likelihood,
+    positive_scale,
 )
-from fl_drake.learning._sliding_inverse import _SlidingInverseMixin
+from fl_drake.learning._sliding_inverse import SlidingWindowInverse
 
-__all__ = ["GPConfig", "OnlineGaussianProcess", "SquaredExponentialKernel"]
+__all__ = ["GPConfig", "GPFileError", "OnlineGaussianProcess", "SquaredExponentialKernel"]
+
+_OWNER = "OnlineGaussianProcess"
+_ddot = np.dot
 
 
-class OnlineGaussianProcess(_SlidingInverseMixin):
+class OnlineGaussianProcess(GPFileMixin):
     """Multi-output exact GP (zero prior mean, shared kernel) over a sliding window of at most ``capacity`` samples.
 
     Parameters
     ----------
     input_dim : int
-        Input dimension ``d``.
+        Input dimension ``d`` (>= 1).
     output_dim : int
-        Output dimension ``p``; all outputs share one kernel matrix and one factorisation.
+        Output dimension ``p`` (>= 1); all outputs share one kernel matrix and one factorisation.
     kernel : SquaredExponentialKernel
         Kernel with ``d`` lengthscales, in scaled input units (``x / input_scale``).
     config : GPConfig, optional
@@ -47,6 +56,10 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
         ``(d,)`` positive; inputs are divided by it before the kernel. Ones by default.
     output_scale : numpy.ndarray, optional
         ``(p,)`` positive; targets are divided by it; predictions are returned in original units. Ones by default.
+
+    Notes
+    -----
+    Every wrong argument raises ``ValueError("OnlineGaussianProcess[.method].name: expected ..., received ...")``.
     """
 
     def __init__(
@@ -58,24 +71,35 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
         input_scale: np.ndarray | None = None,
         output_scale: np.ndarray | None = None,
     ) -> None:
-        for name, value in (("input_dim", input_dim), ("output_dim", output_dim)):
-            if not _is_int(value) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, received {value!r}")
-        if not isinstance(kernel, SquaredExponentialKernel):
-            raise ValueError(f"kernel must be a SquaredExponentialKernel, received {type(kernel).__name__}")
-        if kernel.input_dim != input_dim:
-            raise ValueError(f"kernel.lengthscales must have length {input_dim}, received {kernel.input_dim}")
-        config = GPConfig() if config is None else config
-        if not isinstance(config, GPConfig):
-            raise ValueError(f"config must be a GPConfig, received {type(config).__name__}")
-        self._d, self._p = int(input_dim), int(output_dim)
-        self._in_scale = _positive_scale(input_scale, self._d, "input_scale")
-        self._out_scale = _positive_scale(output_scale, self._p, "output_scale")
+        self._d = integer(_OWNER, "input_dim", input_dim, 1)
+        self._p = integer(_OWNER, "output_dim", output_dim, 1)
+        instance(_OWNER, "kernel", kernel, SquaredExponentialKernel)
+        if kernel.input_dim != self._d:
+            raise fail(_OWNER, "kernel", f"a SquaredExponentialKernel with {self._d} lengthscales (input_dim)", kernel)
+        config = GPConfig() if config is None else instance(_OWNER, "config", config, GPConfig)
+        self._in_scale = positive_scale(input_scale, self._d, _OWNER, "input_scale")
+        self._out_scale = positive_scale(output_scale, self._p, _OWNER, "output_scale")
+        self._set_hyper(kernel, config)
+
+    def __repr__(self) -> str:
+        return (f"OnlineGaussianProcess(input_dim={self._d}, output_dim={self._p}, n_samples={self._core.n}, "
+                f"capacity={self._config.capacity})")
+
+    def _set_hyper(self, kernel: SquaredExponentialKernel, config: GPConfig) -> None:
+        """Set kernel and config, derived constants, and an empty dataset."""
         self._kernel, self._config = kernel, config
-        self._allocate()
+        self._zscale = 1.0 / (self._in_scale * np.asarray(kernel.lengthscales))
+        self._sf2 = kernel.signal_variance
+        self._log_sf2 = math.log(self._sf2)
+        self._decimation = config.decimation
+        self._by_variance = config.selection == Selection.VARIANCE
+        self._threshold = config.variance_threshold
+        self._offered = 0  # decimation counter
+        self._core = SlidingWindowInverse(config.capacity, self._d, self._p, self._sf2, config.noise_variance,
+                                          config.jitter, config.refactor_every)
 
     # ------------------------------------------------------------------ dataset
-    def add(self, x: np.ndarray, y: np.ndarray) -> bool:
+    def add(self, x: np.ndarray, y: np.ndarray, *, validate: bool = True) -> bool:
         """Offer one sample; ``O(n^2)``. At capacity the oldest sample leaves (FIFO window).
 
         Parameters
@@ -84,37 +108,31 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
             ``(d,)`` input in original units; finite.
         y : numpy.ndarray
             ``(p,)`` target in original units; finite.
+        validate : bool
+            Check shapes and finiteness (``ValueError`` if wrong). ``False`` skips the checks for hot paths: then
+            ``x`` and ``y`` must already be finite float arrays of shapes ``(d,)`` and ``(p,)``.
 
         Returns
         -------
         bool
             Whether the sample entered the dataset (decimation first, then the selection policy).
         """
-        return self._add_finite(_as_vector(x, self._d, "x"), _as_vector(y, self._p, "y"))
-
-    def _add_finite(self, x: np.ndarray, y: np.ndarray) -> bool:
-        """:meth:`add` without input validation: ``x`` ``(d,)`` and ``y`` ``(p,)`` float arrays, already finite."""
+        if validate:
+            x = as_vector(x, self._d, "OnlineGaussianProcess.add", "x")
+            y = as_vector(y, self._p, "OnlineGaussianProcess.add", "y")
         self._offered += 1
-        cfg = self._config
-        if cfg.decimation > 1 and (self._offered - 1) % cfg.decimation:
+        if self._decimation > 1 and (self._offered - 1) % self._decimation:
             return False
         z = x * self._zscale
-        zz = float(np.dot(z, z))
-        ys = y / self._out_scale
-        n, cap = self._n, cfg.capacity
-        k = self._kernel_row(z, zz, n)
-        Bk = self._kinv_dot(k, n)
-        if cfg.selection == "variance":
-            var = self._sf2 - float(np.dot(k, Bk)) if n else self._sf2
-            if math.sqrt(max(var, 0.0)) <= cfg.variance_threshold:
+        zz = float(_ddot(z, z))
+        core = self._core
+        k = core.kernel_row(z, zz)
+        v = core.kinv_dot(k)
+        if self._by_variance:
+            var = self._sf2 - float(_ddot(k, v)) if core.n else self._sf2
+            if math.sqrt(max(var, 0.0)) <= self._threshold:
                 return False
-        if n < cap:
-            self._insert_filling(n, k, Bk, x, y, z, zz, ys)
-        else:
-            self._insert_sliding(k, Bk, x, y, z, zz, ys)
-        self._since_refactor += 1
-        if self._since_refactor >= cfg.refactor_every:
-            self._refactor()
+        core.insert(x, y, z, zz, y / self._out_scale, k, v)
         return True
 
     def add_batch(self, X: np.ndarray, Y: np.ndarray) -> int:
@@ -132,13 +150,17 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
         int
             Number of samples that entered the dataset.
         """
-        X = _as_matrix(X, self._d, "X")
-        Y = _as_matrix(Y, self._p, "Y", rows=X.shape[0])
-        return sum(self.add(x, y) for x, y in zip(X, Y, strict=True))
+        X = as_matrix(X, self._d, "OnlineGaussianProcess.add_batch", "X")
+        Y = as_matrix(Y, self._p, "OnlineGaussianProcess.add_batch", "Y", rows=X.shape[0])
+        return sum(self.add(x, y, validate=False) for x, y in zip(X, Y, strict=True))
 
     def reset(self) -> None:
         """Empty the dataset (and the decimation counter); hyperparameters are kept."""
-        self._allocate()
+        self._set_hyper(self._kernel, self._config)
+
+    def refactor(self) -> None:
+        """Recompute ``Kinv`` and ``alpha`` from scratch (Cholesky, ``O(n^3)``); what ``refactor_every`` schedules."""
+        self._core.refactor()
 
     # ------------------------------------------------------------------ prediction
     def predict(self, X: np.ndarray, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -156,52 +178,69 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
         numpy.ndarray or tuple[numpy.ndarray, numpy.ndarray]
             Mean ``(p,)`` or ``(m, p)`` in original output units; with ``return_std`` also the std, same shape.
         """
-        X = np.asarray(X, dtype=float)
-        n = self._n
-        if X.ndim == 1:
-            X = _as_vector(X, self._d, "X")
-            if n == 0:
-                mean = np.zeros(self._p)
-                return (mean, math.sqrt(self._sf2) * self._out_scale) if return_std else mean
-            z = X * self._zscale
-            k = self._kernel_row(z, float(np.dot(z, z)), n)
-            mean = np.dot(k, self._alpha[:n]) * self._out_scale
+        Xq, single = as_points(X, self._d, "OnlineGaussianProcess.predict", "X")
+        if return_std is not False:
+            boolean("OnlineGaussianProcess.predict", "return_std", return_std)
+        core = self._core
+        n = core.n
+        if n == 0:
+            mean = np.zeros((Xq.shape[0], self._p))
+            std = np.broadcast_to(math.sqrt(self._sf2) * self._out_scale, mean.shape).copy()
+            return ((mean[0], std[0]) if single else (mean, std)) if return_std else (mean[0] if single else mean)
+        if single:
+            z = Xq[0] * self._zscale
+            k = core.kernel_row(z, float(_ddot(z, z)))
+            mean = _ddot(k, core.alpha[:n]) * self._out_scale
             if not return_std:
                 return mean
-            var = self._sf2 - float(np.dot(k, self._kinv_dot(k, n)))
+            var = self._sf2 - float(_ddot(k, core.kinv_dot(k)))
             return mean, math.sqrt(max(var, 0.0)) * self._out_scale
-        X = _as_matrix(X, self._d, "X")
-        if n == 0:
-            mean = np.zeros((X.shape[0], self._p))
-            return (mean, np.full_like(mean, 1.0) * math.sqrt(self._sf2) * self._out_scale) if return_std else mean
-        Kq = self._sf2 * np.exp(-0.5 * _sq_dist(X * self._zscale, self._Z[:n]))
-        mean = (Kq @ self._alpha[:n]) * self._out_scale
+        Kq = core.cross_kernel(Xq * self._zscale)
+        mean = (Kq @ core.alpha[:n]) * self._out_scale
         if not return_std:
             return mean
-        var = self._sf2 - ((Kq @ self._Kinv[:n, :n]) * Kq).sum(1)
+        var = self._sf2 - np.einsum("ij,ij->i", core.kinv_right(Kq), Kq)
         return mean, np.sqrt(np.maximum(var, 0.0))[:, None] * self._out_scale
 
+    def predict_with_gradient(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean and its analytic Jacobian, vectorised over query points (one kernel evaluation).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(d,)`` single query or ``(m, d)`` queries, original input units; finite.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            Mean ``(p,)`` / ``(m, p)`` in original output units and ``d mean / d x`` ``(p, d)`` / ``(m, p, d)`` in
+            original output units per original input unit.
+        """
+        Xq, single = as_points(X, self._d, "OnlineGaussianProcess.predict_with_gradient", "X")
+        mean, grad = self._mean_and_gradient(Xq)
+        return (mean[0], grad[0]) if single else (mean, grad)
+
     def mean_gradient(self, x: np.ndarray) -> np.ndarray:
-        """Analytic Jacobian of the posterior mean.
+        """Analytic Jacobian of the posterior mean, vectorised over query points.
 
         Parameters
         ----------
         x : numpy.ndarray
-            ``(d,)`` input, original units; finite.
+            ``(d,)`` input or ``(m, d)`` inputs, original units; finite.
 
         Returns
         -------
         numpy.ndarray
-            ``(p, d)`` ``d mean / d x`` in original output units per original input unit.
+            ``(p, d)`` (or ``(m, p, d)``) ``d mean / d x`` in original output units per original input unit.
         """
-        x = _as_vector(x, self._d, "x")
-        n = self._n
-        if n == 0:
-            return np.zeros((self._p, self._d))
-        z = x * self._zscale
-        k = self._kernel_row(z, float(np.dot(z, z)), n)
-        dk_dz = k[:, None] * (self._Z[:n] - z)  # (n, d): d k_i / d z
-        return self._out_scale[:, None] * (self._alpha[:n].T @ dk_dz) * self._zscale[None, :]
+        Xq, single = as_points(x, self._d, "OnlineGaussianProcess.mean_gradient", "x")
+        grad = self._mean_and_gradient(Xq)[1]
+        return grad[0] if single else grad
+
+    def _mean_and_gradient(self, Xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mean ``(m, p)`` and Jacobian ``(m, p, d)`` at ``(m, d)`` validated queries, original units."""
+        mean, grad = self._core.mean_and_gradient(Xq * self._zscale)
+        return mean * self._out_scale, grad * (self._out_scale[:, None] * self._zscale)
 
     # ------------------------------------------------------------------ hyperparameters
     def _theta(self) -> np.ndarray:
@@ -211,12 +250,12 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
 
     def log_marginal_likelihood(self) -> float:
         """Log marginal likelihood of the current dataset (summed over outputs, scaled output units); O(n^3)."""
-        n = self._n
-        if n == 0:
+        core = self._core
+        if core.n == 0:
             return 0.0
-        idx = self._order()
-        Zs = self._X_raw[idx] / self._in_scale
-        nll, _ = _neg_log_marginal_likelihood(self._theta(), Zs, self._Ys[idx], self._config.jitter)
+        idx = core.order()
+        Zs = core.X[idx] / self._in_scale
+        nll, _ = neg_log_marginal_likelihood(self._theta(), Zs, core.Ys[idx], self._config.jitter)
         return -nll
 
     def fit_hyperparameters(
@@ -235,97 +274,118 @@ class OnlineGaussianProcess(_SlidingInverseMixin):
 
         Lengthscales, signal variance and noise variance are optimised on the last ``capacity`` rows of
         ``(X, Y)``; the kernel and ``config.noise_variance`` are replaced, and the dataset becomes those rows
-        (bypassing decimation/selection). Bounds are in scaled units (lengthscales: scaled input units; variances:
-        scaled output units squared).
+        (bypassing decimation/selection; the decimation counter restarts). Bounds are in scaled units
+        (lengthscales: scaled input units; variances: scaled output units squared).
 
         Parameters
         ----------
         X : numpy.ndarray
-            ``(m, d)`` inputs, original units.
+            ``(m, d)`` inputs, original units; ``m >= 2``.
         Y : numpy.ndarray
             ``(m, p)`` targets, original units.
         lengthscale_bounds, signal_variance_bounds, noise_variance_bounds : tuple[float, float]
             Positive ``(low, high)`` bounds.
         n_restarts : int
-            Extra random starts (log-uniform within bounds) besides the current hyperparameters.
+            Extra random starts (log-uniform within bounds) besides the current hyperparameters (>= 0).
         seed : int or numpy.random.Generator or None
             Randomness for the restarts.
         maxiter : int
-            Iteration limit per L-BFGS-B run.
+            Iteration limit per L-BFGS-B run (>= 1).
 
         Returns
         -------
         OnlineGaussianProcess
             ``self``.
         """
-        X = _as_matrix(X, self._d, "X")
-        Y = _as_matrix(Y, self._p, "Y", rows=X.shape[0])
+        owner = "OnlineGaussianProcess.fit_hyperparameters"
+        X = as_matrix(X, self._d, owner, "X")
+        Y = as_matrix(Y, self._p, owner, "Y", rows=X.shape[0])
         if X.shape[0] < 2:
-            raise ValueError(f"X must have at least 2 rows, received shape {X.shape}")
+            raise array_error(owner, "X", "at least 2 rows", f"an array of shape {X.shape}")
+        bounds = tuple(check_bounds(owner, name, value) for name, value in (
+            ("lengthscale_bounds", lengthscale_bounds),
+            ("signal_variance_bounds", signal_variance_bounds),
+            ("noise_variance_bounds", noise_variance_bounds),
+        ))
+        n_restarts = integer(owner, "n_restarts", n_restarts, 0)
+        maxiter = integer(owner, "maxiter", maxiter, 1)
+        if seed is not None and not isinstance(seed, np.random.Generator):
+            seed = integer(owner, "seed", seed, 0)
         cap = self._config.capacity
-        bounds = (lengthscale_bounds, signal_variance_bounds, noise_variance_bounds)
-        log_theta = _maximise_log_marginal_likelihood(
-            self._theta(),
-            X[-cap:] / self._in_scale,
-            Y[-cap:] / self._out_scale,
-            self._config.jitter,
-            bounds,
-            n_restarts,
-            seed,
-            maxiter,
+        log_theta = maximise_log_marginal_likelihood(
+            self._theta(), X[-cap:] / self._in_scale, Y[-cap:] / self._out_scale, self._config.jitter,
+            bounds, n_restarts, seed, maxiter,
         )
         theta = np.exp(log_theta)
-        self._kernel = SquaredExponentialKernel(tuple(theta[: self._d]), float(theta[self._d]))
-        self._config = replace(self._config, noise_variance=float(theta[self._d + 1]))
-        self._set_dataset(X, Y)
+        kernel = SquaredExponentialKernel(tuple(theta[: self._d]), float(theta[self._d]))
+        self._set_hyper(kernel, replace(self._config, noise_variance=float(theta[self._d + 1])))
+        X, Y = X[-cap:], Y[-cap:]
+        Z = X * self._zscale
+        self._core.restore(X, Y, Z, np.einsum("ij,ij->i", Z, Z), Y / self._out_scale, None, None, None)
         return self
 
-    # ------------------------------------------------------------------ copies and files
-    def copy(self) -> OnlineGaussianProcess:
-        """Deep, independent copy (dataset, factorisation, counters)."""
-        return copy.deepcopy(self)
+    # ------------------------------------------------------------------ state, copies and files
+    def to_state(self) -> dict:
+        """Complete state as plain data: ``{"meta": JSON-ready dict, "arrays": dict of numpy arrays (copies)}``.
 
-    def save(self, path: str | PathLike) -> None:
-        """Write kernel, config, scales, dataset buffers and counters to an ``.npz`` file (no pickle).
+        ``meta``: ``input_dim``, ``output_dim``, ``kernel`` (``lengthscales``, ``signal_variance``), ``config``
+        (:meth:`GPConfig.to_dict`), ``n_samples``, ``head`` (slot of the oldest sample once full), ``offered``
+        (decimation counter), ``since_refactor``. ``arrays`` (slot order, ``n = n_samples``): ``X`` ``(n, d)``,
+        ``Y`` ``(n, p)`` (original units), ``sq_norms`` ``(n,)`` (squared norms of the scaled inputs),
+        ``kinv_base`` ``(n, n)`` symmetric and ``kinv_pairs`` ``(n, 2 r)`` (columns ``a_1, c_1, ..., a_r, c_r``,
+        ``r < 8``, only when the window is full) with ``Kinv = kinv_base + sum_j (c_j c_j' - a_j a_j')`` the inverse
+        regularised kernel matrix (rank-2 updates not yet added to the base), ``alpha = Kinv @ (Y / output_scale)``
+        ``(n, p)``, ``input_scale`` ``(d,)``, ``output_scale`` ``(p,)``. :meth:`from_state` inverts it
+        bit-identically.
 
-        Parameters
-        ----------
-        path : str or os.PathLike
-            Destination file, written as given (no suffix is appended).
+        Returns
+        -------
+        dict
+            The state.
         """
-        _save_npz(self, path)
+        return build_state(self._d, self._p, self._kernel, self._config, self._in_scale, self._out_scale,
+                           self._offered, self._core)
 
     @classmethod
-    def load(cls, path: str | PathLike) -> OnlineGaussianProcess:
-        """Read a GP written by :meth:`save`; predictions and later updates match the saved object exactly.
+    def from_state(cls, state: dict) -> OnlineGaussianProcess:
+        """Rebuild a GP from :meth:`to_state` output (validated: ``ValueError`` naming the wrong entry).
 
         Parameters
         ----------
-        path : str or os.PathLike
-            File written by :meth:`save`.
+        state : dict
+            ``{"meta": ..., "arrays": ...}`` as returned by :meth:`to_state` (arrays may be any array-likes).
 
         Returns
         -------
         OnlineGaussianProcess
-            The restored GP.
+            A GP whose predictions and future updates are bit-identical to those of the exported one.
         """
-        return _load_npz(cls, path)
+        s = parse_state(state, "OnlineGaussianProcess.from_state")
+        gp = cls(s.input_dim, s.output_dim, s.kernel, s.config, s.input_scale, s.output_scale)
+        gp._offered = s.offered
+        gp._core.restore(s.X, s.Y, s.Z, s.sq_norms, s.Y / gp._out_scale, s.kinv_base, s.kinv_pairs, s.alpha, s.head,
+                         s.since_refactor)
+        return gp
+
+    def copy(self) -> OnlineGaussianProcess:
+        """Deep, independent copy (dataset, factorisation, counters)."""
+        return copy.deepcopy(self)
 
     # ------------------------------------------------------------------ properties
     @property
     def n_samples(self) -> int:
         """Number of samples currently in the dataset."""
-        return self._n
+        return self._core.n
 
     @property
     def X(self) -> np.ndarray:
         """``(n, d)`` dataset inputs in original units, insertion order (oldest first); a copy."""
-        return self._X_raw[self._order()]
+        return self._core.X[self._core.order()]
 
     @property
     def Y(self) -> np.ndarray:
         """``(n, p)`` dataset targets in original units, insertion order (oldest first); a copy."""
-        return self._Y_raw[self._order()]
+        return self._core.Y[self._core.order()]
 
     @property
     def kernel(self) -> SquaredExponentialKernel:

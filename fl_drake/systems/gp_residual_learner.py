@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -10,6 +9,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
 
+from fl_drake._validation import boolean, fail, instance, is_int, positive
 from fl_drake.learning.gaussian_process import OnlineGaussianProcess
 
 __all__ = ["GaussianProcessResidualLearner", "ResidualLearnerConfig"]
@@ -34,12 +34,15 @@ class ResidualLearnerConfig:
     output_std: bool = False
 
     def __post_init__(self) -> None:
-        p = self.period_s
-        if isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p) or p <= 0.0:
-            raise ValueError(f"period_s must be a finite float > 0, received {p!r}")
+        owner = "ResidualLearnerConfig"
+        object.__setattr__(self, "period_s", positive(owner, "period_s", self.period_s, unit="s"))
         for name in ("learn", "output_std"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be a bool, received {getattr(self, name)!r}")
+            object.__setattr__(self, name, boolean(owner, name, getattr(self, name)))
+
+
+def _finite(v: np.ndarray) -> bool:
+    """All entries finite (``|v|^2`` is finite only then; the exact check runs only if it is not)."""
+    return math.isfinite(v @ v) or bool(np.isfinite(v).all())
 
 
 class _GPHandle:
@@ -51,14 +54,12 @@ class _GPHandle:
     """
 
     __slots__ = ("gp", "skipped")
-    clones = 0  # class-wide count of deep copies (for tests/diagnostics)
 
     def __init__(self, gp: OnlineGaussianProcess, skipped: int = 0) -> None:
         self.gp = gp
         self.skipped = skipped
 
     def __deepcopy__(self, memo: dict) -> _GPHandle:
-        _GPHandle.clones += 1
         return _GPHandle(self.gp.copy(), self.skipped)
 
     def __copy__(self) -> _GPHandle:
@@ -88,8 +89,10 @@ class GaussianProcessResidualLearner(LeafSystem):
     - ``context.Clone()`` deep-copies the dataset (an O(n^2) copy, once), so clones are independent too;
     - :meth:`reset_dataset` puts a context back to a copy of the template.
 
-    Measured here (d = 21, p = 7, 1 kHz): about 15-20 us of Drake/Python glue per tick on top of the GP's own
-    add + predict (77 us per step at n = 200, 280 us at n = 500; prediction only ~20 us).
+    Measured here (d = 21, p = 7, 1 kHz, ``benchmarks/bench_gp.py``): a Simulator tick with learning costs about
+    80 us at n = 200 and 170-250 us at n = 500 (the GP's own add + predict alone: about 50 and 125 us with warm
+    caches; between ticks the rest of the simulation evicts part of the ~1 MB inverse from the CPU cache); a
+    prediction-only tick about 20 us.
 
     Because the GP mutation is a side effect of the event, evaluating the discrete update by hand (for example
     ``CalcForcedDiscreteVariableUpdate``) also adds the current sample. Use the Simulator.
@@ -117,15 +120,13 @@ class GaussianProcessResidualLearner(LeafSystem):
         query_dim: int | None = None,
     ) -> None:
         super().__init__()
-        if not isinstance(gp, OnlineGaussianProcess):
-            raise ValueError(f"gp must be an OnlineGaussianProcess, received {type(gp).__name__}")
-        config = ResidualLearnerConfig() if config is None else config
-        if not isinstance(config, ResidualLearnerConfig):
-            raise ValueError(f"config must be a ResidualLearnerConfig, received {type(config).__name__}")
+        owner = "GaussianProcessResidualLearner"
+        instance(owner, "gp", gp, OnlineGaussianProcess)
+        config = ResidualLearnerConfig() if config is None else instance(owner, "config", config, ResidualLearnerConfig)
         d, p = gp.input_dim, gp.output_dim
         query_dim = d if query_dim is None else query_dim
-        if query_dim != d:
-            raise ValueError(f"query_dim must equal gp.input_dim = {d}, received {query_dim!r}")
+        if not is_int(query_dim) or query_dim != d:
+            raise fail(owner, "query_dim", f"None or gp.input_dim = {d}", query_dim)
         self._config = config
         self._template = gp.copy()
         self._d, self._p = d, p
@@ -153,8 +154,8 @@ class GaussianProcessResidualLearner(LeafSystem):
         if self._config.learn and self._training_valid.Eval(context)[0] > 0.5:
             x = self._training_input.Eval(context)
             y = self._training_target.Eval(context)
-            if np.isfinite(x).all() and np.isfinite(y).all():
-                gp._add_finite(x, y)  # = gp.add(x, y); port sizes fix the shapes and finiteness is checked here
+            if _finite(x) and _finite(y):
+                gp.add(x, y, validate=False)  # port sizes fix the shapes and finiteness is checked here
             else:
                 handle.skipped += 1
         query = self._query.Eval(context)
@@ -207,7 +208,8 @@ class GaussianProcessResidualLearner(LeafSystem):
         self.ValidateContext(context)
         source = self._template if gp is None else gp
         if not isinstance(source, OnlineGaussianProcess) or (source.input_dim, source.output_dim) != (self._d, self._p):
-            raise ValueError(f"gp must be an OnlineGaussianProcess with dims ({self._d}, {self._p})")
+            raise fail("GaussianProcessResidualLearner.reset_dataset", "gp",
+                       f"None or an OnlineGaussianProcess with input_dim {self._d} and output_dim {self._p}", gp)
         context.get_mutable_abstract_state(self._gp_index).set_value(_GPHandle(source.copy()))
         context.get_mutable_discrete_state(self._mean_index).SetFromVector(np.zeros(self._p))
         if self._std_index is not None:
@@ -216,7 +218,7 @@ class GaussianProcessResidualLearner(LeafSystem):
     @property
     def template_gp(self) -> OnlineGaussianProcess:
         """A copy of the initial GP every fresh context starts from."""
-        return copy.deepcopy(self._template)
+        return self._template.copy()
 
     @property
     def config(self) -> ResidualLearnerConfig:
