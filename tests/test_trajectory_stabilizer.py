@@ -47,3 +47,28 @@ def test_bad_shapes_are_rejected():
     with pytest.raises(ValueError, match="times"):
         TrajectoryStabilizer(np.array([1.0, 0.0]), np.zeros((2, 4)), np.zeros((2, 1)), np.zeros((2, 1, 4)),
                              np.zeros(4), np.zeros((1, 4)))
+
+
+def test_command_follows_time_with_a_fixed_input():
+    # one context, one fixed estimate, two times: the output cache must not return the first command again
+    times = np.array([0.0, 1.0, 2.0])
+    states = np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 0.5, 0.2, 0.1], [3.0, -0.5, 0.0, 0.3]])
+    commands = np.array([[1.0], [2.0], [-4.0]])
+    gains = np.array([[[1.0, 2.0, 3.0, 4.0]], [[3.0, 2.0, 1.0, 0.0]], [[5.0, -5.0, 5.0, 5.0]]])
+    system = TrajectoryStabilizer(times, states, commands, gains, np.array([np.pi, 0, 0, 0]), gains[-1])
+    context = system.CreateDefaultContext()
+    x = np.array([0.6, 0.3, 0.1, -0.2])
+    system.get_estimated_state_input_port().FixValue(context, x)
+    port = system.get_acceleration_command_output_port()
+    values = []
+    for t in (0.5, 1.5):
+        context.SetTime(t)
+        values.append(port.Eval(context)[0])
+        i, s = int(t), t - int(t)  # linear interpolation of the schedule, written out
+        x_d = (1 - s) * states[i] + s * states[i + 1]
+        u_d = (1 - s) * commands[i, 0] + s * commands[i + 1, 0]
+        K = (1 - s) * gains[i, 0] + s * gains[i + 1, 0]
+        assert values[-1] == pytest.approx(u_d - K @ (x - x_d), abs=1e-12)
+        reference = system.get_reference_state_output_port().Eval(context)
+        assert np.allclose(reference, x_d, atol=1e-12)
+    assert values[0] != pytest.approx(values[1], abs=1e-3)

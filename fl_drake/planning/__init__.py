@@ -1,5 +1,8 @@
-"""Swing-up planning: AutoDiff Pendubot dynamics with a learned passive residual, DirectCollocation, TVLQR."""
+"""Swing-up planning: closed-form Pendubot dynamics with learned residuals, Hermite–Simpson collocation, TVLQR."""
 
+from fl_drake.planning.config import SwingUpConfig
+from fl_drake.planning.gradient_check import GradientCheck, check_planner_gradients
+from fl_drake.planning.plan import PlanningAttempt, SwingUpPlan
 from fl_drake.planning.residual_dynamics import (
     PendubotDynamics,
     PendubotResidualDynamics_,
@@ -11,16 +14,17 @@ from fl_drake.planning.stabilization import (
     swing_up_feedback,
 )
 from fl_drake.planning.swing_up import (
-    PlanningAttempt,
     PlanningError,
-    SwingUpConfig,
-    SwingUpPlan,
     SwingUpPlanner,
+    sampled_plan_torque,
 )
+from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 __all__ = [
     "FeedbackConfig",
     "FeedbackSchedule",
+    "GradientCheck",
+    "HermiteSimpsonTranscription",
     "PendubotDynamics",
     "PendubotResidualDynamics_",
     "PlanningAttempt",
@@ -28,6 +32,8 @@ __all__ = [
     "SwingUpConfig",
     "SwingUpPlan",
     "SwingUpPlanner",
+    "check_planner_gradients",
     "pendubot_parameters_from_plant",
+    "sampled_plan_torque",
     "swing_up_feedback",
 ]

@@ -5,17 +5,24 @@ Under an exact PFL the closed loop is ẋ = f(x, u) with q̈_a = u and q̈_u = q
 (x_d(t), u_d(t) = planned q̈_a: the plan's input, or M̄⁻¹(τ_d − n̄) for a torque plan) gives A(t), B(t); the
 Riccati equation −Ṡ = Q + SA + AᵀS − S B R⁻¹ Bᵀ S is integrated backward from S(T) = S_goal (the goal LQR's
 cost-to-go), and K(t) = R⁻¹ Bᵀ S(t).
+
+A(t), B(t) are computed in one vectorised call (:func:`~fl_drake.planning.pendubot_derivatives.
+pfl_dynamics_and_jacobians`, analytic, GP gradients included) on a grid of half the schedule's sample period and
+interpolated linearly inside the adaptive Riccati integration, so the integrator never calls the model.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from pydrake.systems.controllers import LinearQuadraticRegulator
 from scipy.integrate import solve_ivp
 
+from fl_drake import _validation as v
+from fl_drake.choices import InputKind
+from fl_drake.planning.pendubot_derivatives import pfl_dynamics_and_jacobians, pfl_torque_values
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.planning.swing_up import SwingUpPlan
 
@@ -24,7 +31,7 @@ __all__ = ["FeedbackConfig", "FeedbackSchedule", "swing_up_feedback"]
 
 @dataclass(frozen=True)
 class FeedbackConfig:
-    """Weights of the swing-up feedback.
+    """Weights of the swing-up feedback (validated: wrong types or values raise ``ValueError`` naming the field).
 
     Parameters
     ----------
@@ -47,19 +54,17 @@ class FeedbackConfig:
     sample_period: float = 0.005
 
     def __post_init__(self) -> None:
+        owner = type(self).__name__
         for name in ("state_weights", "goal_state_weights"):
-            value = getattr(self, name)
-            if len(value) != 4 or not all(math.isfinite(v) and v > 0 for v in value):
-                raise ValueError(f"FeedbackConfig.{name}: expected 4 finite values > 0, received {value!r}")
-        for name in ("input_weight", "goal_input_weight", "sample_period"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"FeedbackConfig.{name}: expected a finite value > 0, received {value!r}")
+            object.__setattr__(self, name, v.real_tuple(owner, name, getattr(self, name), 4, 0.0, low_open=True))
+        for name in ("input_weight", "goal_input_weight"):
+            object.__setattr__(self, name, v.positive(owner, name, getattr(self, name)))
+        object.__setattr__(self, "sample_period", v.positive(owner, "sample_period", self.sample_period, unit="s"))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FeedbackSchedule:
-    """Sampled plan and gains for :class:`~fl_drake.systems.trajectory_stabilizer.TrajectoryStabilizer`.
+    """Sampled plan and gains for :class:`~fl_drake.systems.trajectory_stabilizer.TrajectoryStabilizer` (numpy only).
 
     Attributes
     ----------
@@ -86,6 +91,32 @@ class FeedbackSchedule:
     gains: np.ndarray
     goal_state: np.ndarray
     goal_gain: np.ndarray
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Every field by name (copies), for ``numpy.savez``."""
+        return {f.name: np.array(getattr(self, f.name), dtype=float) for f in fields(self)}
+
+    @classmethod
+    def from_arrays(cls, arrays) -> FeedbackSchedule:
+        """Rebuild a schedule written by :meth:`to_arrays`.
+
+        Parameters
+        ----------
+        arrays : Mapping[str, numpy.ndarray]
+            One entry per field.
+        """
+        missing = [f.name for f in fields(cls) if f.name not in arrays]
+        if missing:
+            raise ValueError(f"arrays: expected entries {missing}, received keys {sorted(arrays)}")
+        return cls(**{f.name: np.array(arrays[f.name], dtype=float) for f in fields(cls)})
+
+
+def _reference(dynamics: PendubotDynamics, plan: SwingUpPlan, times: np.ndarray):
+    """x_d (m, 4), u_d (m,) = planned q̈_a and τ_d (m,) of ``plan`` at ``times``."""
+    states, inputs = plan.sample(times)
+    if plan.input_kind == InputKind.ACCELERATION:
+        return states, inputs, pfl_torque_values(dynamics, states, inputs)
+    return states, np.asarray(dynamics.actuated_acceleration(states.T, inputs), dtype=float), inputs
 
 
 def swing_up_feedback(
@@ -120,43 +151,36 @@ def swing_up_feedback(
     T = plan.duration
     Q = np.diag(config.state_weights)
     R_inv = 1.0 / config.input_weight
-
-    def reference(t: float) -> tuple[np.ndarray, float, float]:
-        x = np.asarray(plan.state_trajectory.value(t)).ravel()
-        w = float(plan.input_trajectory.value(t)[0, 0])
-        if plan.input_kind == "acceleration":
-            return x, w, float(dynamics.pfl_torque(x, w))
-        return x, float(dynamics.actuated_acceleration(x, w)), w
-
-    def riccati(t: float, s: np.ndarray) -> np.ndarray:
-        S = s.reshape(4, 4)
-        x, u, _ = reference(t)
-        A, B = dynamics.pfl_linearization(x, u)
-        SB = S @ B
-        dS = -(Q + S @ A + A.T @ S - R_inv * SB @ SB.T)
-        return dS.ravel()
-
-    solution = solve_ivp(riccati, (T, 0.0), S_goal.ravel(), dense_output=True, rtol=1e-6, atol=1e-8)
-    if not solution.success:
-        raise ValueError(f"plan: the Riccati equation along it could not be integrated ({solution.message})")
     num = max(int(math.ceil(T / config.sample_period)), 1) + 1
     times = np.linspace(0.0, T, num)
-    states, commands, torques, gains = [], [], [], []
-    for t in times:
-        x, u, tau = reference(t)
-        _, B = dynamics.pfl_linearization(x, u)
-        S = solution.sol(t).reshape(4, 4)
-        S = 0.5 * (S + S.T)
-        states.append(x)
-        commands.append([u])
-        torques.append([tau])
-        gains.append(R_inv * B.T @ S)
+    grid = np.linspace(0.0, T, 2 * num - 1)
+    x_grid, u_grid, _ = _reference(dynamics, plan, grid)
+    _, A_grid, B_grid = pfl_dynamics_and_jacobians(dynamics, x_grid, u_grid)
+    spacing = grid[1] - grid[0]
+
+    def riccati(t: float, s: np.ndarray) -> np.ndarray:
+        position = min(max(t / spacing, 0.0), grid.size - 1.0)
+        i = min(int(position), grid.size - 2)
+        w = position - i
+        A = (1.0 - w) * A_grid[i] + w * A_grid[i + 1]
+        B = ((1.0 - w) * B_grid[i] + w * B_grid[i + 1])[:, None]
+        S = s.reshape(4, 4)
+        SB = S @ B
+        return (-(Q + S @ A + A.T @ S - R_inv * SB @ SB.T)).ravel()
+
+    solution = solve_ivp(riccati, (T, 0.0), np.asarray(S_goal).ravel(), dense_output=True, rtol=1e-6, atol=1e-8)
+    if not solution.success:
+        raise ValueError(f"plan: the Riccati equation along it could not be integrated ({solution.message})")
+    states, commands, torques = x_grid[::2], u_grid[::2], _reference(dynamics, plan, times)[2]
+    S = solution.sol(times).T.reshape(-1, 4, 4)
+    S = 0.5 * (S + np.transpose(S, (0, 2, 1)))
+    gains = R_inv * np.einsum("ni,nij->nj", B_grid[::2], S)[:, None, :]
     return FeedbackSchedule(
         times=times,
-        states=np.array(states),
-        commands=np.array(commands),
-        torques=np.array(torques),
-        gains=np.array(gains),
+        states=states,
+        commands=commands[:, None],
+        torques=torques[:, None],
+        gains=gains,
         goal_state=goal,
         goal_gain=np.asarray(K_goal),
     )

@@ -1,228 +1,59 @@
-"""Rest-to-rest Pendubot swing-up by DirectCollocation on the nominal model plus the learned passive residual.
+"""Rest-to-rest Pendubot swing-up by direct collocation (SQP) on the nominal model plus the learned residuals.
 
-The planner is a pure function of (model, config, previous plan): :meth:`SwingUpPlanner.plan` builds a
-DirectCollocation problem on :class:`~fl_drake.planning.residual_dynamics.PendubotResidualDynamics`, with rest-to-rest
-boundary conditions x(0) = x_start, x(T) = x_goal, |τ| ≤ (1 − torque_margin)·limit at every knot, T within the
-duration bounds and the cost ∫ τ² dt + time_weight·T. Two input parametrisations (``SwingUpConfig.input_kind``):
+The planner is a pure function of (model, config, previous plan): :meth:`SwingUpPlanner.plan` solves the
+Hermite–Simpson program of :class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription` (the transcription
+of Drake's ``DirectCollocation`` with analytic, vectorised Jacobians) with boundary conditions x(0) = x_start,
+x(T) = x_goal, T within the duration bounds and the cost of ``SwingUpConfig.cost``. Two input parametrisations
+(``SwingUpConfig.input_kind``):
 
-* ``"torque"``: the decision input is the shoulder torque τ, q̈_a = M̄⁻¹(τ − n̄) (nominal actuated row);
+* ``"torque"``: the decision input is the shoulder torque τ, q̈_a = M̄⁻¹(τ − n̄) (nominal actuated row), and
+  |τ| ≤ (1 − torque_margin)·limit at the knots bounds the first-order-hold torque everywhere;
 * ``"acceleration"``: the decision input is u = q̈_a (what the collocated PFL imposes once ε_a is learned), the
-  passive row is nominal + ε_u, and the torque the PFL will need, τ = M̄(q)u + n̄(q, q̇) + ε_a(q, q̇, u) with the
-  model's learned ``actuated_residual``, is what the torque bound constrains (the cost uses the nominal
-  M̄u + n̄, a smooth symbolic expression). That torque is nonlinear in the state, so by default
-  (``bound_midpoint_torque``) it is also bounded at every interval's collocation midpoint: with 41 knots and the
-  bound at the knots only, plans passed through 4–5× the limit between knots (measured: 15 N·m on seed 3, 19 N·m
-  on seed 1 at 30 % mismatch) and their execution saturated and diverged. Many local optima exist, so cold
-starts are multi-started from seeded random guesses and the cheapest feasible solution is kept; with a previous
-plan the warm start is tried first and the cold starts are the fallback.
+  passive row is nominal + ε_u, and the torque the PFL will need, τ = M̄(q)u + n̄(q, q̇) + ε_a(q, q̇, u), is bounded
+  at the knots and at ``torque_samples_per_interval`` interior points of every interval of the cubic-Hermite state /
+  first-order-hold input that the stabilizer follows. τ is nonlinear in the state, so a bound at the knots alone let
+  executed plans reach 4–5× the limit between knots (measured on the former DirectCollocation planner), and even
+  3 interior points per interval left peaks up to 36 % over the bound (plans of 8 s, h = 0.2 s, where τ swings
+  through a whole oscillation within one interval). So after the solve τ is sampled every ``torque_check_step``
+  (1 ms, the plant's step) along the interpolated plan; while a sample exceeds the bound by more than
+  ``torque_check_tolerance``, every offending interval's worst peak (and two points ±10 ms around it) becomes a
+  bound point and the problem is re-solved from the solution (at most ``max_torque_refinements`` rounds, usually
+  one). A warm start begins with the previous plan's bound points.
+
+Many local optima exist, so cold starts are multi-started from seeded random guesses and the cheapest feasible
+solution is kept; with a previous plan the warm start is tried first and the cold starts are the fallback (warm
+starts can end infeasible).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
-from pydrake.planning import DirectCollocation
 from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
-from pydrake.trajectories import PiecewisePolynomial
 
-from fl_drake.planning.residual_dynamics import PendubotDynamics, PendubotResidualDynamics
+from fl_drake import _validation as v
+from fl_drake.choices import InputKind, Solver
+from fl_drake.planning.config import SwingUpConfig
+from fl_drake.planning.pendubot_derivatives import pfl_torque_values
+from fl_drake.planning.plan import PlanningAttempt, SwingUpPlan
+from fl_drake.planning.residual_dynamics import PendubotDynamics
+from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
-__all__ = ["PlanningAttempt", "PlanningError", "SwingUpConfig", "SwingUpPlan", "SwingUpPlanner"]
+_NEAR = 0.02
+"""Local torque maxima within this fraction below the bound also become bound points when refining."""
+_CLUSTER = 0.01
+"""Offset [s] of the two extra bound points on either side of every refined torque peak."""
 
-_SOLVERS = ("snopt", "ipopt")
-_INPUT_KINDS = ("torque", "acceleration")
-
-
-@dataclass(frozen=True)
-class SwingUpConfig:
-    """Settings of :class:`SwingUpPlanner`.
-
-    Parameters
-    ----------
-    num_knots : int
-        Collocation knots N (>= 5).
-    min_duration, max_duration : float
-        Bounds on the duration T [s]; 0 < min <= max.
-    torque_margin : float
-        Fraction of the torque limit kept for feedback: planned |τ| ≤ (1 − torque_margin)·limit; in [0, 1).
-    torque_limit : float or None
-        Actuator limit [N·m]; None = the model's ``params.torque_limit``.
-    time_weight : float
-        Weight w of the duration in the cost ∫τ² dt + w·T [N²·m²]; >= 0.
-    solver : {"snopt", "ipopt"}
-        Nonlinear solver (SNOPT = SQP, the default).
-    num_starts : int
-        Seeded random cold starts (>= 1) whose best is kept.
-    max_starts : int
-        If none of the ``num_starts`` succeeds, further cold starts are tried until one does, up to this total
-        (>= num_starts).
-    seed : int
-        Seed of the cold-start guesses.
-    cold_starts_with_warm : int
-        Extra cold starts tried even when the warm start succeeds (0 = keep the warm result).
-    velocity_bound : float
-        |q̇_i| ≤ velocity_bound at every knot [rad/s] (> 0); keeps plans slow enough for the knot spacing.
-    position_bound : float
-        |q_i| ≤ position_bound at every knot [rad] (> 0); forbids spinning solutions.
-    max_solver_iterations : int
-        Major-iteration (SNOPT) / iteration (IPOPT) limit per solve.
-    input_kind : {"torque", "acceleration"}
-        Decision input of the collocation (see the module docstring).
-    bound_midpoint_torque : bool
-        With ``input_kind="acceleration"``, also bound the torque at every interval's collocation midpoint
-        (x_c = (x_k + x_k+1)/2 + h (ẋ_k − ẋ_k+1)/8, u_c = (u_k + u_k+1)/2, the cubic-Hermite / first-order-hold
-        values the executed plan passes through). The torque M̄(x)u + n̄(x) is nonlinear in x, so a bound at the
-        knots alone let executed plans reach 4–5× the limit between knots (N = 41). No effect for ``"torque"``
-        (a first-order-hold torque bounded at the knots is bounded everywhere).
-    x_start, x_goal : tuple[float, float, float, float]
-        Boundary states (q1, q2, q̇1, q̇2) [rad, rad/s].
-    """
-
-    num_knots: int = 41
-    min_duration: float = 2.0
-    max_duration: float = 6.0
-    torque_margin: float = 0.1
-    torque_limit: float | None = None
-    time_weight: float = 1.0
-    solver: str = "snopt"
-    num_starts: int = 2
-    max_starts: int = 12
-    seed: int = 0
-    cold_starts_with_warm: int = 0
-    velocity_bound: float = 12.0
-    position_bound: float = 2.0 * math.pi
-    max_solver_iterations: int = 150
-    x_start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    x_goal: tuple[float, float, float, float] = (math.pi, 0.0, 0.0, 0.0)
-    input_kind: str = "torque"
-    bound_midpoint_torque: bool = True
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.bound_midpoint_torque, bool):
-            raise ValueError(
-                f"SwingUpConfig.bound_midpoint_torque: expected a bool, received {self.bound_midpoint_torque!r}"
-            )
-        if self.input_kind not in _INPUT_KINDS:
-            raise ValueError(f"SwingUpConfig.input_kind: expected one of {_INPUT_KINDS}, received {self.input_kind!r}")
-        if not isinstance(self.num_knots, int) or self.num_knots < 5:
-            raise ValueError(f"SwingUpConfig.num_knots: expected an int >= 5, received {self.num_knots!r}")
-        if not (math.isfinite(self.min_duration) and 0.0 < self.min_duration <= self.max_duration < math.inf):
-            raise ValueError(
-                "SwingUpConfig.min_duration/max_duration: expected 0 < min_duration <= max_duration < inf, "
-                f"received {self.min_duration!r}, {self.max_duration!r}"
-            )
-        if not (0.0 <= self.torque_margin < 1.0):
-            raise ValueError(
-                f"SwingUpConfig.torque_margin: expected a value in [0, 1), received {self.torque_margin!r}"
-            )
-        if self.torque_limit is not None and not (math.isfinite(self.torque_limit) and self.torque_limit > 0):
-            raise ValueError(
-                f"SwingUpConfig.torque_limit: expected None or a value > 0, received {self.torque_limit!r}"
-            )
-        if not (math.isfinite(self.time_weight) and self.time_weight >= 0):
-            raise ValueError(f"SwingUpConfig.time_weight: expected a finite value >= 0, received {self.time_weight!r}")
-        if self.solver not in _SOLVERS:
-            raise ValueError(f"SwingUpConfig.solver: expected one of {_SOLVERS}, received {self.solver!r}")
-        for name in ("num_starts", "max_solver_iterations"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"SwingUpConfig.{name}: expected an int >= 1, received {value!r}")
-        if not isinstance(self.max_starts, int) or self.max_starts < self.num_starts:
-            raise ValueError(
-                f"SwingUpConfig.max_starts: expected an int >= num_starts={self.num_starts}, "
-                f"received {self.max_starts!r}"
-            )
-        if not isinstance(self.cold_starts_with_warm, int) or self.cold_starts_with_warm < 0:
-            raise ValueError(
-                f"SwingUpConfig.cold_starts_with_warm: expected an int >= 0, received {self.cold_starts_with_warm!r}"
-            )
-        for name in ("velocity_bound", "position_bound"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"SwingUpConfig.{name}: expected a finite value > 0, received {value!r}")
-        for name in ("x_start", "x_goal"):
-            value = getattr(self, name)
-            if len(value) != 4 or not all(math.isfinite(v) for v in value):
-                raise ValueError(f"SwingUpConfig.{name}: expected 4 finite values, received {value!r}")
-
-
-@dataclass(frozen=True)
-class PlanningAttempt:
-    """One solve of the planner.
-
-    Attributes
-    ----------
-    kind : str
-        ``"warm"`` (from the previous plan) or ``"cold"`` (seeded random guess).
-    index : int
-        Start index (cold starts) or 0.
-    status : str
-        Solver status (SNOPT ``info`` code or IPOPT status) and Drake's solution result.
-    success : bool
-        Whether the solver reported success.
-    cost : float
-        Objective value [N²·m²·s + w·s] (inf when unsuccessful).
-    solve_time : float
-        Wall time of this solve [s].
-    """
-
-    kind: str
-    index: int
-    status: str
-    success: bool
-    cost: float
-    solve_time: float
-
-
-@dataclass(frozen=True)
-class SwingUpPlan:
-    """A feasible swing-up.
-
-    Attributes
-    ----------
-    times : numpy.ndarray
-        Knot times (N,) [s], starting at 0.
-    states : numpy.ndarray
-        Knot states (4, N) = (q1, q2, q̇1, q̇2) [rad, rad/s].
-    inputs : numpy.ndarray
-        Knot values (1, N) of the decision input: torques [N·m] (``input_kind="torque"``) or q̈_a [rad/s²].
-    state_trajectory : PiecewisePolynomial
-        Cubic-Hermite state trajectory x(t), (4,).
-    input_trajectory : PiecewisePolynomial
-        First-order-hold trajectory of the decision input, (1,): τ(t) [N·m] or q̈_a(t) [rad/s²].
-    cost : float
-        Objective value.
-    solve_time : float
-        Wall time of all attempts [s].
-    solver : str
-        Solver name.
-    attempts : tuple[PlanningAttempt, ...]
-        Every solve that was tried, in order.
-    torques : numpy.ndarray
-        Knot torques (1, N) the planning model needs [N·m] (= ``inputs`` for ``input_kind="torque"``).
-    input_kind : {"torque", "acceleration"}
-        What ``inputs`` and ``input_trajectory`` hold.
-    """
-
-    times: np.ndarray
-    states: np.ndarray
-    inputs: np.ndarray
-    state_trajectory: PiecewisePolynomial
-    input_trajectory: PiecewisePolynomial
-    cost: float
-    solve_time: float
-    solver: str
-    attempts: tuple[PlanningAttempt, ...]
-    torques: np.ndarray
-    input_kind: str = "torque"
-
-    @property
-    def duration(self) -> float:
-        """Plan duration T [s]."""
-        return float(self.times[-1])
+__all__ = [
+    "PlanningAttempt",
+    "PlanningError",
+    "SwingUpConfig",
+    "SwingUpPlan",
+    "SwingUpPlanner",
+    "sampled_plan_torque",
+]
 
 
 class PlanningError(RuntimeError):
@@ -250,9 +81,43 @@ class PlanningError(RuntimeError):
         self.status = status
         self.attempts = attempts
 
+    def __reduce__(self):
+        return type(self), (str(self), self.status, self.attempts)
+
+
+def sampled_plan_torque(dynamics: PendubotDynamics, plan: SwingUpPlan, step: float = 1e-3
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The torque the plan needs along its interpolated trajectory, every ``step``.
+
+    τ(t) = M̄(x(t)) u(t) + n̄(x(t)) + ε_a(x(t), u(t)) with x(t) the cubic-Hermite state and u(t) the first-order-hold
+    input (for a torque plan: the first-order-hold torque itself).
+
+    Parameters
+    ----------
+    dynamics : PendubotDynamics
+        The planning model.
+    plan : SwingUpPlan
+        The plan.
+    step : float
+        Sample spacing [s], > 0 (the plant's time step, 1 ms, by default).
+
+    Returns
+    -------
+    tuple[numpy.ndarray, numpy.ndarray]
+        Times (m,) [s] and torques (m,) [N·m].
+    """
+    step = v.positive("sampled_plan_torque", "step", step, unit="s")
+    if not isinstance(plan, SwingUpPlan):
+        raise v.fail("sampled_plan_torque", "plan", "a SwingUpPlan", plan)
+    times = np.arange(0.0, plan.duration + 0.5 * step, step)
+    states, inputs = plan.sample(times)
+    if plan.input_kind == InputKind.TORQUE:
+        return times, inputs
+    return times, pfl_torque_values(dynamics, states, inputs)
+
 
 class SwingUpPlanner:
-    """DirectCollocation swing-up on a :class:`PendubotDynamics` model (nominal + learned ε_u).
+    """Direct-collocation swing-up on a :class:`PendubotDynamics` model (nominal + learned ε_u, ε_a).
 
     Parameters
     ----------
@@ -272,6 +137,7 @@ class SwingUpPlanner:
         self._config = config
         limit = dynamics.params.torque_limit if config.torque_limit is None else config.torque_limit
         self._limit = (1.0 - config.torque_margin) * limit
+        self._transcription: HermiteSimpsonTranscription | None = None
 
     @property
     def config(self) -> SwingUpConfig:
@@ -279,74 +145,24 @@ class SwingUpPlanner:
         return self._config
 
     @property
+    def dynamics(self) -> PendubotDynamics:
+        """The planning model."""
+        return self._dynamics
+
+    @property
     def planned_torque_limit(self) -> float:
         """Bound imposed on the planned torque, (1 − torque_margin)·limit [N·m]."""
         return self._limit
 
-    def _build(self):
-        cfg = self._config
-        system = PendubotResidualDynamics(self._dynamics, input_kind=cfg.input_kind)
-        context = system.CreateDefaultContext()
-        n = cfg.num_knots
-        dircol = DirectCollocation(
-            system,
-            context,
-            num_time_samples=n,
-            minimum_time_step=cfg.min_duration / (n - 1),
-            maximum_time_step=cfg.max_duration / (n - 1),
-            input_port_index=system.get_torque_input_port().get_index(),
-        )
-        prog = dircol.prog()
-        dircol.AddEqualTimeIntervalsConstraints()
-        dircol.AddDurationBounds(cfg.min_duration, cfg.max_duration)
-        u = dircol.input()
-        x = dircol.state()
-        if cfg.input_kind == "torque":
-            tau = u[0]
-            dircol.AddConstraintToAllKnotPoints(u[0] <= self._limit)
-            dircol.AddConstraintToAllKnotPoints(-self._limit <= u[0])
-        else:
-            tau = PendubotDynamics(self._dynamics.params).pfl_torque(x, u[0])
-            torque = self._dynamics.pfl_torque
-            for k in range(n):
-                prog.AddConstraint(
-                    lambda z: np.array([torque(z[:4], z[4])]),
-                    [-self._limit],
-                    [self._limit],
-                    np.r_[dircol.state(k), dircol.input(k)],
-                    description=f"torque_{k}",
-                )
-            if cfg.bound_midpoint_torque:
-                for k in range(n - 1):
-                    prog.AddConstraint(
-                        self._midpoint_torque,
-                        [-self._limit],
-                        [self._limit],
-                        np.r_[dircol.state(k), dircol.input(k), dircol.state(k + 1), dircol.input(k + 1),
-                              dircol.time_step(k)],
-                        description=f"midpoint_torque_{k}",
-                    )
-        for i in range(2):
-            dircol.AddConstraintToAllKnotPoints(x[i] <= cfg.position_bound)
-            dircol.AddConstraintToAllKnotPoints(-cfg.position_bound <= x[i])
-            dircol.AddConstraintToAllKnotPoints(x[2 + i] <= cfg.velocity_bound)
-            dircol.AddConstraintToAllKnotPoints(-cfg.velocity_bound <= x[2 + i])
-        prog.AddBoundingBoxConstraint(np.array(cfg.x_start), np.array(cfg.x_start), dircol.initial_state())
-        prog.AddBoundingBoxConstraint(np.array(cfg.x_goal), np.array(cfg.x_goal), dircol.final_state())
-        dircol.AddRunningCost(tau * tau)
-        if cfg.time_weight > 0:
-            dircol.AddFinalCost(cfg.time_weight * dircol.time()[0])
-        return system, dircol, prog
+    @property
+    def transcription(self) -> HermiteSimpsonTranscription:
+        """The collocation program (built on first use, shared by every attempt)."""
+        if self._transcription is None:
+            self._transcription = HermiteSimpsonTranscription(self._dynamics, self._config, self._limit)
+        return self._transcription
 
-    def _midpoint_torque(self, z: np.ndarray) -> np.ndarray:
-        """PFL torque at the collocation midpoint of one interval, z = (x_k, u_k, x_k+1, u_k+1, h), (1,) [N·m]."""
-        x0, u0, x1, u1, h = z[:4], z[4], z[5:9], z[9], z[10]
-        f0 = self._dynamics.pfl_state_derivative(x0, u0)
-        f1 = self._dynamics.pfl_state_derivative(x1, u1)
-        xc = 0.5 * (x0 + x1) + (h / 8.0) * (f0 - f1)
-        return np.array([self._dynamics.pfl_torque(xc, 0.5 * (u0 + u1))])
-
-    def _cold_guess(self, rng: np.random.Generator) -> tuple[PiecewisePolynomial, PiecewisePolynomial]:
+    # ------------------------------------------------------------------ initial guesses
+    def _cold_guess(self, rng: np.random.Generator) -> np.ndarray:
         cfg = self._config
         duration = rng.uniform(cfg.min_duration, cfg.max_duration)
         times = np.linspace(0.0, duration, cfg.num_knots)
@@ -357,29 +173,58 @@ class SwingUpPlanner:
         q = x0[:2, None] + (xg - x0)[:2, None] * s[None, :]
         q += swings[:, None] * np.sin(np.pi * s)[None, :] * np.sin(2 * np.pi * cycles * s)[None, :]
         qd = np.gradient(q, times, axis=1)
-        states = np.vstack([q, qd])
-        if cfg.input_kind == "torque":
-            inputs = rng.uniform(-0.5, 0.5, size=(1, cfg.num_knots)) * self._limit
+        if cfg.input_kind == InputKind.TORQUE:
+            inputs = rng.uniform(-0.5, 0.5, size=cfg.num_knots) * self._limit
         else:
-            inputs = np.gradient(qd[:1], times, axis=1)
-        return PiecewisePolynomial.FirstOrderHold(times, inputs), PiecewisePolynomial.FirstOrderHold(times, states)
+            inputs = np.gradient(qd[0], times)
+        tr = self.transcription
+        return tr.clip_to_bounds(tr.join(duration / (cfg.num_knots - 1), np.vstack([q, qd]).T, inputs))
 
-    def _warm_input(self, previous: SwingUpPlan) -> PiecewisePolynomial:
-        """``previous``'s input in this planner's parametrisation (knot torques or knot q̈_a)."""
-        if previous.input_kind == self._config.input_kind:
-            return previous.input_trajectory
-        if self._config.input_kind == "torque":
-            return PiecewisePolynomial.FirstOrderHold(previous.times, previous.torques)
-        qdd = [float(self._dynamics.actuated_acceleration(previous.states[:, i], previous.inputs[0, i]))
-               for i in range(previous.times.size)]
-        return PiecewisePolynomial.FirstOrderHold(previous.times, np.array([qdd]))
-
-    def _solve_once(self, guess, kind: str, index: int):
+    def _warm_guess(self, previous: SwingUpPlan) -> np.ndarray:
+        """``previous`` resampled to this planner's knots, its input in this planner's parametrisation."""
         cfg = self._config
-        _, dircol, prog = self._build()
-        dircol.SetInitialTrajectory(*guess)
+        times = np.linspace(0.0, previous.duration, cfg.num_knots)
+        if previous.times.size == cfg.num_knots and np.allclose(previous.times, times):
+            states, inputs, torques = previous.states.T, previous.inputs[0], previous.torques[0]
+        else:
+            states, inputs = previous.sample(times)
+            torques = np.interp(times, previous.times, previous.torques[0])
+        if previous.input_kind != cfg.input_kind:
+            if cfg.input_kind == InputKind.TORQUE:
+                inputs = torques
+            else:
+                inputs = np.asarray(self._dynamics.actuated_acceleration(states.T, torques), dtype=float)
+        tr = self.transcription
+        return tr.clip_to_bounds(tr.join(previous.duration / (cfg.num_knots - 1), states, inputs))
+
+    def _warm_transcription(self, previous: SwingUpPlan) -> HermiteSimpsonTranscription:
+        """The program for a warm start: the uniform bound points plus the previous plan's (refined) ones when it has
+        the same knots and input kind (its torque peaks are likely near the new ones); else the shared one."""
+        cfg = self._config
+        tr = self.transcription
+        extra = previous.bound_points
+        if (cfg.input_kind != InputKind.ACCELERATION or not cfg.bound_midpoint_torque or extra is None
+                or previous.input_kind != cfg.input_kind or previous.times.size != cfg.num_knots):
+            return tr
+        base = tr.torque_points
+        keys = sorted({(int(k), round(float(s), 9)) for k, s in zip(np.r_[base[0], extra[0]], np.r_[base[1], extra[1]],
+                                                                     strict=True)})
+        if len(keys) == base[0].size:
+            return tr
+        k_all, s_all = np.array(keys).T
+        return HermiteSimpsonTranscription(self._dynamics, cfg, self._limit, (k_all.astype(int), s_all))
+
+    # ------------------------------------------------------------------ solving
+    def _solve_once(self, z0: np.ndarray, kind: str, index: int,
+                    transcription: HermiteSimpsonTranscription | None = None
+                    ) -> tuple[PlanningAttempt, np.ndarray]:
+        """One solve from ``z0``; returns the attempt and the solver's final point (feasible iff
+        ``attempt.success``)."""
+        cfg = self._config
+        tr = self.transcription if transcription is None else transcription
+        prog = tr.prog
         options = SolverOptions()
-        if cfg.solver == "snopt":
+        if cfg.solver == Solver.SNOPT:
             solver = SnoptSolver()
             options.SetOption(solver.solver_id(), "Major iterations limit", cfg.max_solver_iterations)
             options.SetOption(solver.solver_id(), "Major optimality tolerance", 1e-4)
@@ -389,21 +234,22 @@ class SwingUpPlanner:
             options.SetOption(solver.solver_id(), "max_iter", cfg.max_solver_iterations)
             options.SetOption(solver.solver_id(), "print_level", 0)
         start = time.perf_counter()
-        result = solver.Solve(prog, None, options)
+        result = solver.Solve(prog, tr.program_vector(z0), options)
         elapsed = time.perf_counter() - start
         details = result.get_solver_details()
-        code = f"info {details.info}" if cfg.solver == "snopt" else f"status {details.status}"
+        code = f"info {details.info}" if cfg.solver == Solver.SNOPT else f"status {details.status}"
         status = f"{cfg.solver} {code} ({result.get_solution_result().name})"
         success = bool(result.is_success())
-        if not success and cfg.solver == "snopt" and details.info == 3:
+        if not success and cfg.solver == Solver.SNOPT and details.info == 3:
             # "requested accuracy could not be achieved": accept the point if every constraint holds to 1e-4
             success = len(result.GetInfeasibleConstraintNames(prog, 1e-4)) == 0
             status += ", feasible to 1e-4: accepted" if success else ", infeasible"
-        cost = float(result.get_optimal_cost()) if success else math.inf
+        z = tr.solution(result)
+        cost = float(tr.cost_value_and_gradient(z)[0]) if success else math.inf
         if success and not np.isfinite(cost):
             success, cost = False, math.inf
         attempt = PlanningAttempt(kind, index, status, success, cost, elapsed)
-        return attempt, (dircol, result) if success else None
+        return attempt, z
 
     def plan(self, previous: SwingUpPlan | None = None) -> SwingUpPlan:
         """Solve the swing-up; warm-start from ``previous`` when given, cold multi-start otherwise or on failure.
@@ -411,12 +257,12 @@ class SwingUpPlanner:
         Parameters
         ----------
         previous : SwingUpPlan, optional
-            A plan whose trajectories seed the warm start.
+            A plan (any knot count or input kind) whose trajectories seed the warm start.
 
         Returns
         -------
         SwingUpPlan
-            The cheapest successful solution.
+            The cheapest successful solution; ``solve_time`` is the wall time of this call.
 
         Raises
         ------
@@ -425,26 +271,26 @@ class SwingUpPlanner:
         """
         if previous is not None and not isinstance(previous, SwingUpPlan):
             raise ValueError(f"previous: expected SwingUpPlan or None, received {type(previous).__name__}")
+        begin = time.perf_counter()
         cfg = self._config
         attempts: list[PlanningAttempt] = []
-        best = None
+        best: tuple[float, np.ndarray, HermiteSimpsonTranscription] | None = None
         if previous is not None:
-            guess = (self._warm_input(previous), previous.state_trajectory)
-            attempt, solution = self._solve_once(guess, "warm", 0)
+            warm = self._warm_transcription(previous)
+            attempt, z = self._solve_once(self._warm_guess(previous), "warm", 0, warm)
             attempts.append(attempt)
-            if solution is not None:
-                best = (attempt.cost, solution)
+            if attempt.success:
+                best = (attempt.cost, z, warm)
         num_cold = cfg.num_starts if best is None else cfg.cold_starts_with_warm
         limit = cfg.max_starts if best is None else num_cold
         rng = np.random.default_rng(cfg.seed)
         for index in range(limit):
             if index >= num_cold and best is not None:
                 break
-            attempt, solution = self._solve_once(self._cold_guess(rng), "cold", index)
+            attempt, z = self._solve_once(self._cold_guess(rng), "cold", index)
             attempts.append(attempt)
-            if solution is not None and (best is None or attempt.cost < best[0]):
-                best = (attempt.cost, solution)
-        total = float(sum(a.solve_time for a in attempts))
+            if attempt.success and (best is None or attempt.cost < best[0]):
+                best = (attempt.cost, z, self.transcription)
         if best is None:
             tried = "; ".join(f"{a.kind}#{a.index}: {a.status}" for a in attempts)
             raise PlanningError(
@@ -454,25 +300,74 @@ class SwingUpPlanner:
                 attempts[-1].status,
                 tuple(attempts),
             )
-        cost, (dircol, result) = best
-        times = np.asarray(dircol.GetSampleTimes(result))
-        states = np.asarray(dircol.GetStateSamples(result))
-        inputs = np.asarray(dircol.GetInputSamples(result))
-        if cfg.input_kind == "torque":
-            torques = inputs.copy()
-        else:
-            torques = np.array([[float(self._dynamics.pfl_torque(states[:, i], inputs[0, i]))
-                                 for i in range(times.size)]])
+        cost, z, tr = best
+        z, cost, max_torque, tr = self._refine(z, cost, attempts, tr)
+        e = tr.evaluate(z)
         return SwingUpPlan(
-            times=times - times[0],
-            states=states,
-            inputs=inputs,
-            state_trajectory=dircol.ReconstructStateTrajectory(result),
-            input_trajectory=dircol.ReconstructInputTrajectory(result),
+            times=e.h * np.arange(cfg.num_knots),
+            states=e.X.T.copy(),
+            inputs=e.U[None, :].copy(),
             cost=cost,
-            solve_time=total,
-            solver=cfg.solver,
+            solve_time=time.perf_counter() - begin,
+            solver=str(cfg.solver),
             attempts=tuple(attempts),
-            torques=torques,
+            torques=e.tau[None, :].copy(),
             input_kind=cfg.input_kind,
+            state_derivatives=e.F.T.copy(),
+            cost_kind=str(cfg.cost),
+            max_torque=max_torque,
+            bound_points=np.vstack(tr.torque_points) if cfg.input_kind == InputKind.ACCELERATION else None,
         )
+
+    def _new_points(self, h: float, times: np.ndarray, magnitude: np.ndarray,
+                    points: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Per interval, the largest local maximum of the sampled |τ| above (1 − _NEAR)·bound, unless a bound point
+        already sits within one sample of it: (interval indices, normalised times)."""
+        n = self._config.num_knots
+        peak = np.r_[False, (magnitude[1:-1] >= magnitude[:-2]) & (magnitude[1:-1] >= magnitude[2:]), False]
+        peak |= magnitude > self._limit
+        candidates = np.flatnonzero(peak & (magnitude > (1.0 - _NEAR) * self._limit))
+        position = times[candidates] / h
+        intervals = np.minimum(np.floor(position).astype(int), n - 2)
+        existing = points[0] + points[1]
+        worst: dict[int, int] = {}
+        for c, k, x in zip(candidates, intervals, position, strict=True):
+            if existing.size and np.min(np.abs(existing - x)) * h < self._config.torque_check_step:
+                continue
+            if k not in worst or magnitude[c] > magnitude[worst[k]]:
+                worst[k] = c
+        peaks = np.array([times[worst[k]] for k in sorted(worst)])
+        # each peak with neighbours ±_CLUSTER: a peak that slides a little after the re-solve stays bounded
+        t_new = np.clip((peaks[:, None] + np.array([-_CLUSTER, 0.0, _CLUSTER])[None, :]).ravel(), 0.0, (n - 1) * h)
+        k_new = np.minimum(np.floor(t_new / h).astype(int), n - 2)
+        return k_new, np.clip(t_new / h - k_new, 0.0, 1.0)
+
+    def _refine(self, z: np.ndarray, cost: float, attempts: list[PlanningAttempt], tr: HermiteSimpsonTranscription
+                ) -> tuple[np.ndarray, float, float, HermiteSimpsonTranscription]:
+        """Check |τ| every ``torque_check_step``; while it exceeds the bound (beyond the tolerance), add the torque
+        peaks of :meth:`_new_points` as bound points and re-solve from ``z``, up to ``max_torque_refinements`` times.
+        Returns the plan, its cost, the largest sampled |τ| and the transcription of the last solve."""
+        cfg = self._config
+        points = tr.torque_points
+        for index in range(cfg.max_torque_refinements + 1):
+            times, tau = tr.torque_profile(z, cfg.torque_check_step)
+            magnitude = np.abs(tau)
+            max_torque = float(magnitude.max())
+            over = np.flatnonzero(magnitude > self._limit * (1.0 + cfg.torque_check_tolerance))
+            if (cfg.input_kind == InputKind.TORQUE or not cfg.bound_midpoint_torque or over.size == 0
+                    or index == cfg.max_torque_refinements):
+                break
+            k_new, s_new = self._new_points(tr.evaluate(z).h, times, magnitude, points)
+            if k_new.size == 0:
+                break
+            points = (np.r_[points[0], k_new], np.r_[points[1], s_new])
+            refined = HermiteSimpsonTranscription(self._dynamics, cfg, self._limit, points)
+            attempt, z_new = self._solve_once(z, "refine", index, refined)
+            attempts.append(attempt)
+            if not attempt.success:  # continue once from where the solver stopped (fresh Hessian estimate)
+                attempt, z_new = self._solve_once(z_new, "refine", index, refined)
+                attempts.append(attempt)
+            if not attempt.success:
+                break
+            z, cost, tr = z_new, attempt.cost, refined
+        return z, cost, max_torque, tr

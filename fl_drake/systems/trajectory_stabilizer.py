@@ -96,7 +96,9 @@ class TrajectoryStabilizer(LeafSystem):
         self._goal_state, self._goal_gain, self._goal_command = goal_state, goal_gain, goal_command
         self._nq = nx // 2
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
-        prereqs = {self.input_port_ticket(self._state_port.get_index())}
+        # the command depends on the estimate *and* on time (x_d(t), u_d(t), K(t)): without the time ticket the
+        # cached output of a fixed input was returned unchanged at every later time
+        prereqs = {self.input_port_ticket(self._state_port.get_index()), self.time_ticket()}
         self._command_port = self.DeclareVectorOutputPort(
             "acceleration_command", m, self._calc_command, prerequisites_of_calc=prereqs
         )

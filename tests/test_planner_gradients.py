@@ -1,0 +1,77 @@
+"""The planner's analytic Jacobians against AutoDiff and central differences, with and without GP residuals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
+from fl_drake.models import PendubotParameters
+from fl_drake.planning import SwingUpConfig, check_planner_gradients
+from fl_drake.planning import transcription as transcription_module
+from fl_drake.planning.pendubot_derivatives import gp_mean_and_jacobian, pfl_torque_and_jacobians
+from fl_drake.planning.residual_dynamics import PendubotDynamics
+
+
+def _random_gp(seed: int, output_scale: float) -> OnlineGaussianProcess:
+    """A GP on random data with scaled inputs, so that its gradient is of the same order as the nominal terms."""
+    rng = np.random.default_rng(seed)
+    gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0, 1.5, 1.0, 2.0, 1.0), 0.8), GPConfig(capacity=80),
+                               input_scale=np.array([1.0, 1.0, 5.0, 5.0, 20.0]),
+                               output_scale=np.array([output_scale]))
+    X = rng.uniform(-1.0, 1.0, size=(80, 5)) * np.array([np.pi, np.pi, 6.0, 6.0, 20.0])
+    gp.add_batch(X, output_scale * rng.normal(size=(80, 1)))
+    return gp
+
+
+CASES = {
+    "default": PendubotDynamics(PendubotParameters()),
+    "default+gp": PendubotDynamics(PendubotParameters(), _random_gp(0, 2.0), _random_gp(1, 0.5)),
+    "dfki_c0+gp": PendubotDynamics(PendubotParameters.dfki_c0(), _random_gp(2, 3.0), _random_gp(3, 1.0)),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_analytic_jacobians_match_autodiff_and_central_differences(name):
+    config = SwingUpConfig(num_knots=6, torque_samples_per_interval=2, max_duration=8.0)
+    check = check_planner_gradients(CASES[name], config, num_points=3, seed=1)
+    assert set(check.errors) >= {"pfl_dynamics", "torque_dynamics", "pfl_torque", "constraint[acceleration]",
+                                 "constraint[torque]", "cost[acceleration, leaderboard]", "cost[torque, energy]"}
+    assert check.passed(1e-6), check.errors
+
+
+def test_gp_terms_are_in_the_jacobians():
+    dynamics = CASES["default+gp"]
+    rng = np.random.default_rng(5)
+    X, U = rng.normal(size=(4, 4)), rng.normal(size=4)
+    _, with_gp, _ = pfl_torque_and_jacobians(dynamics, X, U)
+    _, without, _ = pfl_torque_and_jacobians(PendubotDynamics(dynamics.params), X, U)
+    _, gp_jac = gp_mean_and_jacobian(dynamics.actuated_residual, np.column_stack([X, U]))
+    assert np.allclose(with_gp - without, gp_jac[:, :4], atol=1e-12)
+    assert np.abs(gp_jac).max() > 1e-2
+    h = 1e-6  # the GP Jacobian itself, against central differences of the GP's mean
+    gp = dynamics.actuated_residual
+    Z = np.column_stack([X, U])
+    fd = np.stack([(gp.predict(Z + h * e)[:, 0] - gp.predict(Z - h * e)[:, 0]) / (2 * h) for e in np.eye(5)], axis=1)
+    assert np.allclose(gp_jac, fd, atol=1e-7)
+
+
+def test_the_check_detects_a_wrong_jacobian(monkeypatch):
+    def wrong(dynamics, X, U):
+        tau, d_x, d_u = pfl_torque_and_jacobians(dynamics, X, U)
+        return tau, d_x, 1.1 * d_u
+
+    monkeypatch.setattr(transcription_module, "pfl_torque_and_jacobians", wrong)
+    check = check_planner_gradients(CASES["default"], SwingUpConfig(num_knots=5), num_points=1)
+    assert not check.passed(1e-6)
+    assert check.errors["constraint[acceleration]"] > 1e-3
+    assert check.errors["constraint[torque]"] < 1e-6
+
+
+def test_bad_arguments_are_rejected():
+    with pytest.raises(ValueError, match="dynamics"):
+        check_planner_gradients("model")
+    with pytest.raises(ValueError, match="num_points"):
+        check_planner_gradients(CASES["default"], num_points=0)
+    with pytest.raises(ValueError, match="config"):
+        check_planner_gradients(CASES["default"], config={"num_knots": 5})
