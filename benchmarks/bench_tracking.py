@@ -1,150 +1,131 @@
-"""Benchmark of the learned tracking loop on the iiwa 7 against a C++ peer, measured in one run.
+"""Benchmark of the learned tracking loop on the iiwa 7 against Drake's C++ ``InverseDynamicsController``, in one run.
 
-* learned: the full Python loop of ``build_tracking_diagram`` (encoder, estimator, FL controller, residual target,
-  GP learner with a 200-point moving window, loggers) on the discrete true plant at 1 kHz;
+* learned: :func:`fl_drake.diagrams.build_tracking_diagram` with the learned controller (C++ FL law, trajectory and
+  loggers; Python encoder if quantised, the fused estimator + residual target, the GP learner with a 200-point
+  moving window updated every period) on the discrete true plant at 1 kHz;
 * nominal: the same loop without learning (ε = 0);
-* peer: the same discrete true plant driven by Drake's C++ ``InverseDynamicsController`` on the same perturbed
-  nominal model (K_P = 100, K_D = 20, no learning), fed the plant state directly, with the same trajectory source
-  and state/desired loggers.
+* peer: a loop without any Python system -- the same discrete true plant, Drake's C++ ``InverseDynamicsController``
+  on the same perturbed nominal model (:func:`fl_drake.systems.drake_idc.make_drake_idc`, as Drake ships it: its
+  ``PidController`` carries inert integral states) fed by the plant state directly, the C++ trajectory source and
+  one logger of the plant state.
 
-Real-time factors come from uninstrumented runs. The per-period cost of each Python system comes from a separate
-instrumented learned run: every calc/update callback is wrapped with a timer and its *exclusive* time (minus the
-nested evaluations of upstream systems) is summed per system and divided by the number of control periods; the
-remainder of the wall time is the Drake framework, the plant step and the loggers.
+Real-time factors come from uninstrumented runs (wall time and, less sensitive to other processes on the machine,
+CPU time of this process). The per-system cost comes from one more learned run under :mod:`cProfile`: the
+exclusive time of every Python function is summed by the module it lives in (``fl_drake/systems/<module>.py`` →
+that system; ``fl_drake/learning`` → the GP); the rest -- the simulator loop, the plant step and every C++ block
+-- is what the profile attributes to ``Simulator.AdvanceTo`` itself. Profiling inflates Python time, so the table
+gives shares of the profiled period, scaled to the uninstrumented CPU time per period.
 
-Usage: ``python benchmarks/bench_tracking.py [--duration 5] [--out benchmarks/results/bench_tracking.json]``
+Usage: ``python benchmarks/bench_tracking.py [--duration 5] [--encoder-bits N] [--out benchmarks/results/...]``
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
+import cProfile
 import json
 import os
 import platform
+import pstats
 import sys
 import time
+from collections import defaultdict
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 from pydrake.systems.analysis import Simulator  # noqa: E402
-from pydrake.systems.controllers import InverseDynamicsController  # noqa: E402
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
-from pydrake.systems.primitives import Demultiplexer, LogVectorOutput  # noqa: E402
+from pydrake.systems.primitives import LogVectorOutput  # noqa: E402
 
 from fl_drake.diagrams.tracking import build_tracking_diagram  # noqa: E402
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig  # noqa: E402
 from fl_drake.models import add_iiwa7  # noqa: E402
-from fl_drake.systems.feedback_linearization import FeedbackLinearizationController  # noqa: E402
-from fl_drake.systems.finite_difference import FiniteDifferenceEstimator  # noqa: E402
-from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner  # noqa: E402
-from fl_drake.systems.joint_encoder import JointEncoder  # noqa: E402
-from fl_drake.systems.residual_targets import TorqueResidualTarget  # noqa: E402
-from fl_drake.systems.trajectory_source import SinusoidalTrajectory  # noqa: E402
+from fl_drake.reporting.tables import markdown_table  # noqa: E402
+from fl_drake.systems.drake_idc import make_drake_idc  # noqa: E402
+from fl_drake.systems.trajectory_source import SinusoidalTrajectorySource  # noqa: E402
 
-_INSTRUMENTED = {
-    "encoder": (JointEncoder, ("_calc_tick", "_calc_measured_position", "_shift")),
-    "estimator": (FiniteDifferenceEstimator, ("_calc_tick", "_calc_estimated_state", "_calc_sample",
-                                              "_calc_sample_valid", "_shift")),
-    "controller": (FeedbackLinearizationController, ("_calc_u_cache", "_calc_tau_cache", "_calc_actuation",
-                                                     "_calc_generalized_force", "_calc_commanded_acceleration",
-                                                     "_calc_saturated")),
-    "trajectory": (SinusoidalTrajectory, ("_calc_desired_state",)),
-    "residual_target": (TorqueResidualTarget, ("_store_record", "_calc_pair", "_calc_query", "_calc_training_input",
-                                               "_calc_training_target", "_calc_training_valid")),
-    "learner": (GaussianProcessResidualLearner, ("_update",)),
-}
+_WARM_UP_S = 0.5  # the GP fills its 200-point window in the first 0.2 s
 
 
-def _simulate(diagram, set_state, duration: float) -> tuple[float, object]:
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    set_state(context)
+def _simulator(config: IiwaTrackingConfig):
+    tracking = build_tracking_diagram(config)
+    simulator = Simulator(tracking.diagram)
+    tracking.set_initial_state(simulator.get_mutable_context())
     simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    return time.perf_counter() - start, context
+    simulator.AdvanceTo(_WARM_UP_S)
+    return tracking, simulator
 
 
-def _learned_rtf(config: IiwaTrackingConfig) -> dict[str, float]:
-    tracking = build_tracking_diagram(config.diagram_config())
-    wall, context = _simulate(tracking.diagram, tracking.set_initial_state, config.duration_s)
-    gp = tracking.learner.gp_in(tracking.learner.GetMyContextFromRoot(context)) if tracking.learner else None
-    return {"wall_s": wall, "real_time_factor": config.duration_s / wall,
-            "gp_samples": 0 if gp is None else gp.n_samples}
+def _timed(config: IiwaTrackingConfig) -> dict[str, float]:
+    tracking, simulator = _simulator(config)
+    wall, cpu = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(config.duration_s)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    span = config.duration_s - _WARM_UP_S
+    gp = tracking.gp(simulator.get_context())
+    return {"wall_s": wall, "cpu_s": cpu, "real_time_factor": span / wall, "cpu_real_time_factor": span / cpu,
+            "us_per_period": 1e6 * cpu / (span / config.period_s), "gp_samples": 0 if gp is None else gp.n_samples}
 
 
-def _peer_rtf(config: IiwaTrackingConfig) -> dict[str, float]:
-    reference = build_tracking_diagram(config.diagram_config())  # for the same perturbed nominal context
-    n = 7
+def _peer(config: IiwaTrackingConfig) -> dict[str, float]:
+    reference = build_tracking_diagram(replace(config, controller="nominal"))  # the same perturbed nominal model
     builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(config.control_period_s))
+    plant = builder.AddSystem(MultibodyPlant(config.period_s))
     add_iiwa7(plant)
     plant.Finalize()
-    nominal = reference.nominal_plant
-    kp, kd = config.gains.as_arrays(n)
-    controller = builder.AddSystem(InverseDynamicsController(nominal, kp, np.zeros(n), kd, True,
-                                                             reference.nominal_context))
-    trajectory = builder.AddSystem(SinusoidalTrajectory(config.trajectory))
-    split = builder.AddSystem(Demultiplexer([2 * n, n]))
-    builder.Connect(trajectory.get_desired_state_output_port(), split.get_input_port(0))
-    builder.Connect(plant.get_state_output_port(), controller.get_input_port_estimated_state())
-    builder.Connect(split.get_output_port(0), controller.get_input_port_desired_state())
-    builder.Connect(split.get_output_port(1), controller.get_input_port_desired_acceleration())
-    builder.Connect(controller.get_output_port_control(), plant.get_actuation_input_port())
-    LogVectorOutput(plant.get_state_output_port(), builder, config.control_period_s)
-    LogVectorOutput(trajectory.get_desired_state_output_port(), builder, config.control_period_s)
-    diagram = builder.Build()
-
-    def set_state(context):
-        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), reference.initial_state)
-
-    wall, _ = _simulate(diagram, set_state, config.duration_s)
-    return {"wall_s": wall, "real_time_factor": config.duration_s / wall}
+    controller = builder.AddSystem(make_drake_idc(reference.nominal_plant, reference.nominal_context, config.gains))
+    trajectory = builder.AddSystem(SinusoidalTrajectorySource(config.trajectory))
+    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
+    builder.Connect(trajectory.get_desired_state_output_port(), controller.GetInputPort("desired_state"))
+    builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    LogVectorOutput(plant.get_state_output_port(), builder, config.period_s)
+    simulator = Simulator(builder.Build())
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
+                                    reference.initial_state)
+    simulator.Initialize()
+    simulator.AdvanceTo(_WARM_UP_S)
+    wall, cpu = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(config.duration_s)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    span = config.duration_s - _WARM_UP_S
+    return {"wall_s": wall, "cpu_s": cpu, "real_time_factor": span / wall, "cpu_real_time_factor": span / cpu,
+            "us_per_period": 1e6 * cpu / (span / config.period_s), "gp_samples": 0}
 
 
-def _instrumented_costs(config: IiwaTrackingConfig) -> dict[str, float]:
-    totals = dict.fromkeys(_INSTRUMENTED, 0.0)
-    stack: list[list[float]] = []  # [start, child time]
-    originals = []
+def _group(filename: str) -> str:
+    path = filename.replace("\\", "/")
+    if "/fl_drake/learning/" in path:
+        return "learner: GP (fl_drake.learning)"
+    if "/fl_drake/systems/" in path:
+        return f"system: {Path(path).stem}"
+    if "/fl_drake/" in path:
+        return f"fl_drake: {Path(path).stem}"
+    return "Python and numpy glue"
 
-    def wrap(system: str, func):
-        @functools.wraps(func)
-        def timed(*args):
-            stack.append([time.perf_counter(), 0.0])
-            try:
-                return func(*args)
-            finally:
-                start, child = stack.pop()
-                elapsed = time.perf_counter() - start
-                totals[system] += elapsed - child
-                if stack:
-                    stack[-1][1] += elapsed
-        return timed
 
-    for system, (cls, names) in _INSTRUMENTED.items():
-        for name in names:
-            original = getattr(cls, name)
-            originals.append((cls, name, original))
-            setattr(cls, name, wrap(system, original))
-    try:
-        tracking = build_tracking_diagram(config.diagram_config())
-        wall, _ = _simulate(tracking.diagram, tracking.set_initial_state, config.duration_s)
-    finally:
-        for cls, name, original in originals:
-            setattr(cls, name, original)
-    periods = round(config.duration_s / config.control_period_s)
-    costs = {system: 1e6 * total / periods for system, total in totals.items()}
-    costs["drake_framework_plant_loggers"] = 1e6 * wall / periods - sum(costs.values())
-    costs["total_instrumented"] = 1e6 * wall / periods
-    return costs
+def _profiled_costs(config: IiwaTrackingConfig, cpu_us_per_period: float) -> dict[str, float]:
+    _, simulator = _simulator(config)
+    profile = cProfile.Profile()
+    profile.enable()
+    simulator.AdvanceTo(config.duration_s)
+    profile.disable()
+    shares: dict[str, float] = defaultdict(float)
+    for (filename, _line, name), (_cc, _nc, tottime, _ct, _callers) in pstats.Stats(profile).stats.items():
+        if filename == "~" and "AdvanceTo" in name:
+            shares["Drake: simulator, plant step, C++ blocks, loggers"] += tottime
+        elif filename == "~":
+            shares["pydrake bindings (Eval, contexts, ...)"] += tottime
+        else:
+            shares[_group(filename)] += tottime
+    total = sum(shares.values())
+    return {name: cpu_us_per_period * value / total for name, value in sorted(shares.items(), key=lambda x: -x[1])}
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark, print a table and write the JSON file; return 0.
+    """Run the benchmark, print the tables and write the JSON file; return 0.
 
     Parameters
     ----------
@@ -153,38 +134,30 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run (5)")
+    parser.add_argument("--encoder-bits", type=int, default=None, help="stated encoder resolution (ideal)")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_tracking.json")
     args = parser.parse_args(argv)
-    config = IiwaTrackingConfig.recommended(duration_s=args.duration, controller="learned")
-    learned = _learned_rtf(config)
-    nominal = _learned_rtf(IiwaTrackingConfig.recommended(duration_s=args.duration, controller="nominal"))
-    peer = _peer_rtf(config)
-    costs = _instrumented_costs(config)
-    ratio = learned["real_time_factor"] / peer["real_time_factor"]
-    print(f"iiwa 7, 1 kHz discrete plant, {args.duration:g} s simulated per run")
-    print("| loop | real-time factor | µs per period |")
-    print("|---|---|---|")
-    for name, result in (("learned (Python FL + GP, 200 points)", learned), ("nominal (Python FL, no GP)", nominal),
-                         ("peer: C++ InverseDynamicsController", peer)):
-        print(f"| {name} | {result['real_time_factor']:.2f} | {1e6 * result['wall_s'] / (args.duration * 1e3):.0f} |")
-    print(f"| learned / peer (real-time factor ratio) | {ratio:.3f} | |")
-    print()
-    print("| learned-loop system (instrumented run) | exclusive µs per period |")
-    print("|---|---|")
-    for name, value in costs.items():
-        print(f"| {name} | {value:.1f} |")
-    out = {
-        "duration_s": args.duration,
-        "control_period_s": config.control_period_s,
-        "gp_samples": learned["gp_samples"],
-        "learned": learned,
-        "nominal": nominal,
-        "peer_inverse_dynamics_controller": peer,
-        "learned_over_peer_real_time_factor": ratio,
-        "per_period_cost_us": costs,
-        "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-                    "cpus": os.cpu_count()},
-    }
+    config = IiwaTrackingConfig(duration_s=args.duration, controller="learned", encoder_bits=args.encoder_bits)
+    runs = {"learned (FL + GP, 200 points)": _timed(config),
+            "nominal (FL, no GP)": _timed(replace(config, controller="nominal")),
+            "Drake IDC in the tracking builder (Python estimator)": _timed(replace(config, controller="drake_idc")),
+            "peer: Drake's C++ InverseDynamicsController": _peer(config)}
+    learned, peer = runs["learned (FL + GP, 200 points)"], runs["peer: Drake's C++ InverseDynamicsController"]
+    costs = _profiled_costs(config, learned["us_per_period"])
+    print(f"iiwa 7, 1 kHz discrete plant, {args.duration:g} s simulated per run (after {_WARM_UP_S} s warm-up), "
+          f"encoder {'ideal' if args.encoder_bits is None else f'{args.encoder_bits} bit'}")
+    print(markdown_table(["loop", "real-time factor (wall)", "real-time factor (CPU)", "CPU µs per period"],
+                         [[name, r["real_time_factor"], r["cpu_real_time_factor"], r["us_per_period"]]
+                          for name, r in runs.items()]))
+    ratio = learned["cpu_real_time_factor"] / peer["cpu_real_time_factor"]
+    print(f"\nlearned / peer real-time factor (CPU): {ratio:.3f}; (wall): "
+          f"{learned['real_time_factor'] / peer['real_time_factor']:.3f}\n")
+    print(markdown_table(["learned loop, per period (profiled shares of the CPU time)", "µs"],
+                         [[name, value] for name, value in costs.items()], spec=".1f"))
+    out = {"duration_s": args.duration, "encoder_bits": args.encoder_bits, "runs": runs,
+           "learned_over_peer_cpu": ratio, "per_period_cost_us": costs,
+           "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+                       "cpus": os.cpu_count(), "load_average": os.getloadavg()}}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}", file=sys.stderr)

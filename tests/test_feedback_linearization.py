@@ -1,4 +1,4 @@
-"""FeedbackLinearizationController: τ = M̂u + n̂ + ε against independent computations, saturation, bad inputs."""
+"""The FL law τ = M̂u + n̂ + ε (Python LeafSystem and C++ Diagram) against independent computations, bad inputs."""
 
 from __future__ import annotations
 
@@ -10,6 +10,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from fl_drake.models import add_iiwa7, add_pendubot
 from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
+from fl_drake.systems.fl_law import FeedbackLinearizationLaw
+
+LAWS = pytest.mark.parametrize("law", [FeedbackLinearizationController, FeedbackLinearizationLaw],
+                               ids=["python", "cpp"])
 
 # Two revolute joints about y, both actuated, with joint damping (part of the nominal model n̂).
 TWO_LINK_DAMPED = """<?xml version="1.0"?>
@@ -51,6 +55,7 @@ def _nominal_iiwa(seed: int = 3):
 
 
 def _evaluate(controller, x, desired, eps):
+    """(actuation, clipped generalized force, u, requested force before clipping)."""
     context = controller.CreateDefaultContext()
     controller.get_estimated_state_input_port().FixValue(context, x)
     controller.get_desired_state_input_port().FixValue(context, desired)
@@ -59,19 +64,20 @@ def _evaluate(controller, x, desired, eps):
         controller.get_actuation_output_port().Eval(context),
         controller.get_generalized_force_output_port().Eval(context),
         controller.get_commanded_acceleration_output_port().Eval(context),
-        controller.get_saturated_output_port().Eval(context)[0],
+        controller.get_requested_force_output_port().Eval(context),
     )
 
 
-def test_torque_equals_mass_matrix_times_u_plus_bias_plus_correction_on_iiwa():
+@LAWS
+def test_torque_equals_mass_matrix_times_u_plus_bias_plus_correction_on_iiwa(law):
     plant, context = _nominal_iiwa()
     gains = FLGains(kp=tuple(range(50, 120, 10)), kd=15.0)
-    controller = FeedbackLinearizationController(plant, context, gains)
+    controller = law(plant, context, gains)
     rng = np.random.default_rng(0)
     x = np.concatenate((rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7)))
     desired = rng.uniform(-1, 1, 21)
     eps = rng.uniform(-2, 2, 7)
-    actuation, tau, u, saturated = _evaluate(controller, x, desired, eps)
+    actuation, tau, u, requested = _evaluate(controller, x, desired, eps)
 
     kp = np.array([50.0, 60, 70, 80, 90, 100, 110])
     u_expected = desired[14:] + 15.0 * (desired[7:14] - x[7:]) + kp * (desired[:7] - x[:7])
@@ -84,12 +90,13 @@ def test_torque_equals_mass_matrix_times_u_plus_bias_plus_correction_on_iiwa():
     np.testing.assert_allclose(u, u_expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(tau, M @ u_expected + Cv - g + eps, rtol=1e-10, atol=1e-10)
     np.testing.assert_array_equal(actuation, tau)  # identity actuation matrix
-    assert saturated == 0.0
+    np.testing.assert_array_equal(requested, tau)  # nothing clipped
 
 
-def test_damping_of_the_nominal_model_is_compensated():
+@LAWS
+def test_damping_of_the_nominal_model_is_compensated(law):
     plant = _two_link()
-    controller = FeedbackLinearizationController(plant, None, FLGains(kp=(30.0, 40.0), kd=(5.0, 6.0)))
+    controller = law(plant, None, FLGains(kp=(30.0, 40.0), kd=(5.0, 6.0)))
     x = np.array([0.4, -0.7, 1.5, -2.0])
     desired = np.array([0.5, -0.6, 1.0, -1.0, 0.3, 0.8])
     eps = np.array([0.1, -0.2])
@@ -103,24 +110,40 @@ def test_damping_of_the_nominal_model_is_compensated():
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
 
 
-def test_saturation_clips_at_the_effort_limits_and_raises_the_flag():
+@LAWS
+def test_saturation_clips_at_the_effort_limits(law):
+    """The URDF's effort limits are 30 and 12 N·m; the requested force keeps the unclipped value."""
     plant = _two_link()
-    controller = FeedbackLinearizationController(plant)
+    controller = law(plant)
     x = np.zeros(4)
     desired = np.zeros(6)
-    actuation, tau, _, saturated = _evaluate(controller, x, desired, np.array([100.0, -50.0]))
+    context = plant.CreateDefaultContext()
+    gravity = -plant.CalcGravityGeneralizedForces(context)
+    actuation, tau, _, requested = _evaluate(controller, x, desired, np.array([100.0, -50.0]))
     np.testing.assert_allclose(actuation, [30.0, -12.0])
     np.testing.assert_allclose(tau, [30.0, -12.0])
-    assert saturated == 1.0
-    unsaturated = FeedbackLinearizationController(plant, saturate=False)
-    actuation, _, _, saturated = _evaluate(unsaturated, x, desired, np.array([100.0, -50.0]))
-    assert actuation[0] > 30.0 and saturated == 0.0
+    np.testing.assert_allclose(requested, gravity + [100.0, -50.0], atol=1e-12)
+    unsaturated = law(plant, saturate=False)
+    actuation, _, _, _ = _evaluate(unsaturated, x, desired, np.array([100.0, -50.0]))
+    assert actuation[0] > 30.0
 
 
-def test_pd_mode_is_pd_with_nominal_gravity_compensation():
+def test_the_python_law_flags_saturation():
+    controller = FeedbackLinearizationController(_two_link())
+    context = controller.CreateDefaultContext()
+    controller.get_estimated_state_input_port().FixValue(context, np.zeros(4))
+    controller.get_desired_state_input_port().FixValue(context, np.zeros(6))
+    controller.get_correction_input_port().FixValue(context, np.array([100.0, 0.0]))
+    assert controller.get_saturated_output_port().Eval(context)[0] == 1.0
+    controller.get_correction_input_port().FixValue(context, np.zeros(2))
+    assert controller.get_saturated_output_port().Eval(context)[0] == 0.0
+
+
+@LAWS
+def test_pd_mode_is_pd_with_nominal_gravity_compensation(law):
     plant, context = _nominal_iiwa()
     plant.SetPositions(context, np.full(7, 0.3))
-    controller = FeedbackLinearizationController(plant, context, FLGains(), mode="pd")
+    controller = law(plant, context, FLGains(), mode="pd")
     rng = np.random.default_rng(1)
     x = rng.uniform(-0.5, 0.5, 14)
     desired = rng.uniform(-0.5, 0.5, 21)
@@ -130,13 +153,14 @@ def test_pd_mode_is_pd_with_nominal_gravity_compensation():
     plant.SetPositions(reference, x[:7])
     expected = inertia * (100.0 * (desired[:7] - x[:7]) + 20.0 * (desired[7:14] - x[7:])) - (
         plant.CalcGravityGeneralizedForces(reference))
-    limits = controller.effort_limits
+    limits = np.array([176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0])  # the iiwa 7's joint torque limits
     np.testing.assert_allclose(tau, np.clip(expected, -limits, limits), rtol=1e-12, atol=1e-12)
 
 
-def test_u_does_not_feed_through_the_correction_but_tau_does():
+@LAWS
+def test_u_does_not_feed_through_the_correction_but_tau_does(law):
     plant, context = _nominal_iiwa()
-    controller = FeedbackLinearizationController(plant, context)
+    controller = law(plant, context)
     eps_in = controller.get_correction_input_port().get_index()
     assert not controller.HasDirectFeedthrough(eps_in, controller.get_commanded_acceleration_output_port().get_index())
     assert controller.HasDirectFeedthrough(eps_in, controller.get_actuation_output_port().get_index())
@@ -179,7 +203,11 @@ def test_bad_plants_and_modes_raise():
     pendubot.Finalize()
     with pytest.raises(ValueError, match="plant: expected a fully actuated"):
         FeedbackLinearizationController(pendubot)
-    with pytest.raises(ValueError, match="mode: expected one of"):
+    with pytest.raises(ValueError, match="FeedbackLinearizationController.mode: expected one of"):
         FeedbackLinearizationController(_two_link(), mode="sliding")
-    with pytest.raises(ValueError, match="gains: expected an FLGains"):
+    with pytest.raises(ValueError, match="FeedbackLinearizationController.gains: expected a FLGains"):
         FeedbackLinearizationController(_two_link(), gains=(100.0, 20.0))
+    with pytest.raises(ValueError, match="FeedbackLinearizationLaw.mode: expected one of"):
+        FeedbackLinearizationLaw(_two_link(), mode="sliding")
+    with pytest.raises(ValueError, match="plant: expected a fully actuated"):
+        FeedbackLinearizationLaw(pendubot)

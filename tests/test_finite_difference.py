@@ -10,6 +10,8 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 from scipy.signal import savgol_filter
 
+from fl_drake.config import EstimatorConfig
+from fl_drake.config.sensing import acceleration_average_weights, fir_weights
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.systems.finite_difference import (
     FiniteDifferenceConfig,
@@ -43,7 +45,7 @@ def _quadratic(t):
 def test_central_differences_one_system():
     """Fixed history and input -> Eval -> the textbook stencils."""
     period = 2e-3
-    estimator = FiniteDifferenceEstimator(2, FiniteDifferenceConfig(period_s=period))
+    estimator = FiniteDifferenceEstimator(2, period_s=period)
     context = estimator.CreateDefaultContext()
     q0, q1, q2 = np.array([0.1, 0.2]), np.array([0.13, 0.19]), np.array([0.18, 0.17])
     k = 10
@@ -75,7 +77,7 @@ def test_central_differences_one_system():
 
 def test_backward_sample_velocity_one_system():
     period = 1e-3
-    estimator = FiniteDifferenceEstimator(1, FiniteDifferenceConfig(period_s=period, sample_velocity="backward"))
+    estimator = FiniteDifferenceEstimator(1, EstimatorConfig(sample_velocity="backward"), period_s=period)
     context = estimator.CreateDefaultContext()
     context.SetTime(5 * period)
     context.SetDiscreteState([4.0, 2.0, 0.21, 0.2, 0.0])
@@ -86,9 +88,7 @@ def test_backward_sample_velocity_one_system():
 def test_savgol_weights_match_scipy_filter():
     """The sample's FIR weights give scipy's centred savgol_filter at the window centre."""
     period, window, polyorder = 1e-3, 9, 3
-    estimator = FiniteDifferenceEstimator(
-        1, FiniteDifferenceConfig(period, smoothing_window=window, polyorder=polyorder)
-    )
+    estimator = FiniteDifferenceEstimator(1, EstimatorConfig(window, polyorder), period_s=period)
     assert estimator.lag == 4
     rng = np.random.default_rng(0)
     x = rng.standard_normal(window)  # oldest first
@@ -97,13 +97,13 @@ def test_savgol_weights_match_scipy_filter():
         np.testing.assert_allclose(estimator.sample_weights[deriv] @ x[::-1], reference, rtol=1e-9, atol=1e-9)
 
 
-def _simulate_quadratic(config, duration):
+def _simulate_quadratic(config, period, duration):
     builder = DiagramBuilder()
     source = builder.AddSystem(_QuadraticSource())
-    estimator = builder.AddSystem(FiniteDifferenceEstimator(3, config))
+    estimator = builder.AddSystem(FiniteDifferenceEstimator(3, config, period_s=period))
     builder.Connect(source.get_output_port(), estimator.get_measured_position_input_port())
     logs = {
-        name: LogVectorOutput(port, builder, config.period_s)
+        name: LogVectorOutput(port, builder, period)
         for name, port in (
             ("state", estimator.get_estimated_state_output_port()),
             ("sample", estimator.get_sample_output_port()),
@@ -134,10 +134,8 @@ def _simulate_quadratic(config, duration):
 def test_exact_on_quadratic_trajectories(window, polyorder, sample_velocity):
     """q(t) = a + b t + c t² through a Diagram: every logged sample is (q, q̇, q̈)(t_{k - lag}) to 1e-9."""
     period = 1e-2
-    config = FiniteDifferenceConfig(
-        period, smoothing_window=window, polyorder=polyorder, sample_velocity=sample_velocity
-    )
-    estimator, logs = _simulate_quadratic(config, 0.3)
+    config = EstimatorConfig(smoothing_window=window, polyorder=polyorder, sample_velocity=sample_velocity)
+    estimator, logs = _simulate_quadratic(config, period, 0.3)
     times = logs["sample"].sample_times()
     steps = np.round(times / period).astype(int)
     assert steps[-1] == 30 and np.all(np.diff(steps) == 1)
@@ -202,7 +200,7 @@ def test_sample_is_the_acceleration_the_discrete_plant_realised(sampled_output_p
     plant.SetUseSampledOutputPorts(sampled_output_ports)
     plant.Finalize()
     encoder = builder.AddSystem(JointEncoder(2))
-    estimator = builder.AddSystem(FiniteDifferenceEstimator(2, FiniteDifferenceConfig(sample_velocity="backward")))
+    estimator = builder.AddSystem(FiniteDifferenceEstimator(2, EstimatorConfig(sample_velocity="backward")))
     controller = builder.AddSystem(_FeedbackTorque())
     builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
     builder.Connect(encoder.get_measured_position_output_port(), estimator.get_measured_position_input_port())
@@ -269,33 +267,63 @@ def test_savgol_derivatives_offline():
     central = (noisy[2:] - 2 * noisy[1:-1] + noisy[:-2]) / period**2
     truth = -4 * np.sin(2 * t)[:, None]
     assert np.std(acc[10:-10] - truth[10:-10]) < 0.1 * np.std(central - truth[1:-1])
-    weights = FiniteDifferenceEstimator(1, FiniteDifferenceConfig(period, smoothing_window=21)).sample_weights
+    weights = FiniteDifferenceEstimator(1, EstimatorConfig(smoothing_window=21), period_s=period).sample_weights
     np.testing.assert_allclose(weights[2] @ noisy[30:51][::-1, 0], acc[40, 0], rtol=1e-9)
     one_d = savgol_derivatives(noisy[:, 0], period, 21, 2)
     np.testing.assert_allclose(one_d[2], acc[:, 0], rtol=1e-12)
 
 
+def test_acceleration_is_a_weighted_average_of_the_step_accelerations():
+    """q̈_FIR = Σ w_i a_i with a_i the second difference of step k − i; Σ w = 1; SG w = 5 gives (2, 3, 2) / 7.
+
+    The SG second-derivative weights of a 5-sample quadratic fit are (2, −1, −2, −1, 2) / (7 h²) (Savitzky & Golay
+    1964, table I); written on second differences they are (2, 3, 2) / 7.
+    """
+    period = 1e-3
+    np.testing.assert_allclose(acceleration_average_weights(EstimatorConfig(smoothing_window=5), period),
+                               [2 / 7, 3 / 7, 2 / 7], rtol=1e-12)
+    np.testing.assert_allclose(acceleration_average_weights(EstimatorConfig(), period), [1.0], rtol=1e-12)
+    rng = np.random.default_rng(3)
+    for window, polyorder in ((11, 2), (21, 2), (9, 4)):
+        config = EstimatorConfig(smoothing_window=window, polyorder=polyorder)
+        w = acceleration_average_weights(config, period)
+        assert w.shape == (window - 2,) and abs(w.sum() - 1.0) < 1e-12
+        q = rng.standard_normal(window)  # newest first
+        steps = (q[:-2] - 2.0 * q[1:-1] + q[2:]) / period**2  # a_i, i = 1 .. H - 2
+        np.testing.assert_allclose(w @ steps, fir_weights(config, period)[2] @ q, rtol=1e-9)
+
+
+def test_deprecated_config_still_builds_the_same_estimator():
+    with pytest.warns(DeprecationWarning, match="FiniteDifferenceConfig"):
+        old = FiniteDifferenceConfig(period_s=2e-3, smoothing_window=7)
+    estimator = FiniteDifferenceEstimator(2, old)
+    assert estimator.period_s == 2e-3 and estimator.config == EstimatorConfig(smoothing_window=7)
+    np.testing.assert_array_equal(estimator.sample_weights, fir_weights(EstimatorConfig(smoothing_window=7), 2e-3))
+    with pytest.raises(ValueError, match="FiniteDifferenceEstimator.period_s"):
+        FiniteDifferenceEstimator(2, old, period_s=1e-3)
+
+
 def test_bad_estimator_configuration():
-    with pytest.raises(ValueError, match="period_s"):
-        FiniteDifferenceConfig(period_s=0.0)
-    with pytest.raises(ValueError, match="smoothing_window"):
-        FiniteDifferenceConfig(smoothing_window=6)
-    with pytest.raises(ValueError, match="smoothing_window"):
-        FiniteDifferenceConfig(smoothing_window=3)
-    with pytest.raises(ValueError, match="polyorder"):
-        FiniteDifferenceConfig(smoothing_window=5, polyorder=5)
-    with pytest.raises(ValueError, match="polyorder"):
-        FiniteDifferenceConfig(smoothing_window=5, polyorder=1)
-    with pytest.raises(ValueError, match="sample_velocity"):
-        FiniteDifferenceConfig(sample_velocity="forward")
-    with pytest.raises(ValueError, match="num_positions"):
+    with pytest.raises(ValueError, match="FiniteDifferenceEstimator.period_s"):
+        FiniteDifferenceEstimator(2, period_s=0.0)
+    with pytest.raises(ValueError, match="EstimatorConfig.smoothing_window"):
+        EstimatorConfig(smoothing_window=6)
+    with pytest.raises(ValueError, match="EstimatorConfig.smoothing_window"):
+        EstimatorConfig(smoothing_window=3)
+    with pytest.raises(ValueError, match="EstimatorConfig.polyorder"):
+        EstimatorConfig(smoothing_window=5, polyorder=5)
+    with pytest.raises(ValueError, match="EstimatorConfig.polyorder"):
+        EstimatorConfig(smoothing_window=5, polyorder=1)
+    with pytest.raises(ValueError, match="EstimatorConfig.sample_velocity"):
+        EstimatorConfig(sample_velocity="forward")
+    with pytest.raises(ValueError, match="FiniteDifferenceEstimator.num_positions"):
         FiniteDifferenceEstimator(0)
-    with pytest.raises(ValueError, match="config"):
+    with pytest.raises(ValueError, match="FiniteDifferenceEstimator.config"):
         FiniteDifferenceEstimator(2, config={"period_s": 1e-3})
     q = np.zeros((20, 2))
     with pytest.raises(ValueError, match="period_s"):
         savgol_derivatives(q, -1e-3, 5, 2)
-    with pytest.raises(ValueError, match="smoothing_window"):
+    with pytest.raises(ValueError, match="savgol_derivatives.window"):
         savgol_derivatives(q, 1e-3, 4, 2)
     with pytest.raises(ValueError, match="polyorder"):
         savgol_derivatives(q, 1e-3, 5, 7)

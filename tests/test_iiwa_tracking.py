@@ -1,14 +1,17 @@
-"""Closed loop on the iiwa: oracle at its floor, nominal >= 10x worse, learned >= 5x better than nominal; configs."""
+"""Closed loop on the iiwa: oracle at its floor, nominal ≥ 10× worse, learned close to the oracle; configs, CLI."""
 
 from __future__ import annotations
 
+import json
+import pickle
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from fl_drake.diagrams.tracking import LearnerOptions
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_comparison, run_iiwa_tracking
+from fl_drake.learning import GPConfig
 from fl_drake.systems.feedback_linearization import FLGains
 from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
 
@@ -34,10 +37,13 @@ def test_nominal_is_at_least_ten_times_worse_than_the_oracle(comparison):
 
 
 @pytest.mark.slow
-def test_learned_beats_nominal_five_times_over_the_last_second(comparison):
-    nominal, learned = comparison.results["nominal"], comparison.results["learned"]
-    ratio = nominal.rms_error_over(4.0) / learned.rms_error_over(4.0)
-    assert np.all(ratio[MOVING] >= 5.0), ratio
+def test_learned_reaches_the_oracle_within_a_factor_one_and_a_half_in_the_last_second(comparison):
+    """Ideal encoder: the learned controller's error over 4-5 s is within 1.5× the oracle's (the FL law on the true
+    model with the same sensing; measured 0.85-1.1), and hence far below the nominal's."""
+    nominal, learned, oracle = (comparison.results[k] for k in ("nominal", "learned", "oracle"))
+    to_oracle = learned.rms_error_over(4.0) / oracle.rms_error_over(4.0)
+    assert np.all(to_oracle[MOVING] <= 1.5), to_oracle
+    assert np.all(nominal.rms_error_over(4.0)[MOVING] >= 10.0 * learned.rms_error_over(4.0)[MOVING])
     assert learned.gp_samples == 200 and np.abs(learned.eps).max() > 1.0
 
 
@@ -51,46 +57,59 @@ def test_result_contents(comparison):
     np.testing.assert_allclose(learned.ee_desired[0], learned.ee_actual[0], atol=1e-12)  # starts on the path
     np.testing.assert_allclose(learned.final_period_rms_error, learned.rms_error_over(1.0))  # 4 s period
     assert learned.real_time_factor > 0 and learned.saturation_fraction == 0.0
+    assert learned.recovery_time_s is None and learned.payload is None
+    assert learned.config.estimator == EstimatorConfig() and learned.config.learning.gp is not None  # resolved
     metrics = comparison.metrics()
+    json.dumps(metrics)
     assert set(metrics) >= {"nominal", "learned", "oracle", "nominal_over_learned", "learned_over_oracle"}
+    assert metrics["learned"]["config"]["sensing"] == {"encoder_bits": None, "noise_std": 0.0, "delay_s": 0.0}
     np.testing.assert_allclose(comparison.ratio("nominal", "learned"),
                                comparison.results["nominal"].final_period_rms_error / learned.final_period_rms_error)
 
 
 @pytest.mark.slow
-def test_the_papers_configuration_beats_nominal_five_times_with_an_ideal_encoder(comparison):
-    """X = (q, q̇, q̈) from central differences, queries at (q, q̇, u): learns once the q̈ block has a common scale."""
+def test_the_papers_configuration_learns_with_an_ideal_encoder(comparison):
+    """X = (q, q̇, q̈) from central differences, queries at (q, q̇, u): within 1.5× the oracle after 4 s."""
     config = IiwaTrackingConfig.paper(duration_s=5.0)
-    assert config.gp.acceleration_input == "measured" and config.gp.acceleration_scale == "common"
+    assert config.learning.acceleration_input == "measured" and config.learning.acceleration_scale == "common"
     learned = run_iiwa_tracking(config)
-    nominal = comparison.results["nominal"]  # same task, mismatch, seed and (ideal) sensing
-    ratio = nominal.rms_error_over(4.0) / learned.rms_error_over(4.0)
-    assert np.all(ratio[MOVING] >= 5.0), ratio
-    assert learned.gp_samples == 200 and np.abs(learned.eps).max() > 1.0
+    oracle = comparison.results["oracle"]  # same task and (ideal) sensing
+    to_oracle = learned.rms_error_over(4.0) / oracle.rms_error_over(4.0)
+    assert np.all(to_oracle[MOVING] <= 1.5), to_oracle
 
 
-def test_paper_preset_fields_and_overrides():
+@pytest.mark.slow
+def test_a_stated_16_bit_encoder_alone_makes_learning_work():
+    """Sensor-aware defaults: with only encoder_bits=16 stated, learned ≥ 20× better than nominal after 3 s, the
+    issue's bar (measured 53-265; the old default, central differences and GP noise 1e-4, was up to 11× *worse*)."""
+    config = IiwaTrackingConfig(encoder_bits=16, duration_s=4.0)
+    nominal = run_iiwa_tracking(replace(config, controller="nominal"))
+    learned = run_iiwa_tracking(config)
+    assert learned.config.estimator.smoothing_window is not None
+    ratio = nominal.rms_error_over(3.0) / learned.rms_error_over(3.0)
+    assert np.all(ratio[MOVING] >= 20.0), ratio
+
+
+def test_presets_fields_and_overrides():
     paper = IiwaTrackingConfig.paper()
-    assert paper.gp == LearnerOptions(acceleration_input="measured", noise_variance=1e-4)
-    assert paper.smoothing_window is None and paper.encoder_bits is None and not paper.friction
-    ideal = IiwaTrackingConfig.recommended()
-    assert paper == replace(ideal, gp=replace(ideal.gp, acceleration_input="measured"))  # differs only in the input
-    assert ideal.gp.acceleration_input == "commanded"
-    custom = IiwaTrackingConfig.paper(encoder_bits=20, friction=True, seed=3, smoothing_window=21)
-    assert (custom.encoder_bits, custom.friction, custom.seed, custom.smoothing_window) == (20, True, 3, 21)
-    assert custom.gp.acceleration_input == "measured"
+    assert paper.learning == ResidualLearningConfig(acceleration_input="measured", gp=GPConfig(noise_variance=1e-4))
+    assert paper.estimator == EstimatorConfig() and paper.sensing == SensingConfig() and not paper.friction
+    assert IiwaTrackingConfig.recommended(encoder_bits=20, friction=True) == IiwaTrackingConfig(encoder_bits=20,
+                                                                                                friction=True)
+    custom = IiwaTrackingConfig.paper(encoder_bits=20, friction=True, seed=3, estimator=EstimatorConfig(21))
+    assert (custom.encoder_bits, custom.friction, custom.seed, custom.estimator.smoothing_window) == (20, True, 3, 21)
+    assert custom.learning.acceleration_input == "measured"
     with pytest.raises(ValueError, match="IiwaTrackingConfig.mismatch"):
         IiwaTrackingConfig.paper(mismatch=1.5)
 
 
-@pytest.mark.slow
-def test_learning_survives_a_16_bit_encoder_with_the_recommended_options():
-    config = IiwaTrackingConfig.recommended(encoder_bits=16, duration_s=4.0)
-    assert config.smoothing_window == 21 and config.gp.noise_variance == 1e-2
-    nominal = run_iiwa_tracking(IiwaTrackingConfig(encoder_bits=16, duration_s=4.0, controller="nominal"))
-    learned = run_iiwa_tracking(config)
-    ratio = nominal.rms_error_over(3.0) / learned.rms_error_over(3.0)
-    assert np.all(ratio[MOVING] >= 3.0), ratio
+def test_configs_pickle_and_old_names_still_work():
+    config = IiwaTrackingConfig(encoder_bits=20, friction=True, seed=3)
+    assert pickle.loads(pickle.dumps(config)) == config
+    with pytest.warns(DeprecationWarning):
+        old = IiwaTrackingConfig(control_period_s=1e-3, smoothing_window=21, perturbation_distribution="signs")
+    assert old == IiwaTrackingConfig(estimator=EstimatorConfig(smoothing_window=21))
+    assert old.smoothing_window == 21 and old.gp == old.learning
 
 
 def test_progress_is_reported():
@@ -104,14 +123,14 @@ def test_progress_is_reported():
     [
         ({"mismatch": 1.0}, "IiwaTrackingConfig.mismatch"),
         ({"mismatch": -0.01}, "IiwaTrackingConfig.mismatch"),
-        ({"controller": "adaptive"}, "IiwaTrackingConfig.controller"),
+        ({"controller": "mpc"}, "IiwaTrackingConfig.controller"),
         ({"duration_s": 0.0}, "IiwaTrackingConfig.duration_s"),
-        ({"control_period_s": -1e-3}, "IiwaTrackingConfig.control_period_s"),
-        ({"encoder_bits": 0}, "IiwaTrackingConfig.encoder_bits"),
+        ({"duration_s": "20"}, "IiwaTrackingConfig.duration_s"),
+        ({"period_s": -1e-3}, "IiwaTrackingConfig.period_s"),
+        ({"encoder_bits": 0}, "SensingConfig.encoder_bits"),
         ({"friction": "yes"}, "IiwaTrackingConfig.friction"),
         ({"gains": (100.0, 20.0)}, "IiwaTrackingConfig.gains"),
-        ({"gp": {"capacity": 200}}, "IiwaTrackingConfig.gp"),
-        ({"smoothing_window": 4}, "smoothing_window"),
+        ({"learning": {"capacity": 200}}, "IiwaTrackingConfig.learning"),
         ({"ee_stride": 0}, "IiwaTrackingConfig.ee_stride"),
         ({"trajectory": SinusoidalTrajectoryConfig((0.0,), (0.1,), (1,))}, "IiwaTrackingConfig.trajectory"),
     ],
@@ -126,8 +145,8 @@ def test_negative_gains_and_gains_of_the_wrong_dimension_raise():
         IiwaTrackingConfig(gains=FLGains(kp=-100.0))
     with pytest.raises(ValueError, match=r"FLGains\.kd: expected 7 values"):
         IiwaTrackingConfig(gains=FLGains(kd=(20.0,) * 6))
-    with pytest.raises(ValueError, match="LearnerOptions.noise_variance"):
-        IiwaTrackingConfig(gp=LearnerOptions(noise_variance=-1.0))
+    with pytest.raises(ValueError, match="GPConfig.noise_variance"):
+        IiwaTrackingConfig(learning=ResidualLearningConfig().with_gp(noise_variance=-1.0))
 
 
 def test_unknown_controller_in_a_comparison_raises():
@@ -147,39 +166,3 @@ def test_figures_are_written_from_results(comparison, tmp_path):
         plot_fig2_analogue(comparison.results["nominal"], comparison.results["learned"], tmp_path / "x.png", (1, 8, 2))
     with pytest.raises(ValueError, match="nominal: expected a TrackingResult"):
         plot_fig2_analogue(None, comparison.results["learned"], tmp_path / "x.png")
-
-
-def test_cli_writes_table_figures_and_metrics(tmp_path, capsys):
-    import argparse
-    import json
-
-    from fl_drake.cli import iiwa
-
-    parser = argparse.ArgumentParser()
-    iiwa.add_parser(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(["iiwa", "--duration", "0.3", "--encoder-bits", "20", "--out", str(tmp_path)])
-    assert args.func(args) == 0
-    out = capsys.readouterr().out
-    assert "| nominal / learned |" in out and "| learned / oracle |" in out
-    metrics = json.loads((tmp_path / "iiwa_metrics.json").read_text())
-    assert metrics["config"]["encoder_bits"] == 20 and metrics["config"]["smoothing_window"] == 21
-    assert len(metrics["learned"]["final_period_rms_error"]) == 7
-    assert (tmp_path / "fig2_iiwa.png").is_file() and (tmp_path / "rms_bars_iiwa.png").is_file()
-
-
-def test_cli_gp_input_flag_selects_the_acceleration_block(tmp_path, capsys):
-    import argparse
-    import json
-
-    from fl_drake.cli import iiwa
-
-    parser = argparse.ArgumentParser()
-    iiwa.add_parser(parser.add_subparsers(dest="command"))
-    assert parser.parse_args(["iiwa"]).gp_input == "commanded"
-    args = parser.parse_args(["iiwa", "--duration", "0.2", "--gp-input", "measured", "--out", str(tmp_path)])
-    assert args.func(args) == 0
-    assert "| nominal / learned |" in capsys.readouterr().out
-    gp = json.loads((tmp_path / "iiwa_metrics.json").read_text())["config"]["gp"]
-    assert gp["acceleration_input"] == "measured" and gp["acceleration_scale"] == "common"
-    with pytest.raises(SystemExit):
-        parser.parse_args(["iiwa", "--gp-input", "q_ddot"])

@@ -1,7 +1,8 @@
-"""build_tracking_diagram: wiring, timing alignment of the training pairs, user model files, bad configs."""
+"""build_tracking_diagram: wiring, timing alignment of the training pairs, user model files, configs."""
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import replace
 
 import numpy as np
@@ -11,11 +12,17 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 from pydrake.systems.analysis import Simulator
 
-from fl_drake.diagrams.tracking import LearnerOptions, TrackingDiagramConfig, build_tracking_diagram
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
+from fl_drake.config.disturbances import Disturbances
+from fl_drake.config.sensing import acceleration_average_weights
+from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
+from fl_drake.learning import GPConfig
 from fl_drake.models import IIWA7_URDF, add_iiwa7
-from fl_drake.systems.finite_difference import FiniteDifferenceConfig
-from fl_drake.systems.joint_encoder import EncoderConfig
-from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
+from fl_drake.systems.trajectory_source import (
+    SinusoidalTrajectory,
+    SinusoidalTrajectoryConfig,
+    SinusoidalTrajectorySource,
+)
 
 TC = 1e-3
 
@@ -45,6 +52,13 @@ def _three_link_urdf() -> str:
     return THREE_LINK.format(links="\n  ".join(links), joints="\n  ".join(joints))
 
 
+def add_three_link(plant: MultibodyPlant):
+    """A module-level model builder (picklable by name)."""
+    (instance,) = Parser(plant).AddModelsFromString(_three_link_urdf(), "urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
+    return instance
+
+
 THREE_LINK_TRAJECTORY = SinusoidalTrajectoryConfig(center=(0.0, 0.6, -0.8), amplitude=(0.5, 0.3, 0.4),
                                                    harmonic=(1, 1, 2), base_period_s=2.0)
 
@@ -55,34 +69,42 @@ def _simulate(tracking, duration):
     tracking.set_initial_state(context)
     simulator.Initialize()
     simulator.AdvanceTo(duration)
-    return context
+    return tracking.logs(context)
 
 
-def _log(tracking, context, name):
-    return tracking.loggers[name].FindLog(context).data().T
-
-
-def _rms_error(tracking, context, last_s):
+def _rms_error(tracking, logs, last_s):
     n = tracking.plant.num_positions()
-    state = _log(tracking, context, "state")
-    desired = _log(tracking, context, "desired")
-    t = tracking.loggers["state"].FindLog(context).sample_times()
-    mask = t >= t[-1] - last_s
-    return np.sqrt(np.mean((state[mask, :n] - desired[mask, :n]) ** 2, axis=0))
+    mask = logs["t"] >= logs["t"][-1] - last_s
+    return np.sqrt(np.mean((logs["state"][mask, :n] - logs["desired"][mask, :n]) ** 2, axis=0))
 
 
 def test_named_systems_ports_and_initial_state():
     tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned"))
     names = {s.get_name() for s in tracking.diagram.GetSystems()}
-    assert {"plant", "encoder", "estimator", "controller", "trajectory", "residual_target", "learner"} <= names
+    assert {"plant", "encoder", "estimator_and_residual_target", "controller", "trajectory", "learner", "log"} <= names
     for port in ("plant_state", "actuation", "desired_state"):
         assert tracking.diagram.HasOutputPort(port)
     q0, v0, _ = tracking.config.trajectory.evaluate(0.0)
     np.testing.assert_array_equal(tracking.initial_state, np.concatenate((q0, v0)))
     assert not v0.any()  # the task starts at rest
-    assert tracking.perturbation is not None and len(tracking.perturbation.bodies) == 7
+    assert tracking.perturbation is not None and len(tracking.perturbation.bodies) >= 7
     oracle = build_tracking_diagram(TrackingDiagramConfig(controller="oracle"))
     assert oracle.perturbation is None and oracle.learner is None and oracle.target is None
+    assert "estimator" in {s.get_name() for s in oracle.diagram.GetSystems()}
+    assert tracking.gp_metadata["inputs"] == ["q"] * 7 + ["qdot"] * 7 + ["u"] * 7
+
+
+def test_the_cpp_trajectory_source_equals_the_python_one():
+    config = SinusoidalTrajectoryConfig.iiwa_default()
+    cpp, python = SinusoidalTrajectorySource(config), SinusoidalTrajectory(config)
+    for t in (0.0, 0.37, 2.9, 11.3):
+        values = []
+        for system in (cpp, python):
+            context = system.CreateDefaultContext()
+            context.SetTime(t)
+            values.append(system.get_desired_state_output_port().Eval(context))
+        np.testing.assert_allclose(values[0], values[1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(values[1], np.concatenate(config.evaluate(t)), rtol=0, atol=1e-12)
 
 
 def _inverse_dynamics(plant, context, q, v, a):
@@ -92,60 +114,68 @@ def _inverse_dynamics(plant, context, q, v, a):
     return plant.CalcInverseDynamics(context, a, forces)
 
 
+def _missing_torque(tracking, state, step):
+    """ΔM q̈ + Δn of step j: true minus nominal inverse dynamics at the plant's own (q_j, v_j, (v_{j+1} − v_j)/Tc)."""
+    q, v = state[step, :7], state[step, 7:]
+    a = (state[step + 1, 7:] - v) / TC
+    return (_inverse_dynamics(tracking.plant, tracking.plant.CreateDefaultContext(), q, v, a)
+            - _inverse_dynamics(tracking.nominal_plant, tracking.nominal_context.Clone(), q, v, a))
+
+
 def test_every_training_target_is_the_true_missing_torque():
     """Ideal encoder, no friction: Y_k = ΔM(q) q̈ + Δn(q, q̇) at the sample's own state (q, q̇) = X, to 1e-8.
 
-    q̈ of step j is the plant's own acceleration (v_{j+1} - v_j) / Tc from the logged true state; ΔM q̈ + Δn is
+    q̈ of step j is the plant's own acceleration (v_{j+1} − v_j) / Tc from the logged true state; ΔM q̈ + Δn is
     the true minus the nominal inverse dynamics at (q_j, v_j, q̈_j). Y contains the learned ε that acted over
     step j, so any misalignment of u, ε or the sample by one period fails this test.
     """
-    config = TrackingDiagramConfig(controller="learned", log_training=True,
-                                   learner=LearnerOptions(acceleration_input="commanded"))
-    tracking = build_tracking_diagram(config)
-    context = _simulate(tracking, 0.6)
-    state = _log(tracking, context, "state")
-    X = _log(tracking, context, "training_input")
-    Y = _log(tracking, context, "training_target")
-    valid = _log(tracking, context, "training_valid")[:, 0] > 0.5
-    eps = _log(tracking, context, "correction")
-    assert valid.sum() >= state.shape[0] - 3 and np.abs(eps).max() > 1.0  # learning is active: ε matters in Y
-    true_plant = tracking.plant
-    true_context = true_plant.CreateDefaultContext()
-    nominal_context = tracking.nominal_context.Clone()
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", log_training=True))
+    assert tracking.config.estimator == EstimatorConfig()  # ideal sensing: central differences
+    logs = _simulate(tracking, 0.6)
+    state, X, Y = logs["state"], logs["training_input"], logs["training_target"]
+    valid = logs["training_valid"] > 0.5
+    assert valid.sum() >= state.shape[0] - 4 and np.abs(logs["correction"]).max() > 1.0  # ε matters in Y
     worst = 0.0
     for k in np.flatnonzero(valid):
         j = k - 1  # the sample's step (lag 1)
-        q, v = state[j, :7], state[j, 7:]
-        a = (state[j + 1, 7:] - v) / TC
-        missing = (_inverse_dynamics(true_plant, true_context, q, v, a)
-                   - _inverse_dynamics(tracking.nominal_plant, nominal_context, q, v, a))
         np.testing.assert_allclose(X[k, :14], state[j], rtol=0, atol=1e-12)
-        worst = max(worst, np.max(np.abs(Y[k] - missing)))
+        np.testing.assert_allclose(X[k, 14:], logs["commanded_acceleration"][j], rtol=0, atol=1e-12)
+        worst = max(worst, np.max(np.abs(Y[k] - _missing_torque(tracking, state, j))))
     assert worst < 1e-8, worst
 
 
-def test_smoothed_samples_are_paired_with_the_command_of_their_own_step():
-    """With a 5-sample SG window (lag 2) X holds the applied state of step k - 2 and Y uses u, ε of step k - 2."""
-    config = TrackingDiagramConfig(controller="learned", log_training=True,
-                                   estimator=FiniteDifferenceConfig(period_s=TC, smoothing_window=5),
-                                   learner=LearnerOptions(acceleration_input="measured"))
-    tracking = build_tracking_diagram(config)
-    context = _simulate(tracking, 0.3)
-    state = _log(tracking, context, "state")
-    X, Y = _log(tracking, context, "training_input"), _log(tracking, context, "training_target")
-    valid = _log(tracking, context, "training_valid")[:, 0] > 0.5
-    u, eps = _log(tracking, context, "commanded_acceleration"), _log(tracking, context, "correction")
+def test_smoothed_samples_pair_the_window_averages_of_u_and_eps():
+    """A 5-sample SG window (lag 2): Y = M̂(q_X)(ū − q̈) + ε̄ with the weights (2, 3, 2)/7 on steps k − 3 … k − 1.
+
+    Exact, from the logged u and ε and the plant's own step accelerations; and, since M̂ moves little over 3 ms,
+    within 1e-3 of the weighted true missing torque Σ w_j Δτ_j.
+    """
+    estimator = EstimatorConfig(smoothing_window=5)
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", log_training=True,
+                                                            estimator=estimator))
+    logs = _simulate(tracking, 0.3)
+    state, X, Y = logs["state"], logs["training_input"], logs["training_target"]
+    u, eps = logs["commanded_acceleration"], logs["correction"]
+    weights = acceleration_average_weights(estimator, TC)[::-1]  # oldest first: steps j − 1, j, j + 1
     nominal, nominal_context = tracking.nominal_plant, tracking.nominal_context.Clone()
-    assert valid.sum() > 250
-    for k in np.flatnonzero(valid):
+    valid = np.flatnonzero(logs["training_valid"] > 0.5)
+    assert valid.size > 250
+    worst_model = 0.0
+    for k in valid:
         j = k - 2
+        steps = np.arange(j - 1, j + 2)
         np.testing.assert_allclose(X[k, :14], state[j], rtol=0, atol=1e-12)
+        a = (state[steps + 1, 7:] - state[steps, 7:]) / TC
         nominal.SetPositions(nominal_context, X[k, :7])
-        expected = nominal.CalcMassMatrix(nominal_context) @ (u[j] - X[k, 14:]) + eps[j]
-        np.testing.assert_allclose(Y[k], expected, rtol=1e-10, atol=1e-9)
+        expected = nominal.CalcMassMatrix(nominal_context) @ (weights @ u[steps] - weights @ a) + weights @ eps[steps]
+        np.testing.assert_allclose(Y[k], expected, rtol=1e-9, atol=1e-8)
+        missing = sum(w * _missing_torque(tracking, state, s) for w, s in zip(weights, steps, strict=True))
+        worst_model = max(worst_model, np.max(np.abs(Y[k] - missing)))
+    assert worst_model < 1e-3, worst_model
 
 
 def test_a_user_model_file_is_served(tmp_path):
+    """A 3-link arm: the oracle at its floor, nominal ≥ 5× off, learned within 3× of the oracle after 2 s."""
     path = tmp_path / "three_link.urdf"
     path.write_text(_three_link_urdf())
     base = TrackingDiagramConfig(trajectory=THREE_LINK_TRAJECTORY, model_path=path, weld_frame="base",
@@ -158,20 +188,17 @@ def test_a_user_model_file_is_served(tmp_path):
     learned = build_tracking_diagram(replace(base, controller="learned"))
     learned_error = _rms_error(learned, _simulate(learned, 2.0), 1.0)
     assert oracle_error.max() < 1e-3
-    assert nominal_error.max() > 5.0 * oracle_error.max()
-    assert np.all(learned_error < nominal_error)
+    assert np.all(nominal_error > 5.0 * oracle_error)
+    assert np.all(learned_error < 3.0 * oracle_error), learned_error / oracle_error
 
 
-def test_a_plant_building_callable_is_served():
-    def add_robot(plant: MultibodyPlant):
-        (instance,) = Parser(plant).AddModelsFromString(_three_link_urdf(), "urdf")
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
-        return instance
-
-    tracking = build_tracking_diagram(TrackingDiagramConfig(trajectory=THREE_LINK_TRAJECTORY, model_builder=add_robot,
-                                                            controller="nominal", end_effector_frame="l1"))
+def test_a_plant_building_callable_is_served_and_pickled():
+    config = TrackingDiagramConfig(trajectory=THREE_LINK_TRAJECTORY, model_builder=add_three_link,
+                                   controller="nominal", end_effector_frame="l1")
+    assert pickle.loads(pickle.dumps(config)) == config
+    tracking = build_tracking_diagram(config)
     assert tracking.nominal_plant.num_positions() == 3 and tracking.end_effector_frame == "l1"
-    assert np.all(np.isfinite(_log(tracking, _simulate(tracking, 0.2), "state")))
+    assert np.all(np.isfinite(_simulate(tracking, 0.2)["state"]))
 
 
 def test_the_iiwa_file_passed_as_a_path_matches_the_default_model():
@@ -188,18 +215,58 @@ def test_the_iiwa_file_passed_as_a_path_matches_the_default_model():
     np.testing.assert_allclose(by_path.plant.CalcMassMatrix(context), reference.CalcMassMatrix(ref_context))
 
 
+def test_sensor_aware_defaults_are_resolved_and_explicit_settings_kept():
+    config = TrackingDiagramConfig(encoder_bits=16)
+    resolved = config.resolved()
+    scale = np.pi**2  # largest acceleration range 2A(mω0)² of the default task: joint 5, 2 · 0.5 · π²
+    assert config.acceleration_scale == pytest.approx(scale)
+    assert resolved.estimator == config.sensing.recommended_estimator(TC, scale)
+    assert resolved.learning.gp == config.sensing.recommended_gp(resolved.estimator, TC, scale)
+    assert config.estimator is None and config.learning.gp is None  # the config itself is not changed
+    explicit = replace(config, estimator=EstimatorConfig(smoothing_window=7), learning=ResidualLearningConfig(
+        gp=GPConfig(noise_variance=0.5)))
+    assert explicit.resolved().estimator.smoothing_window == 7
+    assert explicit.resolved().learning.gp.noise_variance == 0.5
+    assert build_tracking_diagram(config).config == resolved
+
+
+def test_old_names_map_onto_the_composed_config():
+    learning = ResidualLearningConfig(skip_saturated=False)
+    with pytest.warns(DeprecationWarning):
+        old = TrackingDiagramConfig(control_period_s=2e-3, perturbation_distribution="uniform", learner=learning,
+                                    smoothing_window=7)
+    assert old == TrackingDiagramConfig(period_s=2e-3, distribution="uniform", estimator=EstimatorConfig(7),
+                                        learning=learning)
+    with pytest.warns(DeprecationWarning):
+        assert TrackingDiagramConfig(gp=GPConfig(capacity=50)).learning.gp == GPConfig(capacity=50)
+    assert TrackingDiagramConfig(encoder_bits=20).sensing == SensingConfig(encoder_bits=20)
+    assert TrackingDiagramConfig(encoder_bits=20).encoder_bits == 20
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
         ({"controller": "mpc"}, "TrackingDiagramConfig.controller"),
         ({"mismatch": 1.0}, "TrackingDiagramConfig.mismatch"),
-        ({"mismatch": -0.1}, "TrackingDiagramConfig.mismatch"),
+        ({"mismatch": "0.2"}, "TrackingDiagramConfig.mismatch"),
         ({"seed": -1}, "TrackingDiagramConfig.seed"),
-        ({"perturbation_distribution": "normal"}, "TrackingDiagramConfig.perturbation_distribution"),
-        ({"control_period_s": 0.0}, "TrackingDiagramConfig.control_period_s"),
-        ({"encoder": EncoderConfig(period_s=2e-3)}, r"TrackingDiagramConfig.encoder.period_s"),
+        ({"seed": 1.0}, "TrackingDiagramConfig.seed"),
+        ({"distribution": "normal"}, "TrackingDiagramConfig.distribution"),
+        ({"period_s": 0.0}, "TrackingDiagramConfig.period_s"),
+        ({"period_s": "1e-3"}, "TrackingDiagramConfig.period_s"),
+        ({"gains": (100.0, 20.0)}, "TrackingDiagramConfig.gains"),
+        ({"sensing": 20}, "TrackingDiagramConfig.sensing"),
+        ({"sensing": SensingConfig(delay_s=1.5e-3)}, "TrackingDiagramConfig.sensing.delay_s"),
+        ({"estimator": {"smoothing_window": 5}}, "TrackingDiagramConfig.estimator"),
+        ({"learning": {"capacity": 10}}, "TrackingDiagramConfig.learning"),
+        ({"friction": "yes"}, "TrackingDiagramConfig.friction"),
+        ({"disturbances": None}, "TrackingDiagramConfig.disturbances"),
+        ({"payload": 2.0}, "TrackingDiagramConfig.payload"),
+        ({"initial_gp": 3}, "TrackingDiagramConfig.initial_gp"),
         ({"model_path": "/nonexistent/robot.urdf"}, "TrackingDiagramConfig.model_path"),
-        ({"learner": {"capacity": 10}}, "TrackingDiagramConfig.learner"),
+        ({"model_builder": "add_iiwa7"}, "TrackingDiagramConfig.model_builder"),
+        ({"log_training": 1}, "TrackingDiagramConfig.log_training"),
+        ({"trajectory": (0.1, 0.2)}, "TrackingDiagramConfig.trajectory"),
     ],
 )
 def test_bad_config_raises(kwargs, match):
@@ -210,9 +277,9 @@ def test_bad_config_raises(kwargs, match):
 @pytest.mark.parametrize("acceleration_scale", ["common", "per_joint"])
 def test_gp_input_scales_follow_the_task_ranges(acceleration_scale):
     """q, q̇: 2A, 2Amω0 per joint (floor 10 % of the block's max); q̈: max 2A(mω0)² for all, or per joint."""
-    options = LearnerOptions(acceleration_scale=acceleration_scale)
-    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", learner=options))
-    gp = tracking.learner.gp_in(tracking.learner.GetMyContextFromRoot(tracking.diagram.CreateDefaultContext()))
+    learning = ResidualLearningConfig(acceleration_scale=acceleration_scale)
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", learning=learning))
+    gp = tracking.gp(tracking.diagram.CreateDefaultContext())
     amplitude = np.array([0.6, 0.4, 0.3, 0.5, 0.5, 0.4, 0.0])  # iiwa_default, 4 s period
     omega = np.pi / 2.0 * np.array([1, 1, 2, 1, 2, 2, 1])
     position = np.array([1.2, 0.8, 0.6, 1.0, 1.0, 0.8, 0.12])  # joint 7 at rest: 10 % of 1.2
@@ -223,19 +290,18 @@ def test_gp_input_scales_follow_the_task_ranges(acceleration_scale):
     assert gp.kernel.lengthscales == (1.0,) * 21
 
 
-@pytest.mark.parametrize(
-    ("kwargs", "match"),
-    [
-        ({"capacity": 0}, "LearnerOptions.capacity"),
-        ({"acceleration_scale": "per_block"}, "LearnerOptions.acceleration_scale"),
-        ({"lengthscale_factor": -1.0}, "LearnerOptions.lengthscale_factor"),
-        ({"acceleration_input": "u"}, "LearnerOptions.acceleration_input"),
-        ({"state_source": "x"}, "LearnerOptions.state_source"),
-    ],
-)
-def test_bad_learner_options_raise(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        LearnerOptions(**kwargs)
+def test_disturbances_are_wired_and_the_true_plant_scaled():
+    disturbances = Disturbances(torque_noise_std=0.1, position_noise_std=1e-5, delay_s=2e-3,
+                                plant_scaling={"iiwa_link_7.mass": 1.5}, pulses=())
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="nominal", disturbances=disturbances))
+    names = {s.get_name() for s in tracking.diagram.GetSystems()}
+    assert {"torque_noise", "position_noise", "measurement_delay"} <= names
+    context = tracking.diagram.CreateDefaultContext()
+    tracking.set_initial_state(context)
+    link = tracking.plant.GetBodyByName("iiwa_link_7")
+    default = tracking.plant.CreateDefaultContext()
+    plant_context = tracking.plant.GetMyContextFromRoot(context)
+    assert link.get_mass(plant_context) == pytest.approx(1.5 * link.get_mass(default), rel=1e-12)
 
 
 def test_trajectory_of_the_wrong_dimension_raises_at_build():

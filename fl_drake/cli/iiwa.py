@@ -1,12 +1,19 @@
-"""``fl-drake iiwa``: nominal vs learned vs oracle feedback linearization on the iiwa 7 (the paper's Fig. 2).
+"""``fl-drake iiwa``: learned feedback linearization on the iiwa 7 -- the paper's Fig. 2, baselines, payload, reuse.
 
-Runs the three controllers on the same task with :meth:`IiwaTrackingConfig.recommended` learning options for the
-chosen sensing, prints a metrics table, and writes ``fig2_iiwa.png``, ``rms_bars_iiwa.png`` and
-``iiwa_metrics.json`` (plus ``iiwa_animation.html`` with ``--html``) into ``--out``.
+Modes (tables from :mod:`fl_drake.reporting.iiwa`, figures from :mod:`fl_drake.plotting`, all into ``--out``):
 
-``--gp-input measured`` replaces only the acceleration block of the GP input by the finite-difference ``q̈`` (the
-paper's ``X = (q, q̇, q̈)``; queries stay at ``(q, q̇, u)``). With the ideal encoder that is exactly
-:meth:`IiwaTrackingConfig.paper`; with ``--encoder-bits`` the recommended smoothing and noise variance are kept.
+* default: nominal, learned and oracle on one task -- ``fig2_iiwa.png``, ``rms_bars_iiwa.png``,
+  ``iiwa_metrics.json`` (``--html``: ``iiwa_animation.html``);
+* ``--compare``: PD, nominal FL, Drake's C++ IDC, Slotine–Li adaptive, learned FL (both GP inputs) and oracle, with
+  ideal sensing, a 20-bit encoder + friction, and a payload change -- ``iiwa_baselines.json``, ``payload_iiwa.png``;
+* ``--payload-kg KG [--payload-at S]``: a payload attached mid-run, every controller -- ``payload_iiwa.png``,
+  ``iiwa_payload.json``;
+* ``--save-gp PATH`` / ``--load-gp PATH``: save the learned GP after the run / start the learned controller from a
+  saved one (refused before the run if it was learned for another robot, input layout or period).
+
+The sensor is stated with ``--encoder-bits`` (and ``--friction`` for unmodeled friction in the true plant); the
+estimator and the GP noise follow from it (:class:`fl_drake.config.SensingConfig`). Disturbances the controller is
+not told about: ``--position-noise``, ``--velocity-noise``, ``--delay``, ``--torque-noise``, ``--torque-response``.
 """
 
 from __future__ import annotations
@@ -17,15 +24,9 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
+from fl_drake.choices import AccelerationInput, values
 
-from fl_drake.experiments.iiwa_tracking import IiwaComparison, IiwaTrackingConfig, run_iiwa_comparison
-
-__all__ = ["GP_INPUTS", "add_parser", "format_table", "run"]
-
-CONTROLLERS = ("nominal", "learned", "oracle")
-_ROUND_OFF_RAD = 1e-9  # a denominator error below this is round-off (a joint held at rest): its ratio is shown as –
-GP_INPUTS = ("commanded", "measured")
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -36,95 +37,129 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     subparsers : argparse._SubParsersAction
         The ``fl-drake`` subparsers.
     """
-    parser = subparsers.add_parser("iiwa", help="nominal vs learned vs oracle FL on the iiwa 7 (paper Fig. 2)")
+    parser = subparsers.add_parser("iiwa", help="learned FL on the iiwa 7 (paper Fig. 2), baselines, payload, reuse")
     parser.add_argument("--mismatch", type=float, default=0.2, help="relative inertial-parameter error (0.2)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameter perturbation (0)")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per controller (20)")
     parser.add_argument("--encoder-bits", type=int, default=None, help="encoder resolution in bits (ideal)")
     parser.add_argument("--friction", action="store_true", help="unmodeled joint friction in the true plant")
-    parser.add_argument("--gp-input", choices=GP_INPUTS, default="commanded",
+    parser.add_argument("--gp-input", choices=values(AccelerationInput), default="commanded",
                         help="acceleration block of the GP input: commanded u (default) or measured q̈ (the paper's)")
+    parser.add_argument("--compare", action="store_true", help="every baseline in three scenarios")
+    parser.add_argument("--payload-kg", type=float, default=None, help="attach a payload of this mass [kg]")
+    parser.add_argument("--payload-at", type=float, default=None, help="attach time [s] (half the run)")
+    parser.add_argument("--save-gp", type=Path, default=None, help="save the learned GP to this file")
+    parser.add_argument("--load-gp", type=Path, default=None, help="start the learned controller from this GP file")
+    group = parser.add_argument_group("disturbances (not told to the controller)")
+    group.add_argument("--position-noise", type=float, default=0.0, help="σ of position noise [rad]")
+    group.add_argument("--velocity-noise", type=float, default=0.0, help="σ of velocity-estimate noise [rad/s]")
+    group.add_argument("--delay", type=float, default=0.0, help="measurement delay [s], whole periods")
+    group.add_argument("--torque-noise", type=float, default=0.0, help="σ of motor torque noise [N·m]")
+    group.add_argument("--torque-response", type=float, default=1.0, help="torque response factor k in (0, 2]")
     parser.add_argument("--out", type=Path, default=Path("results/iiwa"), help="output directory (results/iiwa)")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat HTML animation")
     parser.set_defaults(func=run)
 
 
-def format_table(comparison: IiwaComparison) -> str:
-    """Markdown table of the per-joint final-period RMS errors and the nominal/learned, learned/oracle ratios.
-
-    A ratio whose denominator error is below 1e-9 rad (round-off: the oracle holds a joint at rest exactly) is
-    shown as "–".
-
-    Parameters
-    ----------
-    comparison : IiwaComparison
-        Results of nominal, learned and oracle (any subset).
-
-    Returns
-    -------
-    str
-        Multi-line text.
-    """
-    results = comparison.results
-    n = next(iter(results.values())).q.shape[1]
-    header = "| quantity | " + " | ".join(f"j{j}" for j in range(1, n + 1)) + " | real-time factor |"
-    lines = [header, "|---" * (n + 2) + "|"]
-    for name, result in results.items():
-        cells = " | ".join(f"{v:.2e}" for v in result.final_period_rms_error)
-        lines.append(f"| {name} RMS, last period [rad] | {cells} | {result.real_time_factor:.2f} |")
-    for num, den in (("nominal", "learned"), ("learned", "oracle")):
-        if {num, den} <= results.keys():
-            floor = results[den].final_period_rms_error <= _ROUND_OFF_RAD
-            cells = " | ".join("–" if at_floor else f"{v:.3g}"
-                               for v, at_floor in zip(comparison.ratio(num, den), floor, strict=True))
-            lines.append(f"| {num} / {den} | {cells} | |")
-    return "\n".join(lines)
-
-
-def _progress(name: str, fraction: float) -> None:
+def _progress(*labels_and_fraction: object) -> None:
+    *labels, fraction = labels_and_fraction
     width = 30
     filled = int(round(width * fraction))
-    sys.stderr.write(f"\r{name:>8} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f} %")
+    name = " ".join(str(x) for x in labels)
+    sys.stderr.write(f"\r{name:>24} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f} %")
     if fraction >= 1.0:
         sys.stderr.write("\n")
     sys.stderr.flush()
 
 
+def _config(args: argparse.Namespace) -> object:
+    from fl_drake.config.disturbances import Disturbances
+    from fl_drake.config.payload import Payload
+    from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig
+
+    disturbances = Disturbances(position_noise_std=args.position_noise, velocity_noise_std=args.velocity_noise,
+                                delay_s=args.delay, torque_noise_std=args.torque_noise,
+                                torque_response=args.torque_response, seed=args.seed)
+    payload = None
+    if args.payload_kg is not None:
+        at = 0.5 * args.duration if args.payload_at is None else args.payload_at
+        payload = Payload(mass_kg=args.payload_kg, attach_at_s=at)
+    config = IiwaTrackingConfig(encoder_bits=args.encoder_bits, friction=args.friction, mismatch=args.mismatch,
+                                seed=args.seed, duration_s=args.duration, disturbances=disturbances,
+                                payload=payload, initial_gp=args.load_gp)
+    return replace(config, learning=replace(config.learning, acceleration_input=args.gp_input))
+
+
+def _write_json(path: Path, data: object) -> Path:
+    path.write_text(json.dumps(data, indent=2))
+    return path
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the comparison, print the table, write figures and metrics; return 0.
+    """Run the chosen mode, print its table, write figures and metrics; return 0.
 
     Parameters
     ----------
     args : argparse.Namespace
         Parsed arguments of the ``iiwa`` subcommand.
     """
-    from fl_drake.plotting.iiwa import plot_fig2_analogue, plot_rms_bars, write_meshcat_html
+    from fl_drake.experiments.iiwa_results import config_summary
+    from fl_drake.experiments.iiwa_tracking import run_iiwa_comparison
+    from fl_drake.reporting import iiwa as tables
 
-    config = IiwaTrackingConfig.recommended(encoder_bits=args.encoder_bits, friction=args.friction,
-                                            mismatch=args.mismatch, seed=args.seed, duration_s=args.duration)
-    config = replace(config, gp=replace(config.gp, acceleration_input=args.gp_input))
-    comparison = run_iiwa_comparison(config, CONTROLLERS, progress=_progress)
-    print(format_table(comparison))
+    config = _config(args)  # every setting is validated here, and a GP file before anything runs
+    if args.load_gp is not None:
+        from fl_drake.diagrams.tracking import build_tracking_diagram
+
+        build_tracking_diagram(replace(config, controller="learned"))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    results = comparison.results
-    written = [
-        plot_fig2_analogue(results["nominal"], results["learned"], out / "fig2_iiwa.png"),
-        plot_rms_bars(results, out / "rms_bars_iiwa.png"),
-    ]
-    metrics = comparison.metrics()
-    metrics["config"] = {"mismatch": config.mismatch, "seed": config.seed, "duration_s": config.duration_s,
-                         "encoder_bits": config.encoder_bits, "friction": config.friction,
-                         "smoothing_window": config.smoothing_window,
-                         "gp": {k: getattr(config.gp, k) for k in config.gp.__dataclass_fields__},
-                         "perturbation_distribution": config.perturbation_distribution}
-    metrics["perturbation"] = results["nominal"].perturbation.as_rows()
-    metrics_path = out / "iiwa_metrics.json"
-    metrics_path.write_text(json.dumps(metrics, indent=2, default=lambda v: np.asarray(v).tolist()))
-    written.append(metrics_path)
-    if args.html:
-        written.append(write_meshcat_html({"nominal": results["nominal"], "learned": results["learned"]},
-                                          out / "iiwa_animation.html"))
+    written = []
+    if args.compare:
+        from fl_drake.experiments.iiwa_baselines import run_iiwa_baselines
+        from fl_drake.plotting.iiwa import plot_payload_change
+
+        scenarios = run_iiwa_baselines(replace(config, payload=None), progress=_progress)
+        print(tables.baselines_table(scenarios))
+        print("\npayload scenario:\n" + tables.payload_table(scenarios["payload"]))
+        written.append(plot_payload_change(scenarios["payload"].results, out / "payload_iiwa.png"))
+        written.append(_write_json(out / "iiwa_baselines.json",
+                                   {name: c.metrics() for name, c in scenarios.items()}))
+        comparison = scenarios["ideal"]
+    elif config.payload is not None:
+        from fl_drake.experiments.iiwa_payload import run_iiwa_payload
+        from fl_drake.plotting.iiwa import plot_payload_change
+
+        comparison = run_iiwa_payload(config, config.payload, progress=_progress)
+        print(tables.payload_table(comparison))
+        written.append(plot_payload_change(comparison.results, out / "payload_iiwa.png"))
+        written.append(_write_json(out / "iiwa_payload.json", comparison.metrics()))
+    else:
+        from fl_drake.plotting.iiwa import plot_fig2_analogue, plot_rms_bars, write_meshcat_html
+
+        comparison = run_iiwa_comparison(config, ("nominal", "learned", "oracle"), progress=_progress)
+        print(tables.comparison_table(comparison))
+        results = comparison.results
+        written += [plot_fig2_analogue(results["nominal"], results["learned"], out / "fig2_iiwa.png"),
+                    plot_rms_bars(results, out / "rms_bars_iiwa.png")]
+        metrics = comparison.metrics()
+        metrics["config"] = config_summary(results["learned"].config)
+        metrics["perturbation"] = results["nominal"].perturbation.as_rows()
+        written.append(_write_json(out / "iiwa_metrics.json", json.loads(json.dumps(metrics, default=_plain))))
+        if args.html:
+            written.append(write_meshcat_html({"nominal": results["nominal"], "learned": results["learned"]},
+                                              out / "iiwa_animation.html"))
+    if args.save_gp is not None:
+        learned = comparison.results.get("learned")
+        if learned is None:
+            raise ValueError("--save-gp: expected a run of the learned controller, received none")
+        written.append(learned.save_gp(args.save_gp))
     for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def _plain(value: object) -> object:
+    import numpy as np
+
+    return np.asarray(value).tolist()

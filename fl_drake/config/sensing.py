@@ -15,13 +15,17 @@ from fl_drake import _validation as v
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.learning import GPConfig
 
-__all__ = ["SensingConfig"]
+__all__ = ["FRICTION_NOISE_VARIANCE_FLOOR", "NOISE_VARIANCE_FLOOR", "RELATIVE_ACCELERATION_NOISE", "SensingConfig",
+           "acceleration_average_weights", "fir_weights"]
 
-_WINDOWS = tuple(range(5, 102, 2))
+_WINDOWS = (None, *range(5, 102, 2))  # central differences, then the centred Savitzky–Golay windows
 # The rule's constants (measured; see the SensingConfig docstring).
-_RELATIVE_ACCELERATION_NOISE = 0.02  # smoothed q̈ noise allowed, as a fraction of the task's acceleration scale
-_IDEAL_NOISE_VARIANCE = 1e-4  # GP noise variance [scaled units²] with an ideal sensor (central differences)
-_SMOOTHED_NOISE_VARIANCE = 1e-3  # floor with a smoothing window: pairs of averaged q̈ and one step's torque
+RELATIVE_ACCELERATION_NOISE = 0.04
+"""q̈ noise the estimator may leave, as a fraction of the task's acceleration scale (the rule's window)."""
+NOISE_VARIANCE_FLOOR = 1e-5
+"""GP noise variance of an ideal sensor [scaled output units²] (the rule's floor)."""
+FRICTION_NOISE_VARIANCE_FLOOR = 1e-3
+"""The floor when the true plant has stated unmodeled friction [scaled output units²]."""
 
 
 @dataclass(frozen=True)
@@ -36,10 +40,60 @@ class SensingConfig:
     **The rule.** Per-sample position error variance ``σ_m² = Δ²/12 + σ²`` (uniform quantisation of step
     ``Δ = 2π / 2**encoder_bits`` plus Gaussian noise σ). A finite-difference acceleration with FIR weights c has the
     noise ``σ_q̈ = ‖c‖₂ σ_m`` (central differences: ``√6 σ_m / Tc²``, 4.2 rad/s² at 20 bit and 68 rad/s² at 16 bit,
-    1 ms). With an ideal sensor (``σ_m = 0``) the estimator uses central differences and the GP noise variance is
-    1e-4 (scaled units). Otherwise the estimator uses the shortest centred Savitzky–Golay window (polyorder 2)
-    whose ``σ_q̈`` is at most 2 % of the task's acceleration scale ``a_s`` (the iiwa task: 9.87 rad/s²), and the GP
-    noise variance is ``max(1e-3, (σ_q̈ / a_s)²)``.
+    1 ms). The estimator is the first of central differences, then centred Savitzky–Golay windows of polyorder 2
+    and length 5, 7, …, 101, whose ``σ_q̈`` is at most :data:`RELATIVE_ACCELERATION_NOISE` = 4 % of the task's
+    acceleration scale ``a_s`` (the iiwa task: the largest acceleration range of the trajectory, π² = 9.87 rad/s²);
+    an ideal sensor gets central differences. The GP noise variance is ``max(floor, (σ_q̈ / 2 a_s)²)`` (scaled
+    output units²), the floor 1e-5 (:data:`NOISE_VARIANCE_FLOOR`), or 1e-3 when the user states unmodeled friction in
+    the true plant (:data:`FRICTION_NOISE_VARIANCE_FLOOR`: its Coulomb term turns sharply at every velocity reversal,
+    and a GP fitted with less noise over-fits it). On the iiwa task at 1 ms: 24 bit → central differences,
+    22 bit → window 5, 20 bit → 7, 18 bit → 13, 16 bit → 21, 14 bit → 37, 12 bit → 63; noise variance 1e-5 (ideal)
+    and 1.4e-4 – 3.7e-4 otherwise.
+
+    The smoothed q̈ is paired with the same window average of the u and ε that acted
+    (:mod:`fl_drake.systems.residual_targets`). Pairing it with the centre step's u and ε instead fails with small
+    noise variances (20 bit + friction, window 21, noise 1e-4: nominal/learned ≈ 1 on seed 0).
+
+    **How the constants were chosen** (``python benchmarks/bench_sensing.py --scenarios <s> --candidates W/NV ...``;
+    default task, 20 s, min over joints 1–6 of nominal/learned over the 8 points mismatch 0.2 × seeds 0–4 and 0.3 ×
+    seeds 0–2; the commanded-u GP input): 20-bit encoder + friction -- window 5/1e-4: 42, 7/1e-4: 66, 9/1e-4: 65,
+    9/3e-4: 62, 11/1e-4: 62, 11/1e-3: 46, 15/1e-4: 54; 16-bit encoder -- 15/1e-4: 4.7, 21/1e-4: 8.2, 21/3e-4: 11.3,
+    21/1e-3: 11.1, 21/1e-2: 9.2, 27/1e-3: 9.8, 31/1e-3: 12.5 (the least joint everywhere: seed 2, joint 1, whose
+    nominal error is 10× smaller than the others'; the median over joints and points is 100–200 for every
+    candidate of 21–31 samples). Shorter windows lose to the noise, longer ones to the smoothing; the 20-bit runs
+    prefer the small noise variance, the 16-bit ones ≥ 3e-4. Friction with an ideal encoder (``--scenarios
+    ideal_friction``): central differences with 1e-5: 0.6, 1e-4: 15, 3.7e-4: 45, 1e-3: 59; window 7 with 3.7e-4: 62;
+    and the 20-bit encoder with friction, window 7 with 1e-3: 52 (3.7e-4: 56).
+
+    **The rule, measured** (``python benchmarks/bench_sensing.py --scenarios 20bit_friction 16bit ideal ideal_friction
+    16bit_friction``; the default
+    task, 20 s, no setting besides the sensor; final-period RMS ratios over joints 1–6; the oracle has the same
+    encoder and does not know the friction):
+
+    ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
+    stated sensor (rule: window, GP     point: mismatch 0.2                                     0.3
+    noise)                              seed →                 0      1      2      3      4      0      1      2
+    ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
+    ``encoder_bits=20, friction=True``  nominal/learned min     64     57     56     67     67     65     52     52
+    (7, 1e-3)                           median                 135    129     99    168    135    157    203    117
+    ``encoder_bits=16``                 nominal/learned min     60     45     16     98     23    107     53     15
+    (21, 3.5e-4)                        median                 199    113    124    222    159    207    185    135
+                                        nominal/oracle min     110     72     20    118     43    152    104     30
+                                        learned/oracle max    1.81   1.82   1.61   1.76   1.83   2.06   2.04   2.28
+    ideal (central differences, 1e-5)   nominal/learned min    110     61     19    114     43    151     74     26
+                                        median                 278    181    123    332    238    368    276    172
+                                        nominal/oracle min     112     67     21    116     44    155     97     31
+                                        learned/oracle max    1.07   1.10   1.16   1.08   1.07   1.14   1.30   1.27
+    ``friction=True`` (ideal encoder;   nominal/learned min     71     73     65     83     87     72     68     59
+    central differences, 1e-3)          median                 148    167    122    191    159    174    226    130
+    ``encoder_bits=16, friction=True``  nominal/learned min     45     40     44     50     50     47     37     38
+    (21, 1e-3)                          median                  98     88     61    109     75    108    100     77
+    ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
+
+    Where nominal/learned is low (seed 2, seed 4: joint 1; seed 1: joint 6) it is low for the oracle too: those
+    joints' nominal error is small, and nominal/oracle -- the FL law on the true model with the same encoder -- is
+    the ceiling. With friction the oracle does not know it either: the learned controller beats it 25–60×
+    (learned/oracle 0.016–0.066).
 
     Parameters
     ----------
@@ -128,18 +182,16 @@ class SensingConfig:
             The task's acceleration scale a_s [rad/s²] (the iiwa: the largest acceleration range of the desired
             trajectory; the Pendubot: the input scale of the acceleration block of its ε_a GP).
         """
-        if self.is_ideal:
-            return EstimatorConfig()
-        target = _RELATIVE_ACCELERATION_NOISE * v.positive("SensingConfig", "acceleration_scale",
-                                                           acceleration_scale, unit="rad/s²")
+        target = RELATIVE_ACCELERATION_NOISE * v.positive("SensingConfig", "acceleration_scale",
+                                                          acceleration_scale, unit="rad/s²")
         for window in _WINDOWS:
             candidate = EstimatorConfig(smoothing_window=window, polyorder=2)
             if self.acceleration_noise_std(candidate, period_s) <= target:
                 return candidate
         return EstimatorConfig(smoothing_window=_WINDOWS[-1], polyorder=2)
 
-    def recommended_noise_variance(self, estimator: EstimatorConfig, period_s: float,
-                                   acceleration_scale: float) -> float:
+    def recommended_noise_variance(self, estimator: EstimatorConfig, period_s: float, acceleration_scale: float,
+                                   friction: bool = False) -> float:
         """The GP noise variance of the rule [scaled output units²] for the given estimator.
 
         Parameters
@@ -150,15 +202,17 @@ class SensingConfig:
             Control period Tc [s].
         acceleration_scale : float
             The task's acceleration scale a_s [rad/s²].
+        friction : bool
+            The true plant has stated unmodeled friction (floor :data:`FRICTION_NOISE_VARIANCE_FLOOR`).
         """
-        if self.is_ideal and estimator.smoothing_window is None:
-            return _IDEAL_NOISE_VARIANCE
-        relative = self.acceleration_noise_std(estimator, period_s) / acceleration_scale
-        floor = _SMOOTHED_NOISE_VARIANCE if estimator.smoothing_window is not None else _IDEAL_NOISE_VARIANCE
-        return float(max(floor, relative**2))
+        scale = v.positive("SensingConfig", "acceleration_scale", acceleration_scale, unit="rad/s²")
+        relative = self.acceleration_noise_std(estimator, period_s) / scale
+        floor = FRICTION_NOISE_VARIANCE_FLOOR if v.boolean("SensingConfig", "friction", friction) else \
+            NOISE_VARIANCE_FLOOR
+        return float(max(floor, (0.5 * relative) ** 2))
 
     def recommended_gp(self, estimator: EstimatorConfig, period_s: float, acceleration_scale: float,
-                       base: GPConfig | None = None) -> GPConfig:
+                       base: GPConfig | None = None, friction: bool = False) -> GPConfig:
         """``base`` (default ``GPConfig()``) with the noise variance of the rule.
 
         Parameters
@@ -171,18 +225,70 @@ class SensingConfig:
             The task's acceleration scale a_s [rad/s²].
         base : GPConfig, optional
             The other GP settings (capacity 200, FIFO by default).
+        friction : bool
+            The true plant has stated unmodeled friction.
         """
         from dataclasses import replace
 
         base = GPConfig() if base is None else base
-        return replace(base, noise_variance=self.recommended_noise_variance(estimator, period_s,
-                                                                            acceleration_scale))
+        return replace(base, noise_variance=self.recommended_noise_variance(estimator, period_s, acceleration_scale,
+                                                                            friction))
 
 
 def _acceleration_gain(estimator: EstimatorConfig, period_s: float) -> float:
     """‖c‖₂ of the acceleration weights of ``estimator`` at ``period_s`` [1/s²]."""
-    h = v.positive("SensingConfig", "period_s", period_s, unit="s")
+    return float(np.linalg.norm(fir_weights(estimator, period_s)[2]))
+
+
+def fir_weights(estimator: EstimatorConfig, period_s: float) -> np.ndarray:
+    """FIR weights ``W`` (3, H) with ``W @ window = (q, q̇, q̈)`` of the window's centre; window newest first.
+
+    Central differences (H = 3): ``q = q_{k−1}``, ``q̇ = (q_k − q_{k−2}) / 2Tc``, ``q̈ = (q_k − 2q_{k−1} + q_{k−2}) /
+    Tc²``. A Savitzky–Golay window (H = w): the value and derivatives at the centre of the least-squares polynomial
+    of degree ``polyorder`` (:func:`scipy.signal.savgol_coeffs`). ``sample_velocity="backward"`` replaces the
+    velocity row by ``q̇ − (Tc/2) q̈``.
+
+    Parameters
+    ----------
+    estimator : EstimatorConfig
+        Central differences or a Savitzky–Golay window.
+    period_s : float
+        Sampling period Tc [s], > 0.
+    """
+    v.instance("fir_weights", "estimator", estimator, EstimatorConfig)
+    h = v.positive("fir_weights", "period_s", period_s, unit="s")
     if estimator.smoothing_window is None:
-        return math.sqrt(6.0) / h**2
-    c = savgol_coeffs(estimator.smoothing_window, estimator.polyorder, deriv=2, delta=h, use="dot")
-    return float(np.linalg.norm(c))
+        weights = np.array([[0.0, 1.0, 0.0], [0.5 / h, 0.0, -0.5 / h], [1.0 / h**2, -2.0 / h**2, 1.0 / h**2]])
+    else:
+        w, p = estimator.smoothing_window, estimator.polyorder
+        # use="dot" orders the weights oldest first; reverse them to newest first.
+        weights = np.vstack([savgol_coeffs(w, p, deriv=d, delta=h, use="dot")[::-1] for d in range(3)])
+    if estimator.sample_velocity == "backward":
+        weights[1] = weights[1] - 0.5 * h * weights[2]
+    return weights
+
+
+def acceleration_average_weights(estimator: EstimatorConfig, period_s: float) -> np.ndarray:
+    """Weights ``w`` (H − 2,) with ``q̈_FIR = Σ_i w_i a_i``: the estimator's q̈ as an average of step accelerations.
+
+    ``a_i = (q_{k−i+1} − 2 q_{k−i} + q_{k−i−1}) / Tc²`` (i = 1 … H − 2) is the second difference centred at window
+    index i (step ``k − i``); for a discrete plant at Tc it is exactly the acceleration that the torque of step
+    ``k − i`` produced. Every acceleration FIR ``c`` that is exact on polynomials of degree <= 1 (Σc = 0, Σ i c_i = 0)
+    is such a combination; ``w`` sums to 1 (exact on t²/2). Central differences: ``w = (1,)``; a Savitzky–Golay
+    window of polyorder 2: a positive bump centred on the window (e.g. w = 5: (2/7, 3/7, 2/7)).
+
+    Parameters
+    ----------
+    estimator : EstimatorConfig
+        Central differences or a Savitzky–Golay window.
+    period_s : float
+        Sampling period Tc [s], > 0.
+    """
+    c = fir_weights(estimator, period_s)[2]
+    h = float(period_s)
+    size = c.size
+    second_difference = np.zeros((size, size - 2))  # column i − 1: the stencil of a_i on the window
+    for i in range(1, size - 1):
+        second_difference[i - 1: i + 2, i - 1] = (1.0 / h**2, -2.0 / h**2, 1.0 / h**2)
+    weights = np.linalg.lstsq(second_difference, c, rcond=None)[0]
+    return weights

@@ -1,164 +1,74 @@
-"""The tracking Diagram of learned feedback linearization: true plant, sensing, FL controller, learner, loggers.
+"""The tracking Diagram of learned feedback linearization: true plant, sensing, FL law, learner, one logger.
 
-Signal flow at one control period Tc (all discrete systems tick at ``t_k = k Tc``)::
+Signal flow at one control period Tc (all sampled systems tick at ``t_k = k Tc``)::
 
-    plant ─state─▶ encoder ─q_meas─▶ estimator ─(q, q̇)_k─▶ controller ─τ_k─▶ plant (acts over k → k+1)
-      │                                 │ sample (q, q̇, q̈)_{k-lag}      ▲ ε_k  │ u_k, saturated_k
-      └─▶ friction (true plant only)    ▼                               │      ▼
-                                   residual target ◀── records (q̂, q̂̇, u, ε, sat) stored at every tick
-                                        │ X, Y, valid of step k - lag
-                                        ▼
-                                   GP learner ◀── query (q̂_k, q̂̇_k, u_k) (from the target);  prediction ε (ZOH)
+    plant ─state─▶ encoder ─q_meas─▶ [delay, noise] ─▶ estimator ─(q, q̇)_k─▶ controller ─τ_k─▶ [torque dist.] ─▶ plant
+      │                                  │ sample (q, q̇, q̈)_{k−lag}         ▲ ε_k   │ u_k, τ requested
+      └─▶ friction, pulses (true plant)  ▼                                  │       ▼
+                                    residual target ◀── records (q̂, q̂̇, u, ε, clipped) of every tick
+                                         │ X, Y, valid of step k − lag; query (q̂_k, q̂̇_k, u_k)
+                                         ▼
+                                    learner (GP) ─────────── prediction ε (held) ──────┘
 
-The encoder, estimator and controller are direct feedthrough within a tick, so ``τ_k`` is computed from ``q_k`` and
-acts over the step ``k → k+1``. The learner's prediction is a discrete state: the ε applied over step k is the
-prediction made at ``t_{k-1}`` at the query of step k - 1 (one period old), and the residual target pairs each
-acceleration with the ε (and u) that actually acted.
+Named systems: ``plant``, ``encoder`` (a C++ ``MatrixGain`` selecting q when the sensor is ideal, else a
+:class:`~fl_drake.systems.JointEncoder`), ``estimator`` -- for the learned controller
+``estimator_and_residual_target``, the estimator and the residual target fused in one Python system
+(:class:`~fl_drake.systems.TorqueResidualSampler`: one cache entry, one update per tick) -- ``trajectory`` and
+``controller`` (Diagrams of Drake's C++ blocks: :class:`~fl_drake.systems.trajectory_source.SinusoidalTrajectorySource`,
+:class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw`), ``learner``, ``friction``, ``log``. The disturbance
+stages come from :mod:`fl_drake.diagrams.disturbances`.
 
-GP input scaling (:class:`LearnerOptions`): ``q`` and ``q̇`` per joint by the task's range; the acceleration block by
-*one common scale*, the task's largest acceleration range. With the paper's input ``X = (q, q̇, q̈)`` and queries at
-``(q, q̇, u)`` the data and the queries differ, before anything is learned, by ``q̈ - u = -M⁻¹(ΔM u + Δn)``, a gap that
-``M⁻¹`` spreads over all joints (8 rad/s² RMS on the iiwa's resting joint 7); per-joint scales made it ≈ 9
-lengthscales there and the GP never started learning (nominal/learned 1.0 on every joint), the common scale learns to
-the oracle (nominal/learned 109-361 on joints 1-6, ideal encoder, 20 s; numbers and command in
-:mod:`fl_drake.experiments.iiwa_tracking`).
+Timing: the plant (sampled output ports, Drake's default), encoder, estimator and residual target update in the
+unrestricted phase of a tick, from the same context; the learner updates in the discrete phase after it and reads the
+target's held pair and query of the same step. The encoder, estimator and controller are direct feedthrough within a
+tick, so ``τ_k`` is computed from ``q_k`` and acts over the step ``k → k+1``. The learner's prediction is a discrete
+state: the ε applied over step k is the prediction made at ``t_{k−1}`` at the query of step k − 1, and the residual
+target pairs each acceleration with the ε (and u) that actually acted. The estimator holds its samples, so the
+encoder needs no memory of its own (its only reader samples before the plant's update).
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, SceneGraph
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, Multiplexer, VectorLogSink
 
-from fl_drake._validation import _check_choice, _positive
-from fl_drake.diagrams.residual_gp import (
-    ACCELERATION_SCALES,
-    LearnerOptions,
-    residual_gp_for_task,
+from fl_drake import _validation as v
+from fl_drake.choices import Controller, ControlMode
+from fl_drake.diagrams.disturbances import (
+    add_actuation_disturbances,
+    add_generalized_force_disturbances,
+    add_measurement_disturbances,
+    add_velocity_noise,
 )
-from fl_drake.models import IIWA7_END_EFFECTOR_FRAME, add_iiwa7, register_model_package
+from fl_drake.diagrams.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
+from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
+from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
-from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
-from fl_drake.systems.finite_difference import FiniteDifferenceConfig, FiniteDifferenceEstimator
+from fl_drake.plant_disturbances import add_rotor_actuators, apply_body_scaling, apply_rotor_inertia
+from fl_drake.systems.adaptive_computed_torque import AdaptiveComputedTorqueController
+from fl_drake.systems.drake_idc import make_drake_idc
+from fl_drake.systems.finite_difference import FiniteDifferenceEstimator
+from fl_drake.systems.fl_law import FeedbackLinearizationLaw
 from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
-from fl_drake.systems.joint_encoder import EncoderConfig, JointEncoder
-from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
-from fl_drake.systems.residual_targets import ResidualTargetConfig, TorqueResidualTarget
-from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
+from fl_drake.systems.joint_encoder import JointEncoder
+from fl_drake.systems.joint_friction import JointFriction
+from fl_drake.systems.model_change_correction import ModelChangeCorrection
+from fl_drake.systems.residual_targets import ResidualTargetConfig
+from fl_drake.systems.torque_residual_sampler import TorqueResidualSampler
+from fl_drake.systems.trajectory_source import SinusoidalTrajectorySource
 
-__all__ = ["ACCELERATION_SCALES", "CONTROLLERS", "LearnerOptions", "TrackingDiagram", "TrackingDiagramConfig",
-           "build_tracking_diagram"]
+__all__ = ["CONTROLLERS", "TrackingDiagram", "TrackingDiagramConfig", "build_tracking_diagram"]
 
-CONTROLLERS = ("nominal", "learned", "oracle", "pd")
-_DISTRIBUTIONS = ("uniform", "signs")
-
-
-@dataclass(frozen=True)
-class TrackingDiagramConfig:
-    """Everything :func:`build_tracking_diagram` needs.
-
-    Parameters
-    ----------
-    trajectory : SinusoidalTrajectoryConfig
-        Desired motion (one sinusoid per joint; its size must equal the model's number of joints).
-    controller : {"nominal", "learned", "oracle", "pd"}
-        FL on the perturbed model (ε = 0), FL on the perturbed model + online GP ε, FL on the true inertial model
-        (unmodeled friction, if any, stays unmodeled), or PD with nominal gravity compensation.
-    mismatch : float
-        Relative error of every inertial parameter of the nominal model, in [0, 1) (ignored by "oracle").
-    seed : int
-        Seed of the perturbation (>= 0).
-    perturbation_distribution : {"signs", "uniform"}
-        "signs": every mass, COM coordinate and principal second moment off by exactly ±mismatch (the paper's
-        "deviation of about 20 %"); "uniform": each off by a uniform draw in [-mismatch, mismatch].
-    control_period_s : float
-        Tc [s] of the plant (discrete, ``time_step = Tc``), encoder, estimator, target and learner.
-    gains : FLGains
-        Outer-loop PD gains.
-    encoder : EncoderConfig, optional
-        Encoder model (its period must equal ``control_period_s``); None = ideal.
-    estimator : FiniteDifferenceConfig, optional
-        Differentiation (its period must equal ``control_period_s``); None = central differences.
-    friction : FrictionParameters, optional
-        Unmodeled joint friction of the true plant; None = none.
-    learner : LearnerOptions
-        GP options (used by "learned").
-    model_path : str or Path, optional
-        A URDF/SDF model file to use instead of the iiwa 7 (fully actuated, one actuator per joint).
-    model_builder : callable, optional
-        ``f(plant) -> ModelInstanceIndex`` adding the robot to an unfinalized plant (welding its base); called once
-        for the true and once for the nominal plant. Mutually exclusive with ``model_path``.
-    weld_frame : str, optional
-        With ``model_path``: the frame to weld to the world (None = the file fixes its own base).
-    end_effector_frame : str, optional
-        Frame whose origin path is reported; None = ``iiwa_link_ee`` for the default model, else the last body.
-    log_period_s : float, optional
-        Logger period [s]; None = ``control_period_s``.
-    log_training : bool
-        Also log the training pairs (X, Y, valid) of the learned controller.
-    """
-
-    trajectory: SinusoidalTrajectoryConfig = field(default_factory=SinusoidalTrajectoryConfig.iiwa_default)
-    controller: str = "learned"
-    mismatch: float = 0.2
-    seed: int = 0
-    perturbation_distribution: str = "signs"
-    control_period_s: float = 1e-3
-    gains: FLGains = field(default_factory=FLGains)
-    encoder: EncoderConfig | None = None
-    estimator: FiniteDifferenceConfig | None = None
-    friction: FrictionParameters | None = None
-    learner: LearnerOptions = field(default_factory=LearnerOptions)
-    model_path: str | Path | None = None
-    model_builder: Callable[[MultibodyPlant], ModelInstanceIndex] | None = None
-    weld_frame: str | None = None
-    end_effector_frame: str | None = None
-    log_period_s: float | None = None
-    log_training: bool = False
-
-    def __post_init__(self) -> None:
-        owner = "TrackingDiagramConfig"
-        if not isinstance(self.trajectory, SinusoidalTrajectoryConfig):
-            raise ValueError(f"{owner}.trajectory: expected a SinusoidalTrajectoryConfig, received {self.trajectory!r}")
-        _check_choice(owner, "controller", self.controller, CONTROLLERS)
-        m = self.mismatch
-        if isinstance(m, bool) or not isinstance(m, int | float) or not (math.isfinite(m) and 0.0 <= m < 1.0):
-            raise ValueError(f"{owner}.mismatch: expected a value in [0, 1), received {m!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
-            raise ValueError(f"{owner}.seed: expected an int >= 0, received {self.seed!r}")
-        _check_choice(owner, "perturbation_distribution", self.perturbation_distribution, _DISTRIBUTIONS)
-        period = _positive(owner, "control_period_s", self.control_period_s)
-        for name, cls in (("gains", FLGains), ("learner", LearnerOptions)):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{owner}.{name}: expected a {cls.__name__}, received {getattr(self, name)!r}")
-        for name, cls in (("encoder", EncoderConfig), ("estimator", FiniteDifferenceConfig)):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            if not isinstance(value, cls):
-                raise ValueError(f"{owner}.{name}: expected a {cls.__name__} or None, received {value!r}")
-            if not math.isclose(value.period_s, period, rel_tol=1e-12):
-                raise ValueError(f"{owner}.{name}.period_s: expected control_period_s = {period!r}, "
-                                 f"received {value.period_s!r}")
-        if self.friction is not None and not isinstance(self.friction, FrictionParameters):
-            raise ValueError(f"{owner}.friction: expected FrictionParameters or None, received {self.friction!r}")
-        if self.model_path is not None and self.model_builder is not None:
-            raise ValueError(f"{owner}.model_builder: expected None when model_path is given, received a callable")
-        if self.model_builder is not None and not callable(self.model_builder):
-            raise ValueError(f"{owner}.model_builder: expected a callable or None, received {self.model_builder!r}")
-        if self.model_path is not None and not Path(self.model_path).is_file():
-            raise ValueError(f"{owner}.model_path: expected an existing model file, received {str(self.model_path)!r}")
-        if self.log_period_s is not None:
-            _positive(owner, "log_period_s", self.log_period_s)
+CONTROLLERS = tuple(m.value for m in Controller)
+"""Deprecated (one release): use :class:`fl_drake.choices.Controller`."""
+_FL_LAWS = (Controller.NOMINAL, Controller.LEARNED, Controller.ORACLE, Controller.PD)
 
 
 @dataclass(frozen=True)
@@ -176,25 +86,32 @@ class TrackingDiagram:
     nominal_plant : MultibodyPlant
         The controller's model (continuous, not in the Diagram).
     nominal_context : Context
-        Context of ``nominal_plant`` holding the nominal parameters (a copy; the controller owns its own).
-    controller, encoder, estimator, trajectory : LeafSystem
-        The named systems ("controller", "encoder", "estimator", "trajectory").
-    friction, target, learner : LeafSystem or None
-        "friction" (with friction), "residual_target" and "learner" (learned controller only).
-    loggers : Mapping[str, VectorLogSink]
-        "state" (2n: plant q, v), "desired" (3n), "torque" (n, generalized order), "correction" (n: ε applied),
-        "commanded_acceleration" (n), and with ``log_training`` "training_input", "training_target",
-        "training_valid".
+        Context of ``nominal_plant`` holding the nominal parameters (a copy; the controller holds its own).
+    controller, encoder, estimator, trajectory : System
+        The named systems ``controller``, ``encoder``, ``estimator``, ``trajectory``. With the learned controller
+        the estimator is a :class:`~fl_drake.systems.TorqueResidualSampler` (estimator and residual target fused).
+    target, learner : System or None
+        The residual target (the fused ``estimator``) and the ``learner`` (learned controller only).
+    logger : VectorLogSink
+        ``log``: one logger of the multiplexed signals of :attr:`log_layout`.
+    log_layout : Mapping[str, slice]
+        Rows of the logger: ``state`` (2n: plant q, v), ``desired`` (3n), ``torque`` (n, generalized order,
+        clipped), ``correction`` (n: ε applied), ``commanded_acceleration`` (n; zero for adaptive and drake_idc).
+    training_logger : VectorLogSink or None
+        ``log_training`` (with ``log_training``): ``training_input`` (3n), ``training_target`` (n),
+        ``training_valid`` (1). Loggers sample before the updates of a tick: :meth:`logs` aligns these rows.
     perturbation : ParameterPerturbation or None
         True vs nominal parameters (None for the oracle).
     initial_state : numpy.ndarray
         ``(2n,)`` plant state at t = 0: the trajectory's initial point (at rest).
     end_effector_frame : str
         The frame whose path the experiments report.
+    gp_metadata : dict
+        What the learner's GP is for (:func:`~fl_drake.diagrams.residual_gp_metadata`).
     scene_graph : SceneGraph or None
         Present when a Meshcat was given.
     config : TrackingDiagramConfig
-        The configuration used.
+        The resolved configuration used.
     """
 
     diagram: Diagram
@@ -202,60 +119,121 @@ class TrackingDiagram:
     instance: ModelInstanceIndex
     nominal_plant: MultibodyPlant
     nominal_context: Context
-    controller: FeedbackLinearizationController
-    encoder: JointEncoder
-    estimator: FiniteDifferenceEstimator
-    trajectory: SinusoidalTrajectory
-    friction: JointFriction | None
-    target: TorqueResidualTarget | None
+    controller: System
+    encoder: System
+    estimator: FiniteDifferenceEstimator | TorqueResidualSampler
+    trajectory: System
+    target: TorqueResidualSampler | None
     learner: GaussianProcessResidualLearner | None
-    loggers: Mapping[str, VectorLogSink]
+    logger: VectorLogSink
+    log_layout: Mapping[str, slice]
+    training_logger: VectorLogSink | None
     perturbation: ParameterPerturbation | None
     initial_state: np.ndarray
     end_effector_frame: str
+    gp_metadata: dict
     scene_graph: SceneGraph | None
     config: TrackingDiagramConfig
 
     def set_initial_state(self, context: Context) -> None:
-        """Put the plant of a root context of :attr:`diagram` at :attr:`initial_state`.
+        """Put the plant of a fresh root context at :attr:`initial_state` and apply the true-plant scaling.
 
         Parameters
         ----------
         context : Context
             A root context of :attr:`diagram` (modified in place).
         """
-        self.plant.SetPositionsAndVelocities(self.plant.GetMyMutableContextFromRoot(context), self.initial_state)
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        self.plant.SetPositionsAndVelocities(plant_context, self.initial_state)
+        scaling = self.config.disturbances.plant_scaling
+        if len(scaling):
+            apply_body_scaling(self.plant, plant_context, scaling)
+
+    def attach_payload(self, context: Context) -> None:
+        """Add the config's payload to the true plant in ``context`` (call at ``payload.attach_at_s``).
+
+        Parameters
+        ----------
+        context : Context
+            The root context of a simulation of :attr:`diagram` (modified in place).
+        """
+        if self.config.payload is None:
+            raise ValueError("attach_payload: expected a TrackingDiagramConfig with a payload, received none")
+        self.config.payload.attach(self.plant, self.plant.GetMyMutableContextFromRoot(context))
+
+    def logs(self, context: Context) -> dict[str, np.ndarray]:
+        """The logged signals of a simulated root context: ``"t"`` (N,) and one (N, size) array per signal.
+
+        Row k holds the values of tick k: the plant state ``x_k``, the torque ``τ_k`` and correction ``ε_k`` that act
+        over ``k → k+1``; with ``log_training``, the pair the learner adds at ``t_k`` (sample of step ``k − lag``).
+
+        Parameters
+        ----------
+        context : Context
+            The root context the simulation ran in.
+        """
+        log = self.logger.FindLog(context)
+        data = log.data().T
+        out = {"t": log.sample_times().copy()}
+        out.update({name: data[:, rows].copy() for name, rows in self.log_layout.items()})
+        if self.training_logger is not None:
+            # The logger samples before the updates of a tick, so it sees the pair held since the previous tick:
+            # shift by one row so that row k is the pair the learner adds at t_k (the last row: none, invalid).
+            held = self.training_logger.FindLog(context).data().T
+            training = np.zeros_like(held)
+            training[:-1] = held[1:]
+            n = self.plant.num_velocities()
+            out["training_input"] = training[:, :3 * n]
+            out["training_target"] = training[:, 3 * n:4 * n]
+            out["training_valid"] = training[:, 4 * n]
+        return out
+
+    def gp(self, context: Context) -> OnlineGaussianProcess | None:
+        """The learner's live GP in a root context (None without a learner); ``.copy()`` it to keep a snapshot.
+
+        Parameters
+        ----------
+        context : Context
+            A root context of :attr:`diagram`.
+        """
+        if self.learner is None:
+            return None
+        return self.learner.gp_in(self.learner.GetMyContextFromRoot(context))
 
 
-def _add_model(plant: MultibodyPlant, config: TrackingDiagramConfig) -> ModelInstanceIndex:
-    if config.model_builder is not None:
-        instance = config.model_builder(plant)
-        if not isinstance(instance, ModelInstanceIndex):
-            raise ValueError(f"TrackingDiagramConfig.model_builder: expected a callable returning a "
-                             f"ModelInstanceIndex, received {instance!r}")
-        return instance
-    if config.model_path is None:
-        return add_iiwa7(plant)
-    parser = Parser(plant)
-    register_model_package(parser)
-    instances = parser.AddModels(str(config.model_path))
-    if len(instances) != 1:
-        raise ValueError(f"TrackingDiagramConfig.model_path: expected a file with one model, "
-                         f"received {len(instances)} models")
-    if config.weld_frame is not None:
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(config.weld_frame, instances[0]))
-    return instances[0]
+def _add_controller(builder: DiagramBuilder, config: TrackingDiagramConfig, nominal: MultibodyPlant,
+                    nominal_context: Context) -> System:
+    kind = config.controller
+    if kind in _FL_LAWS:
+        mode = ControlMode.PD if kind == Controller.PD else ControlMode.COMPUTED_TORQUE
+        system = FeedbackLinearizationLaw(nominal, nominal_context, config.gains, mode)
+    elif kind == Controller.ADAPTIVE:
+        system = AdaptiveComputedTorqueController(nominal, nominal_context, config.adaptive_gains,
+                                                  period_s=config.period_s)
+    else:
+        system = make_drake_idc(nominal, nominal_context, config.gains)
+    return builder.AddNamedSystem("controller", system)
 
 
-def _end_effector(plant: MultibodyPlant, instance: ModelInstanceIndex, config: TrackingDiagramConfig) -> str:
-    if config.end_effector_frame is not None:
-        if not plant.HasFrameNamed(config.end_effector_frame, instance):
-            raise ValueError(f"TrackingDiagramConfig.end_effector_frame: expected a frame of the model, "
-                             f"received {config.end_effector_frame!r}")
-        return config.end_effector_frame
-    if config.model_path is None and config.model_builder is None:
-        return IIWA7_END_EFFECTOR_FRAME
-    return plant.get_body(plant.GetBodyIndices(instance)[-1]).body_frame().name()
+def _add_sensing(builder: DiagramBuilder, config: TrackingDiagramConfig, plant: MultibodyPlant,
+                 estimator: System) -> tuple:
+    n, tc = plant.num_positions(), config.period_s
+    sensing = config.sensing
+    if sensing.is_ideal and sensing.delay_s == 0.0:
+        encoder = builder.AddNamedSystem("encoder", MatrixGain(np.hstack([np.eye(n), np.zeros((n, n))])))
+        builder.Connect(plant.get_state_output_port(), encoder.get_input_port())
+        measured = encoder.get_output_port()
+    else:
+        encoder = builder.AddNamedSystem("encoder", JointEncoder(n, sensing, period_s=tc, seed=config.seed,
+                                                                 hold=False))
+        builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
+        measured = encoder.get_measured_position_output_port()
+    measured = add_measurement_disturbances(builder, measured, config.disturbances, tc)
+    name = "estimator_and_residual_target" if isinstance(estimator, TorqueResidualSampler) else "estimator"
+    estimator = builder.AddNamedSystem(name, estimator)
+    builder.Connect(measured, estimator.get_measured_position_input_port())
+    estimate = add_velocity_noise(builder, estimator.get_estimated_state_output_port(), config.disturbances, tc)
+    return encoder, estimator, estimate
 
 
 def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | None = None) -> TrackingDiagram:
@@ -264,7 +242,9 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
     Parameters
     ----------
     config : TrackingDiagramConfig
-        Model, controller, sensing, learning and logging choices.
+        Model, controller, sensing, learning, disturbances and logging (an
+        :class:`~fl_drake.experiments.IiwaTrackingConfig` too); the sensor-aware defaults are applied
+        (:meth:`TrackingDiagramConfig.resolved`).
     meshcat : Meshcat, optional
         If given, a SceneGraph and a MeshcatVisualizer are added (the model's visual geometry is drawn).
 
@@ -276,128 +256,140 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
     Raises
     ------
     ValueError
-        If the model is not fully actuated or its size differs from the trajectory's.
+        If the model is not fully actuated, its size differs from the trajectory's, or a payload frame, a GP file
+        (:class:`~fl_drake.learning.GPFileError`) or a disturbance does not fit it.
     """
-    if not isinstance(config, TrackingDiagramConfig):
-        raise ValueError(f"config: expected a TrackingDiagramConfig, received {type(config).__name__}")
-    tc = float(config.control_period_s)
+    v.instance("build_tracking_diagram", "config", config, TrackingDiagramConfig)
+    config = config.resolved()
+    o, tc, d = type(config).__name__, config.period_s, config.disturbances
     builder = DiagramBuilder()
-    scene_graph = None
     plant = MultibodyPlant(tc)
     plant.set_name("plant")
+    scene_graph = None
     if meshcat is not None:
-        scene_graph = builder.AddSystem(SceneGraph())
-        scene_graph.set_name("scene_graph")
+        scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-    instance = _add_model(plant, config)
+    instance = config.add_model(plant)
+    add_rotor_actuators(plant, d)
     plant.Finalize()
+    apply_rotor_inertia(plant, d)
     n = plant.num_velocities()
     if plant.num_positions() != n or plant.num_actuated_dofs() != n:
-        raise ValueError(f"model: expected a fully actuated model with nq == nv == number of actuators, received "
-                         f"nq={plant.num_positions()}, nv={n}, actuators={plant.num_actuated_dofs()}")
+        raise v.fail(o, "model", "a fully actuated model with nq == nv == number of actuators",
+                     f"nq={plant.num_positions()}, nv={n}, actuators={plant.num_actuated_dofs()}")
     if config.trajectory.num_joints != n:
-        raise ValueError(f"TrackingDiagramConfig.trajectory: expected {n} joints (the model's), "
-                         f"received {config.trajectory.num_joints}")
+        raise v.fail(o, "trajectory", f"{n} joints (the model's)", f"{config.trajectory.num_joints} joints")
+    if config.payload is not None:
+        config.payload.spatial_inertia(plant)  # the frame exists
     nominal = MultibodyPlant(0.0)
-    _add_model(nominal, config)
+    config.add_model(nominal)
     nominal.Finalize()
     nominal_context = nominal.CreateDefaultContext()
     perturbation = None
-    if config.controller != "oracle":
+    if config.controller != Controller.ORACLE:
         perturbation = perturb_inertial_parameters(nominal, nominal_context, config.mismatch, config.seed,
-                                                   distribution=config.perturbation_distribution)
-    q0, v0, _ = config.trajectory.evaluate(0.0)
-    nominal.SetPositions(nominal_context, np.asarray(config.trajectory.center))  # PD inertia posture
+                                                   distribution=config.distribution)
+    nominal.SetPositions(nominal_context, np.asarray(config.trajectory.center))  # q_0 of the PD / adaptive K_D
+    metadata = residual_gp_metadata(config.robot_name(plant, instance), nominal, config.learning.acceleration_input,
+                                    tc)
+    gp = None
+    if config.controller == Controller.LEARNED:
+        gp = (load_residual_gp(config.initial_gp, metadata) if config.initial_gp is not None else
+              residual_gp_for_task(config.trajectory, nominal, nominal_context, config.mismatch, config.learning))
 
-    # Timing: the plant (sampled output ports, Drake's default), encoder, estimator and residual target update in
-    # the unrestricted phase of a tick, from the same context; the learner updates in the discrete phase after it and
-    # reads the target's held pair and query of the same step (no re-evaluation of the sensing chain).
     builder.AddSystem(plant)
-    mode = "pd" if config.controller == "pd" else "computed_torque"
-    controller = builder.AddSystem(FeedbackLinearizationController(nominal, nominal_context, config.gains, mode))
-    controller.set_name("controller")
-    trajectory = builder.AddSystem(SinusoidalTrajectory(config.trajectory))
-    trajectory.set_name("trajectory")
-    estimator_system = FiniteDifferenceEstimator(n, config.estimator or FiniteDifferenceConfig(period_s=tc))
-    target = learner = None
-    if config.controller == "learned":
-        opts = config.learner
-        target = builder.AddSystem(TorqueResidualTarget(nominal, nominal_context, ResidualTargetConfig(
-            period_s=tc, lag=estimator_system.lag, state_source=opts.state_source,
-            acceleration_input=opts.acceleration_input, skip_saturated=opts.skip_saturated)))
-        target.set_name("residual_target")
-        gp = residual_gp_for_task(config.trajectory, nominal, nominal_context, config.mismatch, config.learner)
-        learner = builder.AddSystem(GaussianProcessResidualLearner(gp, ResidualLearnerConfig(period_s=tc)))
-        learner.set_name("learner")
-    encoder = builder.AddSystem(JointEncoder(n, config.encoder or EncoderConfig(period_s=tc)))
-    encoder.set_name("encoder")
-    estimator = builder.AddSystem(estimator_system)
-    estimator.set_name("estimator")
+    trajectory = builder.AddNamedSystem("trajectory", SinusoidalTrajectorySource(config.trajectory))
+    if gp is not None:  # the estimator and the residual target fused (one Python update per tick)
+        target_config = ResidualTargetConfig.for_estimator(config.estimator, tc, config.learning,
+                                                           config.sensing.delay_steps(tc))
+        estimator_system = TorqueResidualSampler(nominal, nominal_context, config.estimator, target_config)
+    else:
+        estimator_system = FiniteDifferenceEstimator(n, config.estimator, period_s=tc)
+    encoder, estimator, estimate = _add_sensing(builder, config, plant, estimator_system)
+    controller = _add_controller(builder, config, nominal, nominal_context)
+    builder.Connect(estimate, controller.GetInputPort("estimated_state"))
+    builder.Connect(trajectory.get_desired_state_output_port(), controller.GetInputPort("desired_state"))
+    actuation = add_actuation_disturbances(builder, controller.GetOutputPort("actuation"), plant, d, tc)
+    builder.Connect(actuation, plant.get_actuation_input_port())
     if scene_graph is not None:
         builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
         builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
-    builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
-    builder.Connect(encoder.get_measured_position_output_port(), estimator.get_measured_position_input_port())
-    builder.Connect(estimator.get_estimated_state_output_port(), controller.get_estimated_state_input_port())
-    builder.Connect(trajectory.get_desired_state_output_port(), controller.get_desired_state_input_port())
-    builder.Connect(controller.get_actuation_output_port(), plant.get_actuation_input_port())
+    friction = config.friction_parameters()
+    extra = None
+    if friction is not None:
+        system = builder.AddNamedSystem("friction", JointFriction(n, friction))
+        builder.Connect(plant.get_state_output_port(), system.get_plant_state_input_port())
+        extra = system.get_generalized_force_output_port()
+    force = add_generalized_force_disturbances(builder, plant, d, extra)
+    if force is not None:
+        builder.Connect(force, plant.get_applied_generalized_force_input_port())
 
-    friction = None
-    if config.friction is not None:
-        friction = builder.AddSystem(JointFriction(n, config.friction))
-        friction.set_name("friction")
-        builder.Connect(plant.get_state_output_port(), friction.get_plant_state_input_port())
-        builder.Connect(friction.get_generalized_force_output_port(), plant.get_applied_generalized_force_input_port())
-
-    if target is not None and learner is not None:
-        builder.Connect(target.get_query_output_port(), learner.get_query_input_port())
-        builder.Connect(estimator.get_sample_output_port(), target.get_sample_input_port())
-        builder.Connect(estimator.get_sample_valid_output_port(), target.get_sample_valid_input_port())
-        builder.Connect(estimator.get_estimated_state_output_port(), target.get_applied_state_input_port())
-        builder.Connect(controller.get_commanded_acceleration_output_port(),
-                        target.get_applied_acceleration_input_port())
-        builder.Connect(controller.get_saturated_output_port(), target.get_applied_saturated_input_port())
+    zeros = builder.AddNamedSystem("zeros", ConstantVectorSource(np.zeros(n)))
+    u_port = zeros.get_output_port()
+    correction = zeros.get_output_port()
+    target = learner = None
+    if config.controller in _FL_LAWS:
+        u_port = controller.GetOutputPort("commanded_acceleration")
+    if gp is not None:
+        target = estimator
+        learner = builder.AddNamedSystem("learner", GaussianProcessResidualLearner(
+            gp, ResidualLearnerConfig(period_s=tc)))
+        builder.Connect(estimate, target.get_applied_state_input_port())
+        builder.Connect(u_port, target.get_applied_acceleration_input_port())
+        builder.Connect(controller.GetOutputPort("requested_force"), target.get_requested_force_input_port())
         builder.Connect(learner.get_prediction_output_port(), target.get_applied_correction_input_port())
-        builder.Connect(learner.get_prediction_output_port(), controller.get_correction_input_port())
-        builder.Connect(target.get_training_input_output_port(), learner.get_training_input_input_port())
-        builder.Connect(target.get_training_target_output_port(), learner.get_training_target_input_port())
-        builder.Connect(target.get_training_valid_output_port(), learner.get_training_valid_input_port())
-        correction_port = learner.get_prediction_output_port()
-    else:
-        zero = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
-        zero.set_name("zero_correction")
-        builder.Connect(zero.get_output_port(), controller.get_correction_input_port())
-        correction_port = zero.get_output_port()
+        for name in ("training_input", "training_target", "training_valid", "query"):
+            builder.Connect(target.GetOutputPort(name), learner.GetInputPort(name))
+        correction = learner.get_prediction_output_port()
+    elif config.controller == Controller.ORACLE and config.payload is not None:
+        after = nominal_context.Clone()
+        config.payload.attach(nominal, after)
+        oracle = builder.AddNamedSystem("payload_knowledge", ModelChangeCorrection(
+            nominal, nominal_context, after, config.payload.attach_at_s, tc))
+        builder.Connect(estimate, oracle.get_estimated_state_input_port())
+        builder.Connect(u_port, oracle.get_commanded_acceleration_input_port())
+        correction = oracle.get_correction_output_port()
+    if config.controller in _FL_LAWS:
+        builder.Connect(correction, controller.GetInputPort("correction"))
 
-    period = tc if config.log_period_s is None else float(config.log_period_s)
-    logged = {
-        "state": plant.get_state_output_port(),
-        "desired": trajectory.get_desired_state_output_port(),
-        "torque": controller.get_generalized_force_output_port(),
-        "correction": correction_port,
-        "commanded_acceleration": controller.get_commanded_acceleration_output_port(),
-    }
+    period = tc if config.log_period_s is None else config.log_period_s
+    signals = {"state": plant.get_state_output_port(), "desired": trajectory.get_desired_state_output_port(),
+               "torque": controller.GetOutputPort("generalized_force"), "correction": correction,
+               "commanded_acceleration": u_port}
+    logger, layout = _add_logger(builder, "log", signals, period)
+    training_logger = None
     if config.log_training and target is not None:
-        logged["training_input"] = target.get_training_input_output_port()
-        logged["training_target"] = target.get_training_target_output_port()
-        logged["training_valid"] = target.get_training_valid_output_port()
-    loggers = {}
-    for name, port in logged.items():
-        sink = builder.AddSystem(VectorLogSink(port.size(), period))
-        sink.set_name(f"log_{name}")
-        builder.Connect(port, sink.get_input_port())
-        loggers[name] = sink
+        training_logger, _ = _add_logger(builder, "log_training", {
+            name: target.GetOutputPort(name) for name in ("training_input", "training_target", "training_valid")},
+            period)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
-    builder.ExportOutput(controller.get_actuation_output_port(), "actuation")
+    builder.ExportOutput(controller.GetOutputPort("actuation"), "actuation")
     builder.ExportOutput(trajectory.get_desired_state_output_port(), "desired_state")
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name("tracking")
+    q0, v0, _ = config.trajectory.evaluate(0.0)
     return TrackingDiagram(
         diagram=diagram, plant=plant, instance=instance, nominal_plant=nominal, nominal_context=nominal_context,
-        controller=controller, encoder=encoder, estimator=estimator, trajectory=trajectory, friction=friction,
-        target=target, learner=learner, loggers=loggers, perturbation=perturbation,
-        initial_state=np.concatenate((q0, v0)), end_effector_frame=_end_effector(plant, instance, config),
-        scene_graph=scene_graph, config=config,
+        controller=controller, encoder=encoder, estimator=estimator, trajectory=trajectory, target=target,
+        learner=learner, logger=logger, log_layout=layout, training_logger=training_logger,
+        perturbation=perturbation, initial_state=np.concatenate((q0, v0)),
+        end_effector_frame=config.end_effector(plant, instance), gp_metadata=metadata, scene_graph=scene_graph,
+        config=config,
     )
+
+
+def _add_logger(builder: DiagramBuilder, name: str, signals: Mapping, period: float
+                ) -> tuple[VectorLogSink, dict[str, slice]]:
+    """One ``VectorLogSink`` of the multiplexed ``signals`` (name → output port) and the rows of each."""
+    sizes = [port.size() for port in signals.values()]
+    stack = builder.AddNamedSystem(f"{name}_stack", Multiplexer(sizes))
+    layout, start = {}, 0
+    for i, (signal, port) in enumerate(signals.items()):
+        builder.Connect(port, stack.get_input_port(i))
+        layout[signal] = slice(start, start + sizes[i])
+        start += sizes[i]
+    sink = builder.AddNamedSystem(name, VectorLogSink(start, period))
+    builder.Connect(stack.get_output_port(0), sink.get_input_port())
+    return sink, layout

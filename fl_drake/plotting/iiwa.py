@@ -12,17 +12,37 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fl_drake.experiments.iiwa_tracking import TrackingResult
+from fl_drake.experiments.iiwa_results import TrackingResult
 
-__all__ = ["plot_fig2_analogue", "plot_rms_bars", "write_meshcat_html"]
+__all__ = ["plot_fig2_analogue", "plot_payload_change", "plot_rms_bars", "write_meshcat_html"]
 
-_COLORS = {"nominal": "tab:red", "learned": "tab:blue", "oracle": "tab:green", "pd": "tab:gray"}
+_COLORS = {"nominal": "tab:red", "learned": "tab:blue", "oracle": "tab:green", "pd": "tab:gray",
+           "adaptive": "tab:purple", "drake_idc": "tab:orange", "learned_measured": "tab:cyan"}
 
 
 def _check(result: object, name: str) -> TrackingResult:
     if not isinstance(result, TrackingResult):
         raise ValueError(f"{name}: expected a TrackingResult, received {type(result).__name__}")
     return result
+
+
+def _runs(results: Mapping[str, TrackingResult]) -> dict[str, TrackingResult]:
+    if not results:
+        raise ValueError("results: expected at least one TrackingResult, received none")
+    return {name: _check(r, f"results[{name!r}]") for name, r in results.items()}
+
+
+def _output(path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def plot_fig2_analogue(
@@ -52,8 +72,7 @@ def plot_fig2_analogue(
     n = nominal.q.shape[1]
     if len(joints) != 3 or any(not isinstance(j, int) or not 1 <= j <= n for j in joints):
         raise ValueError(f"joints: expected three joint numbers in [1, {n}], received {joints!r}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = _output(path)
     fig = plt.figure(figsize=(11, 8))
     for i, joint in enumerate(joints):
         ax = fig.add_subplot(2, 2, i + 1)
@@ -75,13 +94,10 @@ def plot_fig2_analogue(
     ax.set_title("end-effector path")
     ax.legend(loc="upper left")
     cfg = learned.config
+    bits = cfg.sensing.encoder_bits
     fig.suptitle(f"iiwa 7, {100 * cfg.mismatch:.0f} % mismatch, encoder "
-                 f"{'ideal' if cfg.encoder_bits is None else f'{cfg.encoder_bits} bit'}"
-                 f"{', friction' if cfg.friction else ''}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+                 f"{'ideal' if bits is None else f'{bits} bit'}{', friction' if cfg.friction else ''}")
+    return _save(fig, path)
 
 
 def plot_rms_bars(results: Mapping[str, TrackingResult], path: str | Path, final_period: bool = True) -> Path:
@@ -101,11 +117,8 @@ def plot_rms_bars(results: Mapping[str, TrackingResult], path: str | Path, final
     Path
         The written file.
     """
-    if not results:
-        raise ValueError("results: expected at least one TrackingResult, received none")
-    runs = {name: _check(r, f"results[{name!r}]") for name, r in results.items()}
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    runs = _runs(results)
+    path = _output(path)
     n = next(iter(runs.values())).q.shape[1]
     width = 0.8 / len(runs)
     fig, ax = plt.subplots(figsize=(9, 4.5))
@@ -119,10 +132,49 @@ def plot_rms_bars(results: Mapping[str, TrackingResult], path: str | Path, final
     ax.set_ylabel(("final-period " if final_period else "") + "RMS error [rad]")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
+
+
+def plot_payload_change(results: Mapping[str, TrackingResult], path: str | Path, before_s: float = 2.0,
+                        after_s: float = 6.0) -> Path:
+    """Error norm ``‖q − q_d‖`` around the payload change, one curve per controller (log scale).
+
+    Parameters
+    ----------
+    results : Mapping[str, TrackingResult]
+        Runs with the same payload (by label).
+    path : str or Path
+        Output PNG file (parent directories are created).
+    before_s, after_s : float
+        Window shown before and after the change [s], > 0.
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    runs = _runs(results)
+    payloads = {r.config.payload.attach_at_s for r in runs.values() if r.config.payload is not None}
+    if len(payloads) != 1 or any(r.config.payload is None for r in runs.values()):
+        raise ValueError("results: expected runs that share one payload change, received "
+                         f"attach times {sorted(payloads)}")
+    change = payloads.pop()
+    path = _output(path)
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    for name, result in runs.items():
+        window = (result.t >= change - before_s) & (result.t <= change + after_s)
+        norm = np.linalg.norm(result.error[window], axis=1)
+        label = name if result.recovery_time_s is None else f"{name} (recovery {result.recovery_time_s:.2f} s)"
+        ax.semilogy(result.t[window] - change, np.maximum(norm, 1e-9), lw=0.8, label=label,
+                    color=_COLORS.get(name))
+    ax.axvline(0.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("t − t_attach [s]")
+    ax.set_ylabel("‖q − q_d‖ [rad]")
+    mass = next(iter(runs.values())).config.payload.mass_kg
+    ax.set_title(f"iiwa 7: a {mass:g}-kg payload attached at t = {change:g} s (unknown to the controllers)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
 
 
 def write_meshcat_html(
@@ -133,7 +185,8 @@ def write_meshcat_html(
 ) -> Path:
     """Replay logged runs side by side in Meshcat and save the animation as a self-contained HTML file.
 
-    One iiwa per run, 0.8 m apart along the world y axis, drawn from the logged joint positions (no simulation).
+    One iiwa per run, 0.8 m apart along the world y axis (:func:`fl_drake.diagrams.iiwa_replay.build_iiwa_replay`),
+    drawn from the logged joint positions (no simulation).
 
     Parameters
     ----------
@@ -151,48 +204,26 @@ def write_meshcat_html(
     Path
         The written file.
     """
-    from pydrake.geometry import MeshcatVisualizer, SceneGraph, StartMeshcat
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.geometry import StartMeshcat
 
-    from fl_drake.models import IIWA7_URDF, register_model_package
+    from fl_drake.diagrams.iiwa_replay import build_iiwa_replay
 
-    if not results:
-        raise ValueError("results: expected at least one TrackingResult, received none")
+    runs = _runs(results)
     if isinstance(frame_stride, bool) or not isinstance(frame_stride, int) or frame_stride < 1:
         raise ValueError(f"frame_stride: expected an int >= 1, received {frame_stride!r}")
-    runs = {name: _check(r, f"results[{name!r}]") for name, r in results.items()}
     meshcat = StartMeshcat() if meshcat is None else meshcat
-    builder = DiagramBuilder()
-    scene_graph = builder.AddSystem(SceneGraph())
-    plant = builder.AddSystem(MultibodyPlant(0.0))
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    instances = []
-    for i, name in enumerate(runs):
-        parser = Parser(plant, name)
-        register_model_package(parser)
-        (instance,) = parser.AddModels(str(IIWA7_URDF))
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", instance),
-                         RigidTransform([0.0, 0.8 * i, 0.0]))
-        instances.append(instance)
-    plant.Finalize()
-    builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
-    visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    visualizer.StartRecording(set_transforms_while_recording=False)
+    replay = build_iiwa_replay(tuple(runs), meshcat)
+    context = replay.diagram.CreateDefaultContext()
+    plant_context = replay.plant.GetMyMutableContextFromRoot(context)
+    replay.visualizer.StartRecording(set_transforms_while_recording=False)
     first = next(iter(runs.values()))
     for i in range(0, first.t.size, frame_stride):
         context.SetTime(float(first.t[i]))
-        for instance, result in zip(instances, runs.values(), strict=True):
-            plant.SetPositions(plant_context, instance, result.q[min(i, result.q.shape[0] - 1)])
-        diagram.ForcedPublish(context)
-    visualizer.StopRecording()
-    visualizer.PublishRecording()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+        for instance, result in zip(replay.instances, runs.values(), strict=True):
+            replay.plant.SetPositions(plant_context, instance, result.q[min(i, result.q.shape[0] - 1)])
+        replay.diagram.ForcedPublish(context)
+    replay.visualizer.StopRecording()
+    replay.visualizer.PublishRecording()
+    path = _output(path)
     path.write_text(meshcat.StaticHtml())
     return path

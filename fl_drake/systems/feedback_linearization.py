@@ -22,11 +22,40 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, MultibodyForces_
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
-from fl_drake._validation import _check_plant
+from fl_drake import _validation as v
+from fl_drake.choices import ControlMode
 
-__all__ = ["CONTROL_MODES", "FLGains", "FeedbackLinearizationController"]
+__all__ = ["CONTROL_MODES", "FLGains", "FeedbackLinearizationController", "FeedbackLinearizationPorts",
+           "actuation_permutation", "effort_limits"]
 
-CONTROL_MODES = ("computed_torque", "pd")
+CONTROL_MODES = tuple(m.value for m in ControlMode)
+"""Deprecated (one release): use :class:`fl_drake.choices.ControlMode`."""
+
+
+def actuation_permutation(plant: MultibodyPlant) -> np.ndarray:
+    """``(n, n)`` matrix P with ``actuation = P @ τ`` (τ in velocity order) for a one-actuator-per-joint plant.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        Finalized, fully actuated plant.
+
+    Raises
+    ------
+    ValueError
+        If the actuation matrix ``B`` (``τ = B @ actuation``) is not a permutation.
+    """
+    B = plant.MakeActuationMatrix()
+    if not (np.all((B == 0.0) | (B == 1.0)) and np.all(B.sum(0) == 1.0) and np.all(B.sum(1) == 1.0)):
+        raise ValueError("plant: expected an actuation matrix that is a permutation (one unit actuator per joint)")
+    return np.asarray(B).T.copy()
+
+
+def effort_limits(plant: MultibodyPlant) -> np.ndarray:
+    """``(num_actuators,)`` effort limits in actuator order [N·m]; inf where the model gives none (<= 0 or inf)."""
+    limits = np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
+                       for i in range(plant.num_actuators())])
+    return np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
 
 
 def _gain_tuple(name: str, value: object) -> float | tuple[float, ...]:
@@ -87,7 +116,53 @@ class FLGains:
         return out[0], out[1]
 
 
-class FeedbackLinearizationController(LeafSystem):
+class FeedbackLinearizationPorts:
+    """The accessors shared by both implementations of the FL law (ports looked up by name; gains and mode).
+
+    Mixed into :class:`FeedbackLinearizationController` (Python) and
+    :class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw` (C++ blocks), which set ``_gains`` and ``_mode``.
+    """
+
+    @property
+    def gains(self) -> FLGains:
+        """The outer-loop gains."""
+        return self._gains
+
+    @property
+    def mode(self) -> ControlMode:
+        """``"computed_torque"`` or ``"pd"``."""
+        return self._mode
+
+    def get_estimated_state_input_port(self):
+        """Input port ``estimated_state`` (2n)."""
+        return self.GetInputPort("estimated_state")
+
+    def get_desired_state_input_port(self):
+        """Input port ``desired_state`` (3n)."""
+        return self.GetInputPort("desired_state")
+
+    def get_correction_input_port(self):
+        """Input port ``correction`` (n)."""
+        return self.GetInputPort("correction")
+
+    def get_actuation_output_port(self):
+        """Output port ``actuation`` (n), actuator order, clipped."""
+        return self.GetOutputPort("actuation")
+
+    def get_generalized_force_output_port(self):
+        """Output port ``generalized_force`` (n): the clipped τ in generalized-velocity order."""
+        return self.GetOutputPort("generalized_force")
+
+    def get_requested_force_output_port(self):
+        """Output port ``requested_force`` (n): τ before clipping, generalized-velocity order."""
+        return self.GetOutputPort("requested_force")
+
+    def get_commanded_acceleration_output_port(self):
+        """Output port ``commanded_acceleration`` (n): u."""
+        return self.GetOutputPort("commanded_acceleration")
+
+
+class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
     """Computed-torque controller on a nominal model with an additive learned correction ``ε``.
 
     ``mode="computed_torque"``: ``τ = M̂(q) u + n̂(q, q̇) + ε``.
@@ -112,6 +187,11 @@ class FeedbackLinearizationController(LeafSystem):
         ``u`` [rad/s²]; depends on ``estimated_state`` and ``desired_state`` only.
     output ``saturated`` : (1,)
         1.0 if any joint was clipped at this evaluation, else 0.0.
+    output ``requested_force`` : (n,)
+        τ before clipping, generalized-velocity order [N·m].
+
+    :class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw` is the same law built from Drake's C++ blocks (what
+    :func:`~fl_drake.diagrams.build_tracking_diagram` uses: no Python per tick).
 
     Parameters
     ----------
@@ -122,7 +202,7 @@ class FeedbackLinearizationController(LeafSystem):
         mutated). Default: the plant's default context.
     gains : FLGains, optional
         Outer-loop gains; ``FLGains()`` by default.
-    mode : {"computed_torque", "pd"}
+    mode : ControlMode
         Control law (see above).
     saturate : bool
         Clip the actuation at the actuators' effort limits (non-positive or infinite limits mean unlimited).
@@ -140,19 +220,15 @@ class FeedbackLinearizationController(LeafSystem):
         plant: MultibodyPlant,
         plant_context: Context | None = None,
         gains: FLGains | None = None,
-        mode: str = "computed_torque",
+        mode: ControlMode = ControlMode.COMPUTED_TORQUE,
         saturate: bool = True,
     ) -> None:
         super().__init__()
-        n = _check_plant(plant, fully_actuated=True)
-        B = plant.MakeActuationMatrix()
-        if not (np.all((B == 0.0) | (B == 1.0)) and np.all(B.sum(0) == 1.0) and np.all(B.sum(1) == 1.0)):
-            raise ValueError("plant: expected an actuation matrix that is a permutation (one unit actuator per joint)")
-        if mode not in CONTROL_MODES:
-            raise ValueError(f"mode: expected one of {CONTROL_MODES}, received {mode!r}")
-        gains = FLGains() if gains is None else gains
-        if not isinstance(gains, FLGains):
-            raise ValueError(f"gains: expected an FLGains, received {type(gains).__name__}")
+        o = "FeedbackLinearizationController"
+        n = v.check_plant(plant, fully_actuated=True)
+        B = actuation_permutation(plant).T
+        mode = v.choice(o, "mode", mode, ControlMode)
+        gains = FLGains() if gains is None else v.instance(o, "gains", gains, FLGains)
         self._kp, self._kd = gains.as_arrays(n)
         self._gains, self._mode, self._n = gains, mode, n
         self._plant = plant
@@ -166,11 +242,8 @@ class FeedbackLinearizationController(LeafSystem):
         self._actuator_of_dof = np.argmax(B, axis=1)  # tau[j] = actuation[actuator_of_dof[j]]
         self._identity = bool(np.array_equal(self._dof_of_actuator, np.arange(n)))  # actuator order = dof order
         self._scratch = np.zeros(n)
-        limits = np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
-                           for i in range(plant.num_actuators())])
-        limits = np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
-        self._limit = limits  # actuator order
-        self._saturate = bool(saturate)
+        self._limit = effort_limits(plant)  # actuator order
+        self._saturate = v.boolean(o, "saturate", saturate)
         self._pd_inertia = np.diag(plant.CalcMassMatrix(self._plant_context)).copy()
 
         self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
@@ -185,7 +258,7 @@ class FeedbackLinearizationController(LeafSystem):
         )
         self._tau_cache = self.DeclareCacheEntry(
             "saturated actuation and saturation flag",
-            ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 1)).Clone, calc=self._calc_tau_cache),
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(2 * n + 1)).Clone, calc=self._calc_tau_cache),
             all_tickets | {self._u_cache.ticket()},
         )
         self._actuation = self.DeclareVectorOutputPort(
@@ -197,18 +270,10 @@ class FeedbackLinearizationController(LeafSystem):
             prerequisites_of_calc={self._u_cache.ticket()})
         self._saturated = self.DeclareVectorOutputPort(
             "saturated", 1, self._calc_saturated, prerequisites_of_calc={self._tau_cache.ticket()})
+        self._requested_force = self.DeclareVectorOutputPort(
+            "requested_force", n, self._calc_requested_force, prerequisites_of_calc={self._tau_cache.ticket()})
 
     # ------------------------------------------------------------------ properties and ports
-    @property
-    def gains(self) -> FLGains:
-        """The outer-loop gains."""
-        return self._gains
-
-    @property
-    def mode(self) -> str:
-        """``"computed_torque"`` or ``"pd"``."""
-        return self._mode
-
     @property
     def nominal_plant(self) -> MultibodyPlant:
         """The nominal plant the control law uses."""
@@ -222,30 +287,6 @@ class FeedbackLinearizationController(LeafSystem):
     def effort_limits(self) -> np.ndarray:
         """``(n,)`` effort limits in actuator order [N·m] (inf = unlimited)."""
         return self._limit.copy()
-
-    def get_estimated_state_input_port(self):
-        """Input port ``estimated_state`` (2n)."""
-        return self._estimated_state
-
-    def get_desired_state_input_port(self):
-        """Input port ``desired_state`` (3n)."""
-        return self._desired_state
-
-    def get_correction_input_port(self):
-        """Input port ``correction`` (n)."""
-        return self._correction
-
-    def get_actuation_output_port(self):
-        """Output port ``actuation`` (n), actuator order."""
-        return self._actuation
-
-    def get_generalized_force_output_port(self):
-        """Output port ``generalized_force`` (n), generalized-velocity order."""
-        return self._generalized_force
-
-    def get_commanded_acceleration_output_port(self):
-        """Output port ``commanded_acceleration`` (n)."""
-        return self._commanded_acceleration
 
     def get_saturated_output_port(self):
         """Output port ``saturated`` (1)."""
@@ -270,7 +311,7 @@ class FeedbackLinearizationController(LeafSystem):
         x = self._estimated_state.Eval(context)
         u = self._u_cache.Eval(context)
         plant, pc = self._plant, self._plant_context
-        if self._mode == "computed_torque":
+        if self._mode == ControlMode.COMPUTED_TORQUE:
             plant.SetPositionsAndVelocities(pc, x)
             plant.CalcForceElementsContribution(pc, self._forces)
             tau = plant.CalcInverseDynamics(pc, u, self._forces)
@@ -280,9 +321,10 @@ class FeedbackLinearizationController(LeafSystem):
             tau = self._pd_inertia * (u - d[2 * n:]) - plant.CalcGravityGeneralizedForces(pc)
         tau += self._correction.Eval(context)
         out = value.get_mutable_value()
+        out[n + 1:] = tau
         actuation = tau if self._identity else tau[self._dof_of_actuator]
         if self._saturate and not (np.abs(actuation) <= self._limit).all():  # NaN counts as clipped, as np.clip
-            np.clip(actuation, -self._limit, self._limit, out=out[:n])
+            out[:n] = np.clip(actuation, -self._limit, self._limit)
             out[n] = 1.0
         else:
             out[:n] = actuation
@@ -299,4 +341,7 @@ class FeedbackLinearizationController(LeafSystem):
         output.SetFromVector(self._u_cache.Eval(context))
 
     def _calc_saturated(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._tau_cache.Eval(context)[self._n:])
+        output.SetFromVector(self._tau_cache.Eval(context)[self._n:self._n + 1])
+
+    def _calc_requested_force(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._tau_cache.Eval(context)[self._n + 1:])

@@ -17,10 +17,10 @@
 
   Both are exact on trajectories that are polynomials of degree <= 2 in t (SG for any ``polyorder >= 2``).
   For a discrete plant at Tc the central ``q̈`` is exactly the acceleration realised over step ``k - 1`` (under
-  the torque applied in that step). The SG ``q̈`` is a weighted average ``Σ_j c_j a_j`` (weights summing to 1) of
-  the realised accelerations ``a_j = (q_{j+1} - 2 q_j + q_{j-1}) / Tc²`` across the window: it equals the
-  acceleration of step ``k - lag`` while those vary at most linearly across the window (polyorder 2 or 3), so
-  pairing it with that one step's torque is otherwise an approximation.
+  the torque applied in that step). The SG ``q̈`` is a weighted average ``Σ_j w_j a_j`` (weights summing to 1,
+  :func:`fl_drake.config.sensing.acceleration_average_weights`) of the realised accelerations
+  ``a_j = (q_{j+1} - 2 q_j + q_{j-1}) / Tc²`` across the window, so the residual target pairs it with the same
+  average of the torques that acted (:mod:`fl_drake.systems.residual_targets`).
   ``sample_velocity="backward"`` replaces q̇ by ``q̇ - (Tc / 2) q̈`` (for central differences:
   ``(q_{k-1} - q_{k-2}) / Tc``): the velocity of the state from which a discrete semi-implicit-Euler plant at Tc
   computed the acceleration q̈ -- use it when the sample must be the plant's own (q, v) of step ``k - lag`` (e.g. to
@@ -40,97 +40,177 @@ reads the same values before or after the updates at ``t_k``: the sample of step
 
 from __future__ import annotations
 
-import math
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
-from scipy.signal import savgol_coeffs, savgol_filter
+from scipy.signal import savgol_filter
 
-__all__ = ["FiniteDifferenceConfig", "FiniteDifferenceEstimator", "savgol_derivatives"]
+from fl_drake import _validation as v
+from fl_drake.choices import SampleVelocity
+from fl_drake.config.estimation import EstimatorConfig
+from fl_drake.config.sensing import fir_weights
+from fl_drake.systems.step_records import step_index
 
-_STEP_TOLERANCE = 1e-6  # fraction of a period: t within this of a sample instant counts as that instant
-_SAMPLE_VELOCITIES = ("central", "backward")
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
-
-
-def _check_window(owner: str, window: object, polyorder: object) -> None:
-    """Validate a Savitzky-Golay window (odd int >= 5) and polyorder (int, 2 <= polyorder < window)."""
-    if not (_is_int(window) and window >= 5 and window % 2 == 1):
-        raise ValueError(f"{owner}: smoothing_window: expected None or an odd int >= 5, received {window!r}")
-    if not (_is_int(polyorder) and 2 <= polyorder < window):
-        raise ValueError(
-            f"{owner}: polyorder: expected an int with 2 <= polyorder < window={window}, received {polyorder!r}"
-        )
-
-
-def _check_period(owner: str, period_s: object) -> None:
-    if not (isinstance(period_s, int | float) and math.isfinite(period_s) and period_s > 0):
-        raise ValueError(f"{owner}: period_s: expected a finite value > 0 [s], received {period_s!r}")
+__all__ = ["FiniteDifferenceConfig", "FiniteDifferenceEstimator", "PositionWindow", "savgol_derivatives",
+           "shift_history"]
 
 
 @dataclass(frozen=True)
 class FiniteDifferenceConfig:
-    """Configuration of a :class:`FiniteDifferenceEstimator`.
+    """Deprecated (one release): an :class:`~fl_drake.config.EstimatorConfig` plus the sampling period.
+
+    Use ``FiniteDifferenceEstimator(n, EstimatorConfig(...), period_s=Tc)``.
 
     Parameters
     ----------
     period_s : float
-        Sampling period Tc [s], > 0 (the estimator's update period; equal to the encoder's).
-    smoothing_window : int or None
-        None = central differences (lag 1); else the length w of a centred Savitzky-Golay window, odd, >= 5
-        (lag ``(w - 1) // 2``).
-    polyorder : int
-        Degree of the Savitzky-Golay polynomial, ``2 <= polyorder < smoothing_window`` (ignored without a window).
-    sample_velocity : str
-        "central" (the centred derivative estimate) or "backward" (``q̇ - Tc/2·q̈``: the velocity of a discrete
-        semi-implicit-Euler plant's state at the sample's step). See the module docstring.
+        Sampling period Tc [s], > 0.
+    smoothing_window, polyorder, sample_velocity
+        As :class:`~fl_drake.config.EstimatorConfig`.
     """
 
     period_s: float = 1e-3
     smoothing_window: int | None = None
     polyorder: int = 2
-    sample_velocity: str = "central"
+    sample_velocity: SampleVelocity = SampleVelocity.CENTRAL
 
     def __post_init__(self) -> None:
-        _check_period("FiniteDifferenceConfig", self.period_s)
-        if self.smoothing_window is not None:
-            _check_window("FiniteDifferenceConfig", self.smoothing_window, self.polyorder)
-        if self.sample_velocity not in _SAMPLE_VELOCITIES:
-            raise ValueError(
-                f"FiniteDifferenceConfig.sample_velocity: expected one of {_SAMPLE_VELOCITIES}, "
-                f"received {self.sample_velocity!r}"
-            )
+        warnings.warn("FiniteDifferenceConfig is deprecated: use EstimatorConfig and FiniteDifferenceEstimator("
+                      "n, estimator, period_s=...)", DeprecationWarning, stacklevel=3)
+        object.__setattr__(self, "period_s", v.positive("FiniteDifferenceConfig", "period_s", self.period_s,
+                                                        unit="s"))
+        estimator = self.estimator
+        object.__setattr__(self, "smoothing_window", estimator.smoothing_window)
+        object.__setattr__(self, "polyorder", estimator.polyorder)
+        object.__setattr__(self, "sample_velocity", estimator.sample_velocity)
+
+    @property
+    def estimator(self) -> EstimatorConfig:
+        """The :class:`~fl_drake.config.EstimatorConfig` of these settings."""
+        return EstimatorConfig(self.smoothing_window, self.polyorder, self.sample_velocity)
 
     @property
     def lag(self) -> int:
-        """Steps between the current step and the sample's step: 1, or ``(w - 1) // 2`` with a window."""
-        return 1 if self.smoothing_window is None else (self.smoothing_window - 1) // 2
+        """See :attr:`EstimatorConfig.lag`."""
+        return self.estimator.lag
 
     @property
     def history_length(self) -> int:
-        """Number of samples in the stencil: 3, or w with a window."""
-        return 3 if self.smoothing_window is None else self.smoothing_window
+        """See :attr:`EstimatorConfig.history_length`."""
+        return self.estimator.history_length
 
 
-def _sample_weights(config: FiniteDifferenceConfig) -> np.ndarray:
-    """FIR weights W (3, H) such that ``W @ window`` = (q, q̇, q̈) of step ``k - lag``; window newest first."""
-    h = config.period_s
-    if config.smoothing_window is None:
-        weights = np.array(
-            [[0.0, 1.0, 0.0], [1.0 / (2.0 * h), 0.0, -1.0 / (2.0 * h)], [1.0 / h**2, -2.0 / h**2, 1.0 / h**2]]
-        )
-    else:
-        w, p = config.smoothing_window, config.polyorder
-        # use="dot" gives weights for the window in chronological order (oldest first); reverse to newest first.
-        weights = np.vstack([savgol_coeffs(w, p, deriv=d, delta=h, use="dot")[::-1] for d in range(3)])
-    if config.sample_velocity == "backward":
-        weights[1] = weights[1] - 0.5 * h * weights[2]
-    return weights
+def shift_history(held: np.ndarray, k: int, measured: Callable[[], np.ndarray], out: np.ndarray, depth: int) -> int:
+    """The sample history of a sampled system at step ``k`` (the layout of a one-field ``StepRecords``).
+
+    ``held = [k_held, count, s_0 (newest), …, s_{depth−1}]``. If ``held`` already stores step k (after this system's
+    update at ``t_k``) ``out`` is a copy of it; otherwise ``measured()`` becomes the newest sample and the others
+    move back by one (the oldest drops out). Shared by the estimator's window and the encoder's delay line.
+
+    Parameters
+    ----------
+    held : numpy.ndarray
+        The history in discrete state, ``2 + depth · size`` values.
+    k : int
+        Current step index.
+    measured : callable
+        Returns the new ``(size,)`` sample; called (once) only if ``held`` does not store step k.
+    out : numpy.ndarray
+        Buffer of ``held.size`` values (or more: only the first ``held.size`` are written).
+    depth : int
+        Samples kept.
+
+    Returns
+    -------
+    int
+        The number of valid samples in ``out``.
+    """
+    total = held.size
+    count = int(held[1] + 0.5)  # the step index and count are stored as float integers
+    if count > 0 and held[0] == k:
+        out[:total] = held
+        return count
+    row = (total - 2) // depth
+    out[2:2 + row] = measured()
+    out[2 + row:total] = held[2:total - row]
+    count = min(count + 1, depth)
+    out[0], out[1] = float(k), float(count)
+    return count
+
+
+class PositionWindow:
+    """The estimator's memory and per-tick arithmetic (numpy only), shared by the systems that estimate.
+
+    Memory (one discrete-state vector, :func:`shift_history`): ``[k_held, n_held, q_k, q_{k-1}, ..., q_{k-H+1}]`` --
+    the step index of the newest stored sample, the number of valid samples, then H positions newest first. At a
+    tick, :meth:`tick`
+    writes into one buffer ``[k, count, window (H, n), (q, q̇)_k (2n), sample (3n), valid (1)]``: the memory after
+    this tick's shift, then the estimate, the a-posteriori sample and its flag (see the module docstring).
+
+    Parameters
+    ----------
+    num_positions : int
+        n.
+    config : EstimatorConfig
+        Central differences or a Savitzky–Golay window.
+    period_s : float
+        Sampling period Tc [s].
+    """
+
+    def __init__(self, num_positions: int, config: EstimatorConfig, period_s: float) -> None:
+        self._n, self._config, self._period = num_positions, config, period_s
+        self._history = config.history_length
+        self._weights = fir_weights(config, period_s)
+        n, s = num_positions, 2 + self._history * num_positions
+        self.state_size = s  # length of the memory vector
+        self.tick_size = s + 5 * n + 1  # length of the buffer tick() fills
+        self.state_slice, self.estimate_slice = slice(0, s), slice(s, s + 2 * n)
+        self.sample_slice, self.valid_slice = slice(s + 2 * n, s + 5 * n), slice(s + 5 * n, s + 5 * n + 1)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(3, H) FIR weights of the sample (newest first), a copy."""
+        return self._weights.copy()
+
+    def initial(self) -> np.ndarray:
+        """The empty memory (no sample)."""
+        return np.concatenate([[-1.0, 0.0], np.zeros(self._history * self._n)])
+
+    def tick(self, held: np.ndarray, k: int, measured: Callable[[], np.ndarray], out: np.ndarray) -> None:
+        """Fill the tick buffer of step ``k``.
+
+        Parameters
+        ----------
+        held : numpy.ndarray
+            The memory (``state_size``) before this tick's shift.
+        k : int
+            Current step index.
+        measured : callable
+            Returns the ``(n,)`` measurement of step k; called (once) only if ``held`` does not store step k yet.
+        out : numpy.ndarray
+            ``(tick_size,)`` buffer: the memory after the shift, the estimate, the sample and its flag.
+        """
+        n, h, s = self._n, self._history, self.state_size
+        count = shift_history(held, k, measured, out, h)
+        window = out[2:s]
+        estimate = out[s: s + 2 * n]
+        estimate[:n] = window[:n]
+        if count >= 2:
+            np.subtract(window[:n], window[n: 2 * n], out=estimate[n:])
+            estimate[n:] *= 1.0 / self._period
+        else:
+            estimate[n:] = 0.0
+        sample = out[s + 2 * n: s + 5 * n]
+        if count < h:
+            sample[:] = 0.0
+            out[s + 5 * n] = 0.0
+        else:
+            np.dot(self._weights, window.reshape(h, n), out=sample.reshape(3, n))
+            out[s + 5 * n] = 1.0
 
 
 class FiniteDifferenceEstimator(LeafSystem):
@@ -158,38 +238,34 @@ class FiniteDifferenceEstimator(LeafSystem):
     ----------
     num_positions : int
         n, >= 1.
-    config : FiniteDifferenceConfig or None
-        None = central differences at 1 ms.
+    config : EstimatorConfig or None
+        Central differences (None) or a Savitzky–Golay window. A deprecated :class:`FiniteDifferenceConfig` is
+        accepted for one release (its period is used).
+    period_s : float, optional
+        Sampling period Tc [s], > 0 (keyword; default 1e-3 s).
     """
 
-    def __init__(self, num_positions: int, config: FiniteDifferenceConfig | None = None):
+    def __init__(self, num_positions: int, config: EstimatorConfig | FiniteDifferenceConfig | None = None, *,
+                 period_s: float | None = None):
         super().__init__()
-        if not (_is_int(num_positions) and num_positions >= 1):
-            raise ValueError(
-                f"FiniteDifferenceEstimator: num_positions: expected an int >= 1, received {num_positions!r}"
-            )
-        if config is None:
-            config = FiniteDifferenceConfig()
-        if not isinstance(config, FiniteDifferenceConfig):
-            raise ValueError(
-                f"FiniteDifferenceEstimator: config: expected a FiniteDifferenceConfig or None, received {config!r}"
-            )
-        self._n = int(num_positions)
+        owner = "FiniteDifferenceEstimator"
+        n = v.integer(owner, "num_positions", num_positions, 1)
+        if isinstance(config, FiniteDifferenceConfig):
+            if period_s is not None and abs(period_s - config.period_s) > 1e-12 * config.period_s:
+                raise v.fail(owner, "period_s", f"None or the config's period {config.period_s!r}", period_s)
+            period_s, config = config.period_s, config.estimator
+        config = EstimatorConfig() if config is None else v.instance(owner, "config", config, EstimatorConfig)
+        self._period = v.positive(owner, "period_s", 1e-3 if period_s is None else period_s, unit="s")
+        self._n = n
         self._config = config
-        self._history = config.history_length
-        self._weights = _sample_weights(config)
-        n, h = self._n, self._history
-        self._state_size = 2 + h * n
-        self._state_index = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0], np.zeros(h * n)]))
+        self._window = PositionWindow(n, config, self._period)
+        self._state_index = self.DeclareDiscreteState(self._window.initial())
         self._measured_position_port = self.DeclareVectorInputPort("measured_position", n)
         # One cache entry per tick holds everything derived from the window: the state after this tick's shift,
         # then the three outputs, so the window is formed once however many readers (and the update) need it.
-        s = self._state_size
-        self._state_slice, self._estimate_slice = slice(0, s), slice(s, s + 2 * n)
-        self._sample_slice, self._valid_slice = slice(s + 2 * n, s + 5 * n), slice(s + 5 * n, s + 5 * n + 1)
         self._tick_cache = self.DeclareCacheEntry(
             "window, estimate and sample of the current step",
-            ValueProducer(allocate=AbstractValue.Make(np.zeros(s + 5 * n + 1)).Clone, calc=self._calc_tick),
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(self._window.tick_size)).Clone, calc=self._calc_tick),
             {self.time_ticket(), self.xd_ticket(), self._measured_position_port.ticket()},
         )
         prerequisites = {self._tick_cache.ticket()}
@@ -202,12 +278,17 @@ class FiniteDifferenceEstimator(LeafSystem):
         self._sample_valid_port = self.DeclareVectorOutputPort(
             "sample_valid", 1, self._calc_sample_valid, prerequisites_of_calc=prerequisites
         )
-        self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._shift)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._shift)
 
     @property
-    def config(self) -> FiniteDifferenceConfig:
+    def config(self) -> EstimatorConfig:
         """The estimator's configuration."""
         return self._config
+
+    @property
+    def period_s(self) -> float:
+        """Sampling period Tc [s]."""
+        return self._period
 
     @property
     def lag(self) -> int:
@@ -217,7 +298,7 @@ class FiniteDifferenceEstimator(LeafSystem):
     @property
     def sample_weights(self) -> np.ndarray:
         """(3, H) FIR weights applied to the position window (newest first) to form the sample (a copy)."""
-        return self._weights.copy()
+        return self._window.weights
 
     def get_measured_position_input_port(self):
         """Input port ``measured_position`` (n) [rad]."""
@@ -236,48 +317,22 @@ class FiniteDifferenceEstimator(LeafSystem):
         return self._sample_valid_port
 
     def _calc_tick(self, context: Context, value: AbstractValue) -> None:
-        """Fill the per-tick cache: ``[k, count, window (H, n) newest first, (q, q̇)_k, sample, valid]``."""
-        n, h, s = self._n, self._history, self._state_size
-        out = value.get_mutable_value()
-        k = math.floor(context.get_time() / self._config.period_s + _STEP_TOLERANCE)
-        x = context.get_discrete_state(self._state_index).get_value()
-        held_count = int(x[1] + 0.5)  # the step index and count are stored as float integers
-        window = out[2:s]
-        if held_count > 0 and x[0] == k:
-            window[:] = x[2:]
-            count = held_count
-        else:  # the current measurement followed by the stored history
-            window[:n] = self._measured_position_port.Eval(context)
-            window[n:] = x[2: s - n]
-            count = min(held_count + 1, h)
-        out[0], out[1] = float(k), float(count)
-        estimate = out[s: s + 2 * n]
-        estimate[:n] = window[:n]
-        if count >= 2:
-            np.subtract(window[:n], window[n: 2 * n], out=estimate[n:])
-            estimate[n:] *= 1.0 / self._config.period_s
-        else:
-            estimate[n:] = 0.0
-        sample = out[s + 2 * n: s + 5 * n]
-        if count < h:
-            sample[:] = 0.0
-            out[s + 5 * n] = 0.0
-        else:
-            np.dot(self._weights, window.reshape(h, n), out=sample.reshape(3, n))
-            out[s + 5 * n] = 1.0
+        self._window.tick(context.get_discrete_state(self._state_index).get_value(),
+                          step_index(context.get_time(), self._period),
+                          lambda: self._measured_position_port.Eval(context), value.get_mutable_value())
 
     def _calc_estimated_state(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._tick_cache.Eval(context)[self._estimate_slice])
+        output.SetFromVector(self._tick_cache.Eval(context)[self._window.estimate_slice])
 
     def _calc_sample(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._tick_cache.Eval(context)[self._sample_slice])
+        output.SetFromVector(self._tick_cache.Eval(context)[self._window.sample_slice])
 
     def _calc_sample_valid(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._tick_cache.Eval(context)[self._valid_slice])
+        output.SetFromVector(self._tick_cache.Eval(context)[self._window.valid_slice])
 
     def _shift(self, context: Context, state: State) -> None:
         state.get_mutable_discrete_state(self._state_index).SetFromVector(
-            self._tick_cache.Eval(context)[self._state_slice]
+            self._tick_cache.Eval(context)[self._window.state_slice]
         )
 
 
@@ -306,8 +361,12 @@ def savgol_derivatives(
         Smoothed positions [rad], velocities [rad/s] and accelerations [rad/s²]; exact for polynomials of degree
         <= polyorder.
     """
-    _check_period("savgol_derivatives", period_s)
-    _check_window("savgol_derivatives", window, polyorder)
+    v.positive("savgol_derivatives", "period_s", period_s, unit="s")
+    try:
+        EstimatorConfig(smoothing_window=window, polyorder=polyorder)
+    except ValueError as err:
+        raise ValueError(f"savgol_derivatives.window, polyorder: expected an odd window in [5, 101] and "
+                         f"2 <= polyorder < window, received ({window!r}, {polyorder!r}) ({err})") from None
     q = np.asarray(q, dtype=float)
     if q.ndim not in (1, 2) or q.shape[0] < window:
         raise ValueError(

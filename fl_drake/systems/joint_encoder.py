@@ -36,7 +36,7 @@ seed with counter ``k``), so the output is reproducible and identical whenever i
 
 Realistic preset and what finite-difference noise means for learning
 --------------------------------------------------------------------
-:meth:`EncoderConfig.realistic` is a 20-bit absolute encoder on the link side (``2**20`` counts/rev, step
+``SensingConfig(encoder_bits=20)`` is a 20-bit absolute encoder on the link side (``2**20`` counts/rev, step
 ``Δ = 2π / 2**20 ≈ 6.0 µrad``), no additive noise and no delay. Justification: single-turn absolute encoders of
 industrial robot joints and the output-side encoders of torque-controlled arms are 17-23 bit (serial EnDat/BiSS
 read-outs, sampled synchronously with the control cycle well within 1 ms, hence no whole-sample delay); their analog
@@ -46,57 +46,56 @@ the motor side through a 160:1 gear, which is finer still; 20 bit on the link si
 The learning method differentiates these positions twice. For a uniform quantisation step ``Δ`` with errors
 independent between samples (the trajectory moves by more than a few counts per step), each error has variance
 ``Δ²/12`` and the central second difference ``(q_k - 2 q_{k-1} + q_{k-2}) / Tc²`` has the noise standard deviation
-``σ_q̈ = Δ / (Tc² √2)``: about 4 rad/s² for 20 bit at 1 ms and about 68 rad/s² for 16 bit (verified by
-``tests/test_joint_encoder.py``). This is the same order as the accelerations of a tracking task, and it enters the
-GP both as input (q̈) and, multiplied by M̂, in the target -- errors in variables, which biases the learned residual
-towards a slope ≈ -M̂ in q̈. Halving ``Tc`` quadruples the noise; smoothing (a centred Savitzky-Golay window in
-:mod:`fl_drake.systems.finite_difference`) or using the commanded acceleration as GP input are the remedies: a
+``σ_q̈ = Δ / (Tc² √2)``: about 4 rad/s² for 20 bit at 1 ms and about 68 rad/s² for 16 bit (verified against the
+exact finite-sample bounds of the sample variance in ``tests/test_joint_encoder.py``). This is the same order as
+the accelerations of a tracking task, and it enters the GP both as input (q̈) and, multiplied by M̂, in the target
+-- errors in variables, which biases the learned residual towards a slope ≈ -M̂ in q̈. Halving ``Tc`` quadruples
+the noise; smoothing (a centred Savitzky-Golay window in :mod:`fl_drake.systems.finite_difference`) and the
+commanded acceleration as GP input are the remedies: a
 21-sample window of polyorder 2 has ``σ_q̈ = ||w_q̈||₂ Δ/√12 ≈ 0.023 rad/s²`` at 20 bit and 1 ms (measured in the
 tests), about 180× less, at the price of a lag of 10 samples and of averaging the acceleration over ±10 ms.
-Additive Gaussian noise of standard deviation ``σ`` gives ``σ_q̈ = √6 σ / Tc²``.
+Additive Gaussian noise of standard deviation ``σ`` gives ``σ_q̈ = √6 σ / Tc²``. The window and the GP noise that
+follow from a stated sensor: :class:`fl_drake.config.SensingConfig`.
+
+The history (with ``hold``) is a one-field step-indexed record (:func:`fl_drake.systems.finite_difference.
+shift_history`, the layout of :class:`~fl_drake.systems.step_records.StepRecords`).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
+from fl_drake import _validation as v
+from fl_drake.config.sensing import SensingConfig
+from fl_drake.systems.finite_difference import shift_history
+from fl_drake.systems.step_records import step_index
+
 __all__ = ["EncoderConfig", "JointEncoder"]
-
-_STEP_TOLERANCE = 1e-6  # fraction of a period: t within this of a sample instant counts as that instant
-
-
-def _step_index(time: float, period_s: float) -> int:
-    """Index ``k = floor(t / Tc)`` of the sampling step that contains ``time``, robust to rounding at ``t_k``."""
-    return math.floor(time / period_s + _STEP_TOLERANCE)
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
 class EncoderConfig:
-    """Configuration of a :class:`JointEncoder`.
+    """Deprecated (one release): use :class:`~fl_drake.config.SensingConfig` with ``JointEncoder(..., period_s=,
+    seed=)``.
 
     Parameters
     ----------
     period_s : float
         Sampling period Tc [s], > 0.
     counts_per_revolution : int or None
-        Counts per revolution of the (absolute) encoder, >= 2; the measurement is rounded to the nearest count,
-        step ``Δ = 2π / counts`` [rad]. None = no quantisation.
+        Counts per revolution, >= 2; None = no quantisation.
     noise_std : float
-        Standard deviation of the additive Gaussian noise [rad], >= 0 (added after quantisation).
+        Additive Gaussian noise [rad], >= 0.
     delay_steps : int
-        Whole samples of delay, >= 0: the output during step k is the measurement of step ``k - delay_steps``
-        (the oldest available one while fewer samples exist).
+        Whole samples of delay, >= 0.
     seed : int
-        Seed of the noise, >= 0. The noise of step k is a deterministic function of (seed, k).
+        Seed of the noise, >= 0.
     """
 
     period_s: float = 1e-3
@@ -106,19 +105,16 @@ class EncoderConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.period_s, int | float) and math.isfinite(self.period_s) and self.period_s > 0):
-            raise ValueError(f"EncoderConfig.period_s: expected a finite value > 0 [s], received {self.period_s!r}")
-        counts = self.counts_per_revolution
-        if counts is not None and not (_is_int(counts) and counts >= 2):
-            raise ValueError(f"EncoderConfig.counts_per_revolution: expected None or an int >= 2, received {counts!r}")
-        if not (isinstance(self.noise_std, int | float) and math.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ValueError(
-                f"EncoderConfig.noise_std: expected a finite value >= 0 [rad], received {self.noise_std!r}"
-            )
-        if not (_is_int(self.delay_steps) and self.delay_steps >= 0):
-            raise ValueError(f"EncoderConfig.delay_steps: expected an int >= 0, received {self.delay_steps!r}")
-        if not (_is_int(self.seed) and self.seed >= 0):
-            raise ValueError(f"EncoderConfig.seed: expected an int >= 0, received {self.seed!r}")
+        warnings.warn("EncoderConfig is deprecated: use SensingConfig and JointEncoder(n, sensing, period_s=..., "
+                      "seed=...)", DeprecationWarning, stacklevel=3)
+        o = "EncoderConfig"
+        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        object.__setattr__(self, "counts_per_revolution", v.optional_integer(o, "counts_per_revolution",
+                                                                             self.counts_per_revolution, 2))
+        object.__setattr__(self, "noise_std", v.positive(o, "noise_std", self.noise_std, allow_zero=True,
+                                                         unit="rad"))
+        object.__setattr__(self, "delay_steps", v.integer(o, "delay_steps", self.delay_steps, 0))
+        object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
 
     @property
     def quantization_step(self) -> float:
@@ -136,25 +132,19 @@ class EncoderConfig:
         period_s : float
             Sampling period Tc [s].
         """
-        if bits is None:
-            return cls(period_s=period_s)
-        if not (_is_int(bits) and 1 <= bits <= 62):
-            raise ValueError(f"EncoderConfig.from_bits: bits: expected None or an int in [1, 62], received {bits!r}")
-        return cls(period_s=period_s, counts_per_revolution=2 ** int(bits))
+        bits = v.optional_integer("EncoderConfig.from_bits", "bits", bits, 1, 62)
+        return cls(period_s=period_s, counts_per_revolution=None if bits is None else 2**bits)
 
     @classmethod
     def realistic(cls, period_s: float = 1e-3) -> EncoderConfig:
-        """The documented realistic preset: a 20-bit link-side absolute encoder, no noise, no delay.
-
-        See the module docstring for the justification and for the finite-difference noise it implies
-        (σ_q̈ ≈ 4 rad/s² at 1 ms).
+        """A 20-bit link-side absolute encoder, no noise, no delay (``SensingConfig(encoder_bits=20)``).
 
         Parameters
         ----------
         period_s : float
             Sampling period Tc [s].
         """
-        return cls(period_s=period_s, counts_per_revolution=2**20, noise_std=0.0, delay_steps=0)
+        return cls(period_s=period_s, counts_per_revolution=2**20)
 
 
 class JointEncoder(LeafSystem):
@@ -167,45 +157,66 @@ class JointEncoder(LeafSystem):
     output ``measured_position`` : (nq,)
         The measured joint positions [rad] of step ``k - delay_steps`` (see the module docstring for the timing).
 
-    Discrete state: ``[k_held, n_held, m_k, m_{k-1}, ..., m_{k-d}]`` (step index of the newest stored sample,
-    number of valid samples, then ``d + 1`` stored measurements, newest first), shifted at every ``period_s``.
-    The shifted state and the output are formed once per tick in a Drake cache entry (prerequisites: time,
-    discrete state, ``plant_state``) read by both the output and the shift; an ideal encoder (no quantisation,
+    Discrete state (with ``hold``): ``[k_held, n_held, m_k, m_{k-1}, ..., m_{k-d}]`` (step index of the newest
+    stored sample, number of valid samples, then ``d + 1`` stored measurements, newest first), shifted at every
+    ``period_s``. The shifted state and the output are formed once per tick in a Drake cache entry (prerequisites:
+    time, discrete state, ``plant_state``) read by both the output and the shift; an ideal encoder (no quantisation,
     no noise) copies ``q`` without calling :meth:`measure`.
+
+    Without ``hold`` (and without delay) the encoder has no state: the output is ``measure(q(t), k)`` of the
+    current input, a direct-feedthrough function. Use it only where every reader samples at ``t_k`` before the
+    plant's update (an estimator that holds its own samples, as in :func:`fl_drake.diagrams.build_tracking_diagram`):
+    after a discrete plant's update at ``t_k`` the input is already ``q_{k+1}``.
 
     Parameters
     ----------
     num_positions : int
         nq, >= 1.
-    config : EncoderConfig or None
-        Sampling, quantisation, noise and delay; None = ideal encoder at 1 ms.
+    config : SensingConfig or None
+        Resolution, noise and delay; None = ideal. A deprecated :class:`EncoderConfig` is accepted for one release
+        (its period and seed are used).
     num_velocities : int or None
         nv, >= 0; None = ``num_positions``.
+    period_s : float, optional
+        Sampling period Tc [s], > 0 (keyword; default 1e-3 s); ``config.delay_s`` must be whole periods.
+    seed : int
+        Seed of the noise, >= 0 (keyword). The noise of step k is a deterministic function of (seed, k).
+    hold : bool
+        Keep the sample of the tick in discrete state (keyword; see above). Forced on with a delay.
     """
 
-    def __init__(self, num_positions: int, config: EncoderConfig | None = None, num_velocities: int | None = None):
+    def __init__(self, num_positions: int, config: SensingConfig | EncoderConfig | None = None,
+                 num_velocities: int | None = None, *, period_s: float | None = None, seed: int = 0,
+                 hold: bool = True):
         super().__init__()
-        if not (_is_int(num_positions) and num_positions >= 1):
-            raise ValueError(f"JointEncoder: num_positions: expected an int >= 1, received {num_positions!r}")
-        if num_velocities is None:
-            num_velocities = num_positions
-        if not (_is_int(num_velocities) and num_velocities >= 0):
-            raise ValueError(f"JointEncoder: num_velocities: expected None or an int >= 0, received {num_velocities!r}")
-        if config is None:
-            config = EncoderConfig()
-        if not isinstance(config, EncoderConfig):
-            raise ValueError(f"JointEncoder: config: expected an EncoderConfig or None, received {config!r}")
-        self._nq = int(num_positions)
-        self._nv = int(num_velocities)
+        o = "JointEncoder"
+        self._nq = v.integer(o, "num_positions", num_positions, 1)
+        self._nv = self._nq if num_velocities is None else v.integer(o, "num_velocities", num_velocities, 0)
+        if isinstance(config, EncoderConfig):
+            period_s, seed = config.period_s, config.seed
+            self._delta, self._noise, self._delay = config.quantization_step, config.noise_std, config.delay_steps
+        else:
+            config = SensingConfig() if config is None else v.instance(o, "config", config, SensingConfig)
+            period_s = v.positive(o, "period_s", 1e-3 if period_s is None else period_s, unit="s")
+            self._delta, self._noise = config.quantization_step, config.noise_std
+            self._delay = config.delay_steps(period_s)
         self._config = config
-        self._delta = config.quantization_step
-        depth = config.delay_steps + 1
+        self._period = float(period_s)
+        self._seed = v.integer(o, "seed", seed, 0)
+        self._hold = v.boolean(o, "hold", hold) or self._delay > 0
+        self._ideal = self._delta == 0.0 and self._noise == 0.0
+        self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
+        if not self._hold:
+            self._state_size = 0
+            self._measured_position_port = self.DeclareVectorOutputPort(
+                "measured_position", self._nq, self._calc_unheld,
+                prerequisites_of_calc={self.time_ticket(), self._plant_state_port.ticket()})
+            return
+        depth = self._delay + 1
         initial = np.concatenate([[-1.0, 0.0], np.zeros(depth * self._nq)])
         self._state_index = self.DeclareDiscreteState(initial)
         self._state_size = initial.size
         self._depth = depth
-        self._ideal = self._delta == 0.0 and config.noise_std == 0.0
-        self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
         # The state after this tick's shift, then the output, formed once per tick (read by the output and the shift).
         self._tick_cache = self.DeclareCacheEntry(
             "stored samples and measurement of the current step",
@@ -219,12 +230,22 @@ class JointEncoder(LeafSystem):
             self._calc_measured_position,
             prerequisites_of_calc={self._tick_cache.ticket()},
         )
-        self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._shift)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._shift)
 
     @property
-    def config(self) -> EncoderConfig:
-        """The encoder's configuration."""
+    def config(self) -> SensingConfig | EncoderConfig:
+        """The sensing configuration."""
         return self._config
+
+    @property
+    def period_s(self) -> float:
+        """Sampling period Tc [s]."""
+        return self._period
+
+    @property
+    def delay_steps(self) -> int:
+        """Whole periods of measurement delay."""
+        return self._delay
 
     @property
     def num_positions(self) -> int:
@@ -257,30 +278,29 @@ class JointEncoder(LeafSystem):
         m = np.array(q, dtype=float)
         if self._delta > 0.0:
             m = self._delta * np.round(m / self._delta)
-        if self._config.noise_std > 0.0:
-            rng = np.random.Generator(np.random.Philox(key=self._config.seed, counter=max(int(step), 0)))
-            m = m + self._config.noise_std * rng.standard_normal(self._nq)
+        if self._noise > 0.0:
+            rng = np.random.Generator(np.random.Philox(key=self._seed, counter=max(int(step), 0)))
+            m = m + self._noise * rng.standard_normal(self._nq)
         return m
+
+    def _calc_unheld(self, context: Context, output: BasicVector) -> None:
+        q = self._plant_state_port.Eval(context)[: self._nq]
+        output.SetFromVector(q if self._ideal else self.measure(q, step_index(context.get_time(), self._period)))
 
     def _calc_tick(self, context: Context, value: AbstractValue) -> None:
         """Fill the per-tick cache: ``[k, count, samples (depth, nq) newest first, output (nq)]``."""
-        nq, depth, size = self._nq, self._depth, self._state_size
+        nq, size = self._nq, self._state_size
         out = value.get_mutable_value()
-        k = _step_index(context.get_time(), self._config.period_s)
-        x = context.get_discrete_state(self._state_index).get_value()
-        held_count = int(x[1] + 0.5)  # the step index and count are stored as float integers
-        samples = out[2:size]
-        if held_count > 0 and x[0] == k:
-            samples[:] = x[2:]
-            count = held_count
-        else:  # the current measurement followed by the stored history
+        k = step_index(context.get_time(), self._period)
+
+        def measured() -> np.ndarray:
             q = self._plant_state_port.Eval(context)[:nq]
-            samples[:nq] = q if self._ideal else self.measure(q, k)
-            samples[nq:] = x[2: size - nq]
-            count = min(held_count + 1, depth)
-        out[0], out[1] = float(k), float(count)
-        row = min(self._config.delay_steps, count - 1)
-        out[size:] = samples[row * nq: (row + 1) * nq]
+            return q if self._ideal else self.measure(q, k)
+
+        count = shift_history(context.get_discrete_state(self._state_index).get_value(), k, measured, out,
+                              self._depth)
+        row = 2 + min(self._delay, count - 1) * nq
+        out[size:] = out[row: row + nq]
 
     def _calc_measured_position(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tick_cache.Eval(context)[self._state_size:])

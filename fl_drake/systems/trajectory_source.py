@@ -12,9 +12,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Multiplexer, Sine
 
-__all__ = ["SinusoidalTrajectory", "SinusoidalTrajectoryConfig"]
+__all__ = ["SinusoidalTrajectory", "SinusoidalTrajectoryConfig", "SinusoidalTrajectorySource"]
 
 
 def _float_tuple(name: str, values: object) -> tuple[float, ...]:
@@ -98,6 +99,11 @@ class SinusoidalTrajectoryConfig:
         """n."""
         return len(self.center)
 
+    @property
+    def angular_frequencies(self) -> np.ndarray:
+        """``(n,)`` angular frequencies ``m ω0`` [rad/s]."""
+        return 2.0 * math.pi / self.base_period_s * np.asarray(self.harmonic, dtype=float)
+
     def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired position, velocity and acceleration at time(s) ``t`` [s].
 
@@ -111,17 +117,21 @@ class SinusoidalTrajectoryConfig:
         tuple of numpy.ndarray
             ``(q_d, q̇_d, q̈_d)``, each ``(n,)`` for a scalar ``t`` or ``(m, n)`` [rad, rad/s, rad/s²].
         """
-        c, a = np.asarray(self.center), np.asarray(self.amplitude)
-        w = 2.0 * math.pi / self.base_period_s * np.asarray(self.harmonic, dtype=float)
+        c, a, w = np.asarray(self.center), np.asarray(self.amplitude), self.angular_frequencies
         phase = np.multiply.outer(np.asarray(t, dtype=float), w)
         cos, sin = np.cos(phase), np.sin(phase)
         return c - a * cos, a * w * sin, a * w * w * cos
 
     def ranges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Peak-to-peak range of ``q_d``, ``q̇_d`` and ``q̈_d`` per joint: ``2A``, ``2Amω0``, ``2A(mω0)²``."""
-        a = np.asarray(self.amplitude)
-        w = 2.0 * math.pi / self.base_period_s * np.asarray(self.harmonic, dtype=float)
+        a, w = np.asarray(self.amplitude), self.angular_frequencies
         return 2.0 * a, 2.0 * a * w, 2.0 * a * w * w
+
+
+def _checked(config: object) -> SinusoidalTrajectoryConfig:
+    if not isinstance(config, SinusoidalTrajectoryConfig):
+        raise ValueError(f"config: expected a SinusoidalTrajectoryConfig, received {type(config).__name__}")
+    return config
 
 
 class SinusoidalTrajectory(LeafSystem):
@@ -140,13 +150,9 @@ class SinusoidalTrajectory(LeafSystem):
 
     def __init__(self, config: SinusoidalTrajectoryConfig) -> None:
         super().__init__()
-        if not isinstance(config, SinusoidalTrajectoryConfig):
-            raise ValueError(f"config: expected a SinusoidalTrajectoryConfig, received {type(config).__name__}")
-        self._config = config
+        self._config = _checked(config)
         n = config.num_joints
-        self._c = np.asarray(config.center)
-        self._a = np.asarray(config.amplitude)
-        self._w = 2.0 * math.pi / config.base_period_s * np.asarray(config.harmonic, dtype=float)
+        self._c, self._a, self._w = np.asarray(config.center), np.asarray(config.amplitude), config.angular_frequencies
         self._aw = self._a * self._w
         self._aww = self._aw * self._w
         self._desired_state = self.DeclareVectorOutputPort(
@@ -173,3 +179,50 @@ class SinusoidalTrajectory(LeafSystem):
         np.multiply(self._a, acceleration, out=position)
         np.subtract(self._c, position, out=position)
         acceleration *= self._aww
+
+
+class SinusoidalTrajectorySource(Diagram):
+    """The desired trajectory of :class:`SinusoidalTrajectoryConfig` from Drake's C++ blocks (no Python per tick).
+
+    ``q_d = c + A sin(mω0 t − π/2) = c − A cos(mω0 t)``: one time-based :class:`~pydrake.systems.primitives.Sine`
+    (value, first and second derivative ports), the centre added by an :class:`~pydrake.systems.primitives.Adder`,
+    the three blocks stacked by a :class:`~pydrake.systems.primitives.Multiplexer`. Same output as
+    :class:`SinusoidalTrajectory` (to round-off).
+
+    Ports
+    -----
+    output ``desired_state`` : (3n,)
+        ``(q_d, q̇_d, q̈_d)`` at the context's time [rad, rad/s, rad/s²].
+
+    Parameters
+    ----------
+    config : SinusoidalTrajectoryConfig
+        The sinusoids.
+    """
+
+    def __init__(self, config: SinusoidalTrajectoryConfig) -> None:
+        super().__init__()
+        self._config = _checked(config)
+        n = config.num_joints
+        builder = DiagramBuilder()
+        sine = builder.AddNamedSystem("sine", Sine(np.asarray(config.amplitude), config.angular_frequencies,
+                                                   np.full(n, -0.5 * math.pi), True))
+        center = builder.AddNamedSystem("center", ConstantVectorSource(np.asarray(config.center)))
+        position = builder.AddNamedSystem("add_center", Adder(2, n))
+        stack = builder.AddNamedSystem("stack", Multiplexer([n, n, n]))
+        builder.Connect(sine.get_output_port(0), position.get_input_port(0))
+        builder.Connect(center.get_output_port(), position.get_input_port(1))
+        builder.Connect(position.get_output_port(), stack.get_input_port(0))
+        builder.Connect(sine.get_output_port(1), stack.get_input_port(1))
+        builder.Connect(sine.get_output_port(2), stack.get_input_port(2))
+        builder.ExportOutput(stack.get_output_port(0), "desired_state")
+        builder.BuildInto(self)
+
+    @property
+    def config(self) -> SinusoidalTrajectoryConfig:
+        """The trajectory configuration."""
+        return self._config
+
+    def get_desired_state_output_port(self):
+        """Output port ``desired_state`` (3n): ``(q_d, q̇_d, q̈_d)``."""
+        return self.GetOutputPort("desired_state")

@@ -1,0 +1,289 @@
+"""What a tracking Diagram is made of: one config composed of the shared configs (see :class:`TrackingDiagramConfig`).
+
+Composition (one config per concept, :mod:`fl_drake.config`):
+
+* ``sensing`` -- what the user states about the position sensors (:class:`~fl_drake.config.SensingConfig`);
+* ``estimator`` -- how positions are differentiated (:class:`~fl_drake.config.EstimatorConfig`; None =
+  sensor-aware);
+* ``learning`` -- how the torque residual is learned (:class:`~fl_drake.config.ResidualLearningConfig`; its ``gp``
+  None = sensor-aware);
+* ``disturbances`` -- what the real robot adds and the controller is *not* told
+  (:class:`~fl_drake.config.disturbances.Disturbances`; never changes a default);
+* ``friction`` -- the stated unmodeled friction of the true plant; ``payload`` -- a payload attached mid-run.
+
+The sensor-aware defaults (:meth:`TrackingDiagramConfig.resolved`) follow the rule documented once, in
+:class:`~fl_drake.config.SensingConfig`, with the task's acceleration scale (the largest acceleration range of the
+desired trajectory). Old names are kept for one release (``DeprecationWarning``): ``control_period_s`` →
+``period_s``, ``perturbation_distribution`` → ``distribution``, ``learner`` / ``gp`` → ``learning`` (a
+:class:`~fl_drake.learning.GPConfig` given as ``gp`` goes to ``learning.gp``), ``smoothing_window`` →
+``estimator.smoothing_window``, ``encoder`` (an ``EncoderConfig``) → ``sensing``; ``encoder_bits`` is a permanent
+shortcut into ``sensing``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from fl_drake import _validation as v
+from fl_drake.choices import Controller, Distribution
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
+from fl_drake.config._aliases import Keyword, into, keyword_aliases, rename
+from fl_drake.config.disturbances import Disturbances
+from fl_drake.config.payload import Payload
+from fl_drake.learning import GPConfig
+from fl_drake.systems.adaptive_computed_torque import AdaptiveGains
+from fl_drake.systems.feedback_linearization import FLGains
+from fl_drake.systems.joint_friction import FrictionParameters
+from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
+
+__all__ = ["TRACKING_ALIASES", "TrackingDiagramConfig"]
+
+
+def _learning_from_gp(current: object, value: object) -> object:
+    """Old ``gp=``: a ResidualLearningConfig (from the deprecated LearnerOptions) or a GPConfig."""
+    if isinstance(value, GPConfig):
+        return replace(current if isinstance(current, ResidualLearningConfig) else ResidualLearningConfig(), gp=value)
+    return value
+
+
+def _sensing_from_encoder(_current: object, value: object) -> object:
+    """Old ``encoder=``: an EncoderConfig (counts a power of two) as the SensingConfig it describes."""
+    counts = getattr(value, "counts_per_revolution", "missing")
+    if counts == "missing":
+        return value  # not an EncoderConfig: the field's validation names it
+    bits = None if counts is None else int(round(math.log2(counts)))
+    if bits is not None and 2**bits != counts:
+        raise v.fail("TrackingDiagramConfig", "encoder", "an EncoderConfig with 2**bits counts", value)
+    return SensingConfig(encoder_bits=bits, noise_std=value.noise_std, delay_s=value.delay_steps * value.period_s)
+
+
+TRACKING_ALIASES = {
+    "encoder_bits": into("sensing", "encoder_bits", SensingConfig),
+    "control_period_s": rename("period_s"),
+    "perturbation_distribution": rename("distribution"),
+    "learner": rename("learning"),
+    "gp": Keyword("learning", _learning_from_gp, lambda c: c.learning, deprecated=True),
+    "smoothing_window": into("estimator", "smoothing_window", EstimatorConfig, deprecated=True),
+    "encoder": Keyword("sensing", _sensing_from_encoder, lambda c: c.sensing, deprecated=True),
+}
+"""The extra keywords of the tracking configs (:func:`fl_drake.config._aliases.keyword_aliases`)."""
+
+
+@keyword_aliases(**TRACKING_ALIASES)
+@dataclass(frozen=True)
+class TrackingDiagramConfig:
+    """Everything :func:`~fl_drake.diagrams.build_tracking_diagram` needs, for any fully actuated model.
+
+    Parameters
+    ----------
+    trajectory : SinusoidalTrajectoryConfig
+        Desired motion (one sinusoid per joint; as many joints as the model).
+    controller : Controller
+        ``"nominal"`` FL on the perturbed model (ε = 0); ``"learned"`` + online GP ε; ``"oracle"`` FL on the true
+        inertial model (unmodeled friction stays unmodeled; a payload becomes known when it attaches); ``"pd"`` PD
+        with nominal gravity compensation; ``"adaptive"`` Slotine–Li; ``"drake_idc"`` Drake's C++
+        ``InverseDynamicsController`` on the nominal model.
+    mismatch : float
+        Relative error of every inertial parameter of the nominal model, in [0, 1) (ignored by ``"oracle"``).
+    seed : int
+        Seed of the perturbation and of the encoder noise, >= 0.
+    distribution : Distribution
+        ``"signs"``: every mass, COM coordinate and principal second moment off by exactly ±mismatch (the paper's
+        "deviation of about 20 %"); ``"uniform"``: each off by a uniform draw in [−mismatch, mismatch].
+    period_s : float
+        Control period Tc [s] of the plant (discrete, ``time_step = Tc``), sensing, learner and loggers; > 0.
+    gains : FLGains
+        Outer-loop PD gains (FL, PD and the C++ IDC).
+    sensing : SensingConfig
+        The stated position sensor (resolution, noise, delay); ideal by default.
+    estimator : EstimatorConfig or None
+        Differentiation of the a-posteriori samples; None = the sensor-aware rule.
+    learning : ResidualLearningConfig
+        Training pairs, GP and scaling (used by ``"learned"``); ``learning.gp`` None = the sensor-aware rule.
+    friction : bool or FrictionParameters
+        Stated unmodeled friction of the true plant; True = :meth:`FrictionParameters.iiwa_default`.
+    disturbances : Disturbances
+        Robustness conditions the controller is not told about (:mod:`fl_drake.config.disturbances`).
+    payload : Payload or None
+        Payload attached to the true robot mid-run (see :meth:`TrackingDiagram.attach_payload`).
+    adaptive_gains : AdaptiveGains or None
+        Gains of ``"adaptive"``; None = ``AdaptiveGains()``.
+    initial_gp : str or Path or None
+        A GP file (``OnlineGaussianProcess.save`` with :func:`~fl_drake.diagrams.residual_gp_metadata`) the learner
+        starts from instead of an empty GP; refused at build time if it was learned for another robot, input
+        layout or period.
+    model_path : str or Path or None
+        A URDF/SDF model file instead of the iiwa 7 (fully actuated, one actuator per joint).
+    model_builder : callable or None
+        ``f(plant) -> ModelInstanceIndex`` adding the robot to an unfinalized plant (welding its base); called for
+        the true and the nominal plant. A module-level function (sweeps pickle the config). Exclusive with
+        ``model_path``.
+    weld_frame : str or None
+        With ``model_path``: the frame to weld to the world (None = the file fixes its own base).
+    end_effector_frame : str or None
+        Frame whose origin path is reported; None = ``iiwa_link_ee`` for the default model, else the last body.
+    log_period_s : float or None
+        Logger period [s]; None = ``period_s``.
+    log_training : bool
+        Also log the training pairs (X, Y, valid) of the learned controller.
+    """
+
+    trajectory: SinusoidalTrajectoryConfig = field(default_factory=SinusoidalTrajectoryConfig.iiwa_default)
+    controller: Controller = Controller.LEARNED
+    mismatch: float = 0.2
+    seed: int = 0
+    distribution: Distribution = Distribution.SIGNS
+    period_s: float = 1e-3
+    gains: FLGains = field(default_factory=FLGains)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    estimator: EstimatorConfig | None = None
+    learning: ResidualLearningConfig = field(default_factory=ResidualLearningConfig)
+    friction: bool | FrictionParameters = False
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    payload: Payload | None = None
+    adaptive_gains: AdaptiveGains | None = None
+    initial_gp: str | Path | None = None
+    model_path: str | Path | None = None
+    model_builder: Callable | None = None
+    weld_frame: str | None = None
+    end_effector_frame: str | None = None
+    log_period_s: float | None = None
+    log_training: bool = False
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        set_ = object.__setattr__
+        v.instance(o, "trajectory", self.trajectory, SinusoidalTrajectoryConfig)
+        set_(self, "controller", v.choice(o, "controller", self.controller, Controller))
+        set_(self, "mismatch", v.real(o, "mismatch", self.mismatch, 0.0, 1.0, high_open=True))
+        set_(self, "seed", v.integer(o, "seed", self.seed, 0))
+        set_(self, "distribution", v.choice(o, "distribution", self.distribution, Distribution))
+        set_(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        v.instance(o, "gains", self.gains, FLGains)
+        v.instance(o, "sensing", self.sensing, SensingConfig)
+        if self.estimator is not None and hasattr(self.estimator, "estimator") and hasattr(self.estimator,
+                                                                                          "period_s"):
+            set_(self, "estimator", self.estimator.estimator)  # a deprecated FiniteDifferenceConfig
+        v.instance(o, "estimator", self.estimator, EstimatorConfig, optional=True)
+        v.instance(o, "learning", self.learning, ResidualLearningConfig)
+        if self.friction is None:
+            set_(self, "friction", False)
+        if not isinstance(self.friction, bool | FrictionParameters):
+            raise v.fail(o, "friction", "a bool or FrictionParameters", self.friction)
+        v.instance(o, "disturbances", self.disturbances, Disturbances)
+        v.instance(o, "payload", self.payload, Payload, optional=True)
+        v.instance(o, "adaptive_gains", self.adaptive_gains, AdaptiveGains, optional=True)
+        if self.initial_gp is not None and (not isinstance(self.initial_gp, str | Path) or not str(self.initial_gp)):
+            raise v.fail(o, "initial_gp", "None or a path", self.initial_gp)
+        try:
+            self.sensing.delay_steps(self.period_s)
+            self.disturbances.delay_steps(self.period_s)
+        except ValueError as err:
+            raise v.fail(o, "sensing.delay_s", f"whole control periods ({err})", self.sensing.delay_s) from None
+        if self.model_path is not None and self.model_builder is not None:
+            raise v.fail(o, "model_builder", "None when model_path is given", self.model_builder)
+        if self.model_builder is not None and not callable(self.model_builder):
+            raise v.fail(o, "model_builder", "a callable or None", self.model_builder)
+        if self.model_path is not None and not Path(self.model_path).is_file():
+            raise v.fail(o, "model_path", "an existing model file", str(self.model_path))
+        for name in ("weld_frame", "end_effector_frame"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
+                raise v.fail(o, name, "None or a frame name", getattr(self, name))
+        if self.log_period_s is not None:
+            set_(self, "log_period_s", v.positive(o, "log_period_s", self.log_period_s, unit="s"))
+        set_(self, "log_training", v.boolean(o, "log_training", self.log_training))
+
+    def add_model(self, plant: object) -> object:
+        """Add the robot of this config to an unfinalized ``plant``; returns its ``ModelInstanceIndex``.
+
+        Parameters
+        ----------
+        plant : MultibodyPlant
+            Not finalized; the iiwa 7 (:func:`fl_drake.models.add_iiwa7`), ``model_path`` or ``model_builder``.
+        """
+        from pydrake.multibody.parsing import Parser
+        from pydrake.multibody.tree import ModelInstanceIndex
+
+        from fl_drake.models import add_iiwa7, register_model_package
+
+        o = type(self).__name__
+        if self.model_builder is not None:
+            instance = self.model_builder(plant)
+            if not isinstance(instance, ModelInstanceIndex):
+                raise v.fail(o, "model_builder", "a callable returning a ModelInstanceIndex", instance)
+            return instance
+        if self.model_path is None:
+            return add_iiwa7(plant)
+        parser = Parser(plant)
+        register_model_package(parser)
+        instances = parser.AddModels(str(self.model_path))
+        if len(instances) != 1:
+            raise v.fail(o, "model_path", "a file with one model", f"{len(instances)} models")
+        if self.weld_frame is not None:
+            plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(self.weld_frame, instances[0]))
+        return instances[0]
+
+    def end_effector(self, plant: object, instance: object) -> str:
+        """The reported frame: ``end_effector_frame``, ``iiwa_link_ee`` for the iiwa, else the model's last body.
+
+        Parameters
+        ----------
+        plant : MultibodyPlant
+            A finalized plant holding the model.
+        instance : ModelInstanceIndex
+            The model's instance.
+        """
+        from fl_drake.models import IIWA7_END_EFFECTOR_FRAME
+
+        if self.end_effector_frame is not None:
+            if not plant.HasFrameNamed(self.end_effector_frame, instance):
+                raise v.fail(type(self).__name__, "end_effector_frame", "a frame of the model",
+                             self.end_effector_frame)
+            return self.end_effector_frame
+        if self.is_default_model:
+            return IIWA7_END_EFFECTOR_FRAME
+        return plant.get_body(plant.GetBodyIndices(instance)[-1]).body_frame().name()
+
+    def robot_name(self, plant: object, instance: object) -> str:
+        """``"iiwa7"`` for the default model, else the model instance's name (stored with a learned GP).
+
+        Parameters
+        ----------
+        plant : MultibodyPlant
+            A plant holding the model.
+        instance : ModelInstanceIndex
+            The model's instance.
+        """
+        return "iiwa7" if self.is_default_model else plant.GetModelInstanceName(instance)
+
+    @property
+    def is_default_model(self) -> bool:
+        """True for the iiwa 7 of :func:`fl_drake.models.add_iiwa7` (no model file or builder given)."""
+        return self.model_path is None and self.model_builder is None
+
+    @property
+    def acceleration_scale(self) -> float:
+        """The task's acceleration scale a_s [rad/s²]: the largest acceleration range ``max 2A(mω0)²``."""
+        return float(max(self.trajectory.ranges()[2].max(), 1e-6))
+
+    def friction_parameters(self) -> FrictionParameters | None:
+        """The true plant's stated friction (True = the iiwa's :meth:`FrictionParameters.iiwa_default`), or None."""
+        if self.friction is True:
+            return FrictionParameters.iiwa_default()
+        return self.friction or None
+
+    def resolved(self) -> TrackingDiagramConfig:
+        """This config with the sensor-aware defaults filled in (what the builder uses; results carry it).
+
+        ``estimator`` None → :meth:`SensingConfig.recommended_estimator`; ``learning.gp`` None →
+        :meth:`SensingConfig.recommended_gp` for that estimator and the stated ``friction``; both with
+        :attr:`acceleration_scale`. Explicit settings are kept; the disturbances never change them.
+        """
+        scale = self.acceleration_scale
+        estimator = self.estimator or self.sensing.recommended_estimator(self.period_s, scale)
+        gp = self.learning.gp or self.sensing.recommended_gp(estimator, self.period_s, scale,
+                                                             friction=self.friction_parameters() is not None)
+        return replace(self, estimator=estimator, learning=replace(self.learning, gp=gp))
