@@ -1,13 +1,15 @@
-"""Benchmark of the learned Pendubot swing-up: 10 seeds at 30 % mismatch, with learning and the no-learning baseline.
+"""Benchmark of the learned Pendubot swing-up over seeds: trials to success, planner times, v2 leaderboard scores.
 
-Prints a table and writes JSON (``--out``, default ``benchmarks/results/bench_swingup.json``)::
+Prints each iteration as it ends, then a table, and writes JSON (``--out``)::
 
-    python benchmarks/bench_swingup.py [--seeds 10] [--mismatch 0.3] [--max-iterations 5] [--encoder-bits B]
+    python benchmarks/bench_swingup.py [--seeds 10] [--first-seed 0] [--robot default|dfki_c0] [--mismatch 0.3]
+        [--max-iterations 5] [--encoder-bits B] [--cost effort|energy|min_time|leaderboard] [--baseline]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -18,79 +20,86 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from fl_drake.experiments.pendubot_swingup import PendubotSwingUpConfig, run_pendubot_swingup  # noqa: E402
+from fl_drake.choices import PlannerCost, values  # noqa: E402
+from fl_drake.experiments.pendubot_config import PendubotModel, PendubotSwingUpConfig  # noqa: E402
+from fl_drake.experiments.pendubot_learning import run_pendubot_swingup  # noqa: E402
+from fl_drake.reporting.pendubot import seed_table  # noqa: E402
 
 
-def run_benchmark(seeds: list[int], mismatch: float, max_iterations: int, encoder_bits: int | None,
-                  perturbation: str) -> dict[str, object]:
-    """Run learning and baseline for every seed; return the JSON-ready report.
+def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
+               cost: str | None, learn: bool = True) -> PendubotSwingUpConfig:
+    """The run of one seed.
+
+    Parameters
+    ----------
+    seed : int
+        Perturbation / planner seed.
+    robot : str
+        ``"default"`` or ``"dfki_c0"``.
+    mismatch : float
+        Relative parameter error in [0, 1).
+    max_iterations : int
+        Trials at most.
+    encoder_bits : int or None
+        Encoder resolution (None = ideal).
+    cost : str or None
+        Planner cost (None = the library's default).
+    learn : bool
+        False = the no-learning baseline.
+    """
+    base = PendubotSwingUpConfig()
+    planner = base.planner if cost is None else dataclasses.replace(base.planner, cost=cost)
+    true = PendubotModel(robot).parameters()
+    return PendubotSwingUpConfig(mismatch=mismatch, seed=seed, max_iterations=max_iterations,
+                                 encoder_bits=encoder_bits, true_parameters=true, planner=planner, learn=learn)
+
+
+def run_benchmark(seeds: list[int], robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
+                  cost: str | None, baseline: bool) -> dict[str, object]:
+    """Run the learning loop (and optionally the no-learning baseline) for every seed; return the JSON report.
 
     Parameters
     ----------
     seeds : list[int]
-        Perturbation seeds.
-    mismatch : float
-        Relative parameter error in [0, 1).
-    max_iterations : int
-        Trials per learning run.
-    encoder_bits : int or None
-        Encoder resolution (None = ideal).
-    perturbation : str
-        "uniform" or "signs".
-
-    Returns
-    -------
-    dict
-        Per-seed summaries and the aggregate metrics.
+        Seeds.
+    robot, mismatch, max_iterations, encoder_bits, cost
+        See :func:`config_for`.
+    baseline : bool
+        Also run the no-learning baseline of each seed.
     """
     runs, baselines = [], []
     for seed in seeds:
-        common = dict(mismatch=mismatch, seed=seed, encoder_bits=encoder_bits, perturbation=perturbation)
         start = time.perf_counter()
-        learned = run_pendubot_swingup(PendubotSwingUpConfig(max_iterations=max_iterations, **common))
-        base = run_pendubot_swingup(PendubotSwingUpConfig(learn=False, **common))
-        runs.append(learned.summary())
-        baselines.append(base.summary())
-        planner_times = [it["planner_time_s"] for it in runs[-1]["iterations"]]
-        print(f"seed {seed:2d}: learned success={learned.success} iterations={learned.iterations_to_success} "
-              f"planner {np.round(planner_times, 1).tolist()} s | baseline success={base.success} "
-              f"({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
+        result = run_pendubot_swingup(config_for(seed, robot, mismatch, max_iterations, encoder_bits, cost),
+                                      progress=lambda p, s=seed: print(f"seed {s}: {p.line()}", file=sys.stderr,
+                                                                       flush=True))
+        runs.append(result.summary())
+        if baseline:
+            base = run_pendubot_swingup(config_for(seed, robot, mismatch, 1, encoder_bits, cost, learn=False))
+            baselines.append(base.summary())
+        print(f"seed {seed}: success={result.success} trials={result.iterations_to_success} "
+              f"score={runs[-1]['score_v2']} ({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
     successes = [r["iterations_to_success"] for r in runs if r["success"]]
-    within5 = sum(1 for r in runs if r["success"] and r["iterations_to_success"] <= 5)
-    planner_times = [it["planner_time_s"] for r in runs for it in r["iterations"]]
+    scores = [r["score_v2"] for r in runs if r["success"]]
+    planner = [it["planner_time_s"] for r in runs for it in r["iterations"]]
+    first = [r["iterations"][0]["planner_time_s"] for r in runs]
+    warm = [it["planner_time_s"] for r in runs for it in r["iterations"][1:]]
     return {
-        "mismatch": mismatch,
-        "perturbation": perturbation,
-        "encoder_bits": encoder_bits,
-        "seeds": seeds,
-        "max_iterations": max_iterations,
-        "learned_success_rate": len(successes) / len(seeds),
-        "learned_success_within_5": within5,
-        "iterations_to_success_median": float(np.median(successes)) if successes else None,
-        "iterations_to_success_max": int(max(successes)) if successes else None,
-        "planner_time_per_iteration_median_s": float(np.median(planner_times)) if planner_times else None,
-        "planner_time_per_iteration_max_s": float(np.max(planner_times)) if planner_times else None,
-        "baseline_success_rate": sum(1 for b in baselines if b["success"]) / len(seeds),
-        "runs": runs,
-        "baselines": baselines,
+        "robot": robot, "mismatch": mismatch, "encoder_bits": encoder_bits, "cost": cost or "default",
+        "seeds": seeds, "max_iterations": max_iterations,
+        "successes": len(successes), "within_5": sum(1 for n in successes if n <= 5),
+        "within_3": sum(1 for n in successes if n <= 3),
+        "trials_median": float(np.median(successes)) if successes else None,
+        "trials_max": int(max(successes)) if successes else None,
+        "score_v2_median": float(np.median(scores)) if scores else None,
+        "score_v2_min": float(np.min(scores)) if scores else None,
+        "planner_time_median_s": float(np.median(planner)) if planner else None,
+        "planner_time_max_s": float(np.max(planner)) if planner else None,
+        "planner_time_first_median_s": float(np.median(first)) if first else None,
+        "planner_time_replan_median_s": float(np.median(warm)) if warm else None,
+        "baseline_successes": sum(1 for b in baselines if b["success"]) if baseline else None,
+        "runs": runs, "baselines": baselines,
     }
-
-
-def _table(report: dict[str, object]) -> str:
-    lines = ["| seed | learned: success | iterations | planner time per iteration [s] | baseline: success |",
-             "|---|---|---|---|---|"]
-    for run, base in zip(report["runs"], report["baselines"], strict=True):
-        times = ", ".join(f"{it['planner_time_s']:.1f}" for it in run["iterations"])
-        lines.append(f"| {run['seed']} | {run['success']} | {run['iterations_to_success']} | {times} | "
-                     f"{base['success']} |")
-    lines.append("")
-    lines.append(f"learned success rate {report['learned_success_rate']:.0%} "
-                 f"({report['learned_success_within_5']}/{len(report['seeds'])} within 5 iterations); iterations to "
-                 f"success median {report['iterations_to_success_median']}, max {report['iterations_to_success_max']};"
-                 f" planner time per iteration median {report['planner_time_per_iteration_median_s']:.2f} s, max "
-                 f"{report['planner_time_per_iteration_max_s']:.2f} s; baseline success rate "
-                 f"{report['baseline_success_rate']:.0%}")
-    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -100,23 +109,27 @@ def main(argv: list[str] | None = None) -> int:
     ----------
     argv : list[str], optional
         Arguments (default: ``sys.argv[1:]``).
-
-    Returns
-    -------
-    int
-        Exit code 0.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10, help="number of seeds (0 .. N-1)")
+    parser.add_argument("--seeds", type=int, default=10, help="number of seeds")
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--robot", choices=values(PendubotModel), default=str(PendubotModel.DEFAULT))
     parser.add_argument("--mismatch", type=float, default=0.3)
-    parser.add_argument("--max-iterations", type=int, default=5)
+    parser.add_argument("--max-iterations", type=int, default=PendubotSwingUpConfig().max_iterations)
     parser.add_argument("--encoder-bits", type=int, default=None)
-    parser.add_argument("--perturbation", choices=("uniform", "signs"), default="signs")
+    parser.add_argument("--cost", choices=values(PlannerCost), default=None)
+    parser.add_argument("--baseline", action="store_true", help="also run the no-learning baseline")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "bench_swingup.json")
     args = parser.parse_args(argv)
-    report = run_benchmark(list(range(args.seeds)), args.mismatch, args.max_iterations, args.encoder_bits,
-                           args.perturbation)
-    print(_table(report))
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    report = run_benchmark(seeds, args.robot, args.mismatch, args.max_iterations, args.encoder_bits, args.cost,
+                           args.baseline)
+    print(seed_table(report["runs"]))
+    print(f"\n{report['successes']}/{len(seeds)} learned ({report['within_5']} within 5, {report['within_3']} within 3 "
+          f"trials); trials median {report['trials_median']}, max {report['trials_max']}; v2 score median "
+          f"{report['score_v2_median']}, min {report['score_v2_min']}; planner median "
+          f"{report['planner_time_median_s']:.2f} s (first {report['planner_time_first_median_s']:.2f} s), max "
+          f"{report['planner_time_max_s']:.2f} s")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2))
     print(f"wrote {args.out}", file=sys.stderr)

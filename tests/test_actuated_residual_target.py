@@ -1,83 +1,122 @@
-"""ActuatedResidualTarget: one evaluation vs an independent formula, the record timing, and the closed-loop pairing."""
+"""ActuatedResidualTarget: records of varying inputs looked up by step, Y_a vs the closed form, the closed loop."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from fl_drake.diagrams.swingup import build_swingup_diagram
-from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
-from fl_drake.models import PendubotParameters, add_pendubot
-from fl_drake.perturbation import perturb_inertial_parameters
-from fl_drake.planning.residual_dynamics import PendubotDynamics, pendubot_parameters_from_plant
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig
+from fl_drake.diagrams.swingup import SwingUpTrialConfig, build_swingup_diagram, nominal_pendubot_plant
+from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
+from fl_drake.models import PendubotParameters
+from fl_drake.planning.residual_dynamics import PendubotDynamics
+from fl_drake.planning.stabilization import FeedbackSchedule
 from fl_drake.systems.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
-from fl_drake.systems.finite_difference import FiniteDifferenceConfig
-from fl_drake.systems.trajectory_stabilizer import TrajectoryStabilizer
+
+TC = 1e-3
+NOMINAL = PendubotParameters(m2=0.65, I2=0.9 * PendubotParameters().I2, b1=0.01)
 
 
-def _nominal(mismatch: float):
-    plant = MultibodyPlant(0.0)
-    add_pendubot(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    perturb_inertial_parameters(plant, context, mismatch, 1, distribution="signs")
-    return plant, context
+def _step_inputs(k: int) -> dict[str, np.ndarray]:
+    """Inputs that differ at every step, so a record of the wrong step gives another Y_a."""
+    return {"state": np.array([0.3 + 0.01 * k, -0.2 + 0.02 * k, 1.0 - 0.1 * k, 0.5 + 0.05 * k]),
+            "actuation": np.array([0.4 + 0.3 * k]), "command": np.array([2.0 - 0.5 * k]),
+            "saturated": np.array([float(k == 3)])}
 
 
-def test_target_formula_uses_the_stored_record_of_the_sample_step():
-    plant, context = _nominal(0.3)
-    target = ActuatedResidualTarget(plant, context, ActuatedResidualTargetConfig(lag=2))
-    closed = PendubotDynamics(pendubot_parameters_from_plant(plant, context))
-    ctx = target.CreateDefaultContext()
+def _drive(target: ActuatedResidualTarget, steps: int) -> tuple[Simulator, object]:
+    """Run the target's own periodic update at t_0 … t_{steps−1} with the inputs of each step; end inside the last."""
+    simulator = Simulator(target)
+    context = simulator.get_mutable_context()
+    target.get_sample_input_port().FixValue(context, np.zeros(6))
+    target.get_sample_valid_input_port().FixValue(context, [1.0])
+    for k in range(steps):
+        values = _step_inputs(k)
+        target.get_applied_state_input_port().FixValue(context, values["state"])
+        target.get_applied_actuation_input_port().FixValue(context, values["actuation"])
+        target.get_acceleration_command_input_port().FixValue(context, values["command"])
+        target.get_applied_saturated_input_port().FixValue(context, values["saturated"])
+        simulator.AdvanceTo((k + 0.5) * TC)  # processes the update at t_k, ends within step k
+    return simulator, context
+
+
+@pytest.mark.parametrize("lag", [1, 2])
+def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag):
+    plant, context = nominal_pendubot_plant(NOMINAL)
+    target = ActuatedResidualTarget(plant, context, ActuatedResidualTargetConfig(TC, lag))
+    simulator, ctx = _drive(target, 6)
     sample = np.array([0.4, -0.3, 1.2, -0.7, 3.0, -5.0])
     target.get_sample_input_port().FixValue(ctx, sample)
-    target.get_sample_valid_input_port().FixValue(ctx, [1.0])
-    target.get_applied_actuation_input_port().FixValue(ctx, [9.0])  # the current step's: must not be used
-    target.get_acceleration_command_input_port().FixValue(ctx, [7.0])
-    # records newest first: step k-1 = (1.5, 2.0), step k-2 = (0.8, 4.0)
-    ctx.SetDiscreteState(np.array([2.0, 1.5, 2.0, 0.8, 4.0]))
-    m_bar, n_bar = closed.reduced_actuated_terms(sample[:4])
-    expected = 0.8 - m_bar * 3.0 - n_bar
+    record = _step_inputs(5 - lag)  # now in step 5: the sample is of step 5 − lag
+    m_bar, n_bar = PendubotDynamics(NOMINAL).reduced_actuated_terms(record["state"])  # closed form, not the plant
+    expected = record["actuation"][0] - m_bar * sample[4] - n_bar
     assert target.get_training_target_output_port().Eval(ctx)[0] == pytest.approx(expected, rel=1e-10)
-    assert np.allclose(target.get_training_input_output_port().Eval(ctx), [0.4, -0.3, 1.2, -0.7, 3.0])
+    assert np.allclose(target.get_training_input_output_port().Eval(ctx), np.r_[record["state"], sample[4]])
     assert target.get_training_valid_output_port().Eval(ctx)[0] == 1.0
-    ctx.SetDiscreteState(np.array([1.0, 1.5, 2.0, 0.0, 0.0]))  # only one record: not valid yet for lag 2
+    neighbour = _step_inputs(5 - lag + 1)["actuation"][0] - m_bar * sample[4] - n_bar
+    assert abs(neighbour - expected) > 0.1  # the test can tell the record of step k − lag from its neighbour
+
+
+def test_commanded_input_sample_state_and_saturated_steps():
+    plant, context = nominal_pendubot_plant(NOMINAL)
+    config = ActuatedResidualTargetConfig(TC, 1, acceleration_input="commanded", state_source="sample",
+                                          skip_saturated=True)
+    target = ActuatedResidualTarget(plant, context, config)
+    sample = np.array([0.4, -0.3, 1.2, -0.7, 3.0, -5.0])
+    simulator, ctx = _drive(target, 3)  # in step 2: the record of step 1
+    target.get_sample_input_port().FixValue(ctx, sample)
+    m_bar, n_bar = PendubotDynamics(NOMINAL).reduced_actuated_terms(sample[:4])
+    assert target.get_training_target_output_port().Eval(ctx)[0] == pytest.approx(
+        _step_inputs(1)["actuation"][0] - m_bar * 3.0 - n_bar, rel=1e-10)
+    assert target.get_training_input_output_port().Eval(ctx)[4] == _step_inputs(1)["command"][0]
+    simulator, ctx = _drive(target, 5)  # in step 4: the record of step 3 was clipped
     assert target.get_training_valid_output_port().Eval(ctx)[0] == 0.0
-    config = ActuatedResidualTargetConfig(lag=2, acceleration_input="commanded")
-    commanded = ActuatedResidualTarget(plant, context, config)
-    c2 = commanded.CreateDefaultContext()
-    commanded.get_sample_input_port().FixValue(c2, sample)
-    c2.SetDiscreteState(np.array([2.0, 1.5, 2.0, 0.8, 4.0]))
-    assert commanded.get_training_input_output_port().Eval(c2)[4] == 4.0
 
 
-def test_closed_loop_pairs_are_exact_with_the_true_model():
-    """With nominal = true model, Y_a must vanish for every sample: only the correctly delayed torque does that."""
-    plant, context = _nominal(0.0)
+def test_no_record_of_the_samples_step_is_not_valid():
+    plant, context = nominal_pendubot_plant(NOMINAL)
+    target = ActuatedResidualTarget(plant, context, ActuatedResidualTargetConfig(TC, 2))
+    _, ctx = _drive(target, 2)  # in step 1: step −1 was never stored
+    assert target.get_training_valid_output_port().Eval(ctx)[0] == 0.0
+    assert target.records.depth == 3
+
+
+def _schedule() -> FeedbackSchedule:
     times = np.linspace(0.0, 0.6, 61)
     states = np.column_stack([0.3 * np.sin(3 * times), np.zeros_like(times), 0.9 * np.cos(3 * times),
                               np.zeros_like(times)])
-    commands = (-2.7 * np.sin(3 * times))[:, None]
     gains = np.tile(np.array([[[20.0, 0.0, 5.0, 0.0]]]), (times.size, 1, 1))
-    stabilizer = TrajectoryStabilizer(times, states, commands, gains, states[-1], gains[-1])
+    return FeedbackSchedule(times=times, states=states, commands=(-2.7 * np.sin(3 * times))[:, None],
+                            torques=np.zeros((times.size, 1)), gains=gains, goal_state=states[-1], goal_gain=gains[-1])
+
+
+@pytest.mark.parametrize("acceleration_input", ["measured", "commanded"])
+def test_closed_loop_pairs_are_exact_with_the_true_model(acceleration_input):
+    """With nominal = true model, Y_a must vanish for every sample: only the correctly delayed torque does that."""
+    params = PendubotParameters()
     gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0,) * 5), GPConfig(capacity=1000))
-    trial = build_swingup_diagram(PendubotParameters(), plant, context, stabilizer, gp,
-                                  estimator=FiniteDifferenceConfig(sample_velocity="backward"))
+    trial = build_swingup_diagram(SwingUpTrialConfig(
+        true_parameters=params, nominal_parameters=params, schedule=_schedule(), actuated_gp=gp,
+        estimator=EstimatorConfig(), actuated=ResidualLearningConfig(acceleration_input=acceleration_input,
+                                                                     skip_saturated=False)))
     simulator = Simulator(trial.diagram)
     simulator.AdvanceTo(0.5)
     data = trial.learner.gp_in(trial.learner.GetMyContextFromRoot(simulator.get_context()))
     assert data.n_samples > 400
     # pairing a sample with the torque of a neighbouring step would err by |τ_k − τ_{k±1}|: the pairs are far better
-    torque = trial.actuation_log.FindLog(simulator.get_context()).data()[0]
+    torque = trial.loggers["torque"].FindLog(simulator.get_context()).data()[0]
     step_change = np.abs(np.diff(torque)).max()
     assert np.abs(data.Y).max() < 2.5e-4  # discrete-plant O(Tc) terms (implicit joint damping) remain
     assert np.abs(data.Y).max() < 0.1 * step_change
 
 
 def test_bad_config_is_rejected():
-    with pytest.raises(ValueError, match="lag"):
+    with pytest.raises(ValueError, match="ActuatedResidualTargetConfig.lag"):
         ActuatedResidualTargetConfig(lag=0)
-    with pytest.raises(ValueError, match="acceleration_input"):
+    with pytest.raises(ValueError, match="ActuatedResidualTargetConfig.acceleration_input"):
         ActuatedResidualTargetConfig(acceleration_input="guessed")
+    with pytest.raises(ValueError, match="ActuatedResidualTargetConfig.period_s"):
+        ActuatedResidualTargetConfig(period_s="1e-3")
+    with pytest.raises(ValueError, match="config"):
+        ActuatedResidualTarget(nominal_pendubot_plant(NOMINAL)[0], None, config="fast")

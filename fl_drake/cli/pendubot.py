@@ -1,13 +1,23 @@
-"""``fl-drake pendubot``: the learned Pendubot swing-up (Fig. 4–5 analogues, metrics JSON, optional Meshcat HTML)."""
+"""``fl-drake pendubot``: the learned Pendubot swing-up (Fig. 4–5 analogues, leaderboard table, metrics, policy)."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
-__all__ = ["add_parser", "run"]
+from fl_drake.choices import Distribution, PlannerCost, values
+
+__all__ = ["add_parser", "config_from_args", "run"]
+
+
+
+def _default(name: str) -> object:
+    from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
+
+    return {f.name: f.default for f in dataclasses.fields(PendubotSwingUpConfig)}[name]
 
 
 def add_parser(subparsers) -> None:
@@ -20,42 +30,51 @@ def add_parser(subparsers) -> None:
     """
     parser = subparsers.add_parser(
         "pendubot",
-        help="Pendubot swing-up with learned PFL and DirectCollocation re-planning",
-        description="Plan -> execute with PFL + online eps_a -> learn eps_u -> re-plan, until the swing-up succeeds.",
+        help="Pendubot swing-up with learned PFL and re-planning, scored by the RealAIGym leaderboard",
+        description="Plan -> execute with PFL + online eps_a -> learn eps_u -> re-plan, until the swing-up succeeds. "
+                    "Prints each iteration as it ends, then the per-iteration table (leaderboard v2 criteria).",
     )
-    parser.add_argument("--mismatch", type=float, default=0.3, help="relative inertial-parameter error in [0, 1)")
-    parser.add_argument("--seed", type=int, default=0, help="perturbation / planner seed")
-    parser.add_argument("--max-iterations", type=int, default=6, help="trials at most")
+    from fl_drake.experiments.pendubot_config import PendubotModel
+
+    parser.add_argument("--robot", choices=values(PendubotModel), default=str(PendubotModel.DEFAULT),
+                        help="true Pendubot: PILCO-sized default (3.5 N*m) or the DFKI C.0 hardware model (6 N*m)")
+    parser.add_argument("--mismatch", type=float, default=_default("mismatch"),
+                        help="relative inertial-parameter error in [0, 1)")
+    parser.add_argument("--seed", type=int, default=_default("seed"), help="perturbation / planner / noise seed")
+    parser.add_argument("--max-iterations", type=int, default=_default("max_iterations"), help="trials at most")
     parser.add_argument("--encoder-bits", type=int, default=None, help="encoder resolution 2**bits (default ideal)")
-    parser.add_argument("--estimator-window", type=int, default=None,
-                        help="online Savitzky-Golay window of the estimator's sample (odd >= 5; default central "
-                             "differences); use with --encoder-bits")
-    parser.add_argument("--perturbation", choices=("uniform", "signs"), default="signs",
+    parser.add_argument("--distribution", "--perturbation", dest="distribution", choices=values(Distribution),
+                        default=str(_default("distribution")),
                         help="how the nominal parameters are drawn (signs: every one off by exactly the mismatch)")
+    parser.add_argument("--cost", choices=values(PlannerCost), default=None,
+                        help="planner cost (default: the library's)")
     parser.add_argument("--no-learning", action="store_true", help="baseline: no eps_a / eps_u (one trial)")
     parser.add_argument("--out", type=Path, default=Path("results/pendubot"), help="output directory")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat animation")
     parser.set_defaults(func=run)
 
 
-def _table(result) -> str:
-    lines = ["| iteration | plan T [s] | planner [s] | rms error q_a, q_u [rad] | final error |q|, |qdot| | "
-             "min tip [m] | success |", "|---|---|---|---|---|---|---|"]
-    for it in result.iterations:
-        if it.plan is None:
-            lines.append(f"| {it.iteration} | planning failed | {it.planner_time:.1f} | | | | False |")
-            continue
-        fe = it.final_state_error
-        lines.append(
-            f"| {it.iteration} | {it.plan.duration:.2f} | {it.planner_time:.1f} | {it.tracking_rms[0]:.3f}, "
-            f"{it.tracking_rms[1]:.3f} | {max(abs(fe[0]), abs(fe[1])):.3f}, {max(abs(fe[2]), abs(fe[3])):.3f} | "
-            f"{it.min_tip_height:.2f} | {it.success} |"
-        )
-    return "\n".join(lines)
+def config_from_args(args: argparse.Namespace):
+    """The :class:`~fl_drake.experiments.PendubotSwingUpConfig` of parsed ``pendubot`` arguments.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the ``pendubot`` subcommand.
+    """
+    from fl_drake.experiments.pendubot_config import PendubotModel, PendubotSwingUpConfig
+
+    base = PendubotSwingUpConfig()
+    planner = base.planner if args.cost is None else dataclasses.replace(base.planner, cost=args.cost)
+    true = PendubotModel(args.robot).parameters()
+    return PendubotSwingUpConfig(mismatch=args.mismatch, seed=args.seed, max_iterations=args.max_iterations,
+                                 encoder_bits=args.encoder_bits, distribution=args.distribution,
+                                 true_parameters=true, planner=planner, learn=not args.no_learning,
+                                 compare_without_residual=not args.no_learning)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the experiment, print the per-iteration table, write figures and ``metrics.json``.
+    """Run the experiment, print progress and the per-iteration table, write figures, metrics.json and the policy.
 
     Parameters
     ----------
@@ -67,34 +86,32 @@ def run(args: argparse.Namespace) -> int:
     int
         0 (the outcome is in the table and metrics.json).
     """
-    from fl_drake.experiments.pendubot_swingup import PendubotSwingUpConfig, run_pendubot_swingup
-    from fl_drake.plotting.pendubot import plot_swingup_frames, plot_swingup_iterations, write_swingup_html
+    from fl_drake.diagrams.swingup_replay import write_swingup_html
+    from fl_drake.experiments.pendubot_learning import run_pendubot_swingup
+    from fl_drake.plotting.pendubot import plot_swingup_frames, plot_swingup_iterations, plot_swingup_scores
+    from fl_drake.reporting.pendubot import swingup_iterations_table
 
-    config = PendubotSwingUpConfig(
-        mismatch=args.mismatch,
-        seed=args.seed,
-        max_iterations=args.max_iterations,
-        encoder_bits=args.encoder_bits,
-        estimator_window=args.estimator_window,
-        perturbation=args.perturbation,
-        learn=not args.no_learning,
-        compare_without_residual=not args.no_learning,
-        verbose=True,
-    )
-    result = run_pendubot_swingup(config)
-    print(_table(result))
+    config = config_from_args(args)
+    print(f"[pendubot] {args.robot} robot, mismatch {config.mismatch:g}, seed {config.seed}, up to "
+          f"{config.max_iterations} trials; each trial reports as it ends", file=sys.stderr, flush=True)
+    result = run_pendubot_swingup(config, progress=lambda p: print(p.line(), file=sys.stderr, flush=True))
+    summary = result.summary()
+    print(swingup_iterations_table(summary))
     print(f"success={result.success} iterations_to_success={result.iterations_to_success} "
-          f"wall={result.wall_time:.1f} s")
+          f"score_v2={summary['score_v2']} wall={result.wall_time:.1f} s")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     files = []
     if any(it.times.size for it in result.iterations):
         files.append(plot_swingup_iterations(result, out / "fig4_iterations.png"))
         files.append(plot_swingup_frames(result, out / "fig5_frames.png"))
+        files.append(plot_swingup_scores(result, out / "scores.png"))
         if args.html:
             files.append(write_swingup_html(result, out / "swingup.html"))
+    if result.policy is not None:
+        files.append(result.policy.save(out / "policy"))
     metrics = out / "metrics.json"
-    metrics.write_text(json.dumps(result.summary(), indent=2))
+    metrics.write_text(json.dumps(summary, indent=2))
     files.append(metrics)
     for f in files:
         print(f"wrote {f}", file=sys.stderr)

@@ -3,20 +3,31 @@
 * :func:`plot_swingup_iterations` -- Fig. 4 analogue: reference (dashed) vs actual (solid) joint angles of every
   iteration, and the actuated-joint error of iteration 1 with and without ε_a.
 * :func:`plot_swingup_frames` -- Fig. 5 analogue: stroboscopic frames of the last (successful) trial.
-* :func:`write_swingup_html` -- a self-contained Meshcat animation replaying a logged trial (no simulation).
+* :func:`plot_swingup_scores` -- the v2 leaderboard score of each executed trial and the planner time;
+* :func:`plot_robustness_bars` -- DFKI-style bars of the robustness sweeps (success fraction per condition).
+
+Figures only, from results: no simulation, no diagram (the Meshcat replay is
+:func:`fl_drake.diagrams.swingup_replay.write_swingup_html`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fl_drake.experiments.pendubot_swingup import IterationResult, SwingUpResult
+from fl_drake.experiments.pendubot_results import IterationResult, SwingUpResult
 from fl_drake.systems.trajectory_stabilizer import wrap_angle
 
-__all__ = ["plot_swingup_frames", "plot_swingup_iterations", "write_swingup_html"]
+__all__ = [
+    "plot_robustness_bars",
+    "plot_swingup_frames",
+    "plot_swingup_iterations",
+    "plot_swingup_scores",
+    "write_swingup_html",
+]
 
 
 def _check(result: SwingUpResult) -> list[IterationResult]:
@@ -128,8 +139,84 @@ def plot_swingup_frames(result: SwingUpResult, path: str | Path, num_frames: int
     return path
 
 
+def plot_swingup_scores(result: SwingUpResult, path: str | Path) -> Path:
+    """Per iteration: the v2 leaderboard score of the executed trial and the planner time, as PNG.
+
+    Parameters
+    ----------
+    result : SwingUpResult
+        Output of :func:`run_pendubot_swingup`.
+    path : str or Path
+        Output file (.png).
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    trials = _check(result)
+    path = Path(path)
+    index = [it.iteration for it in trials]
+    scores = [0.0 if it.leaderboard is None else it.leaderboard.score for it in trials]
+    colors = ["tab:green" if it.success else ("tab:olive" if it.benchmark_success else "tab:red") for it in trials]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    axes[0].bar(index, scores, color=colors)
+    axes[0].set_ylim(0.0, 1.0)
+    axes[0].set_xlabel("iteration")
+    axes[0].set_ylabel("RealAIGym v2 score")
+    axes[0].set_title("executed trial (green: success, olive: benchmark only)")
+    axes[1].bar([it.iteration for it in result.iterations], [it.planner_time for it in result.iterations],
+                color="tab:blue")
+    axes[1].set_xlabel("iteration")
+    axes[1].set_ylabel("planner time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_robustness_bars(fractions: Mapping[str, Mapping[str, float]], path: str | Path,
+                         title: str = "Pendubot robustness (DFKI v2 conditions)") -> Path:
+    """DFKI-style bars: success fraction per condition, variants side by side, as PNG.
+
+    Parameters
+    ----------
+    fractions : Mapping[str, Mapping[str, float]]
+        Variant name → (condition → success fraction in [0, 1]), e.g. the ``"fractions"`` of
+        :func:`fl_drake.experiments.pendubot_robustness.summarize_robustness` per variant.
+    path : str or Path
+        Output file (.png).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    if not fractions:
+        raise ValueError("fractions: expected at least one variant, received none")
+    conditions = sorted({c for per in fractions.values() for c in per})
+    width = 0.8 / len(fractions)
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(conditions) * len(fractions) + 2.0), 4.0))
+    x = np.arange(len(conditions))
+    for j, (variant, per) in enumerate(fractions.items()):
+        ax.bar(x + (j - (len(fractions) - 1) / 2) * width, [per.get(c, np.nan) for c in conditions], width,
+               label=f"{variant} (mean {np.nanmean([per.get(c, np.nan) for c in conditions]):.2f})")
+    ax.set_xticks(x, conditions, rotation=30, ha="right")
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("success fraction")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def write_swingup_html(result: SwingUpResult, path: str | Path, frame_period: float = 1.0 / 30.0) -> Path:
-    """Replay the last executed trial in Meshcat and write the self-contained HTML (``Meshcat.StaticHtml``).
+    """Deprecated: use :func:`fl_drake.diagrams.swingup_replay.write_swingup_html` (plotting builds no diagram).
 
     Parameters
     ----------
@@ -139,39 +226,11 @@ def write_swingup_html(result: SwingUpResult, path: str | Path, frame_period: fl
         Output file (.html).
     frame_period : float
         Animation frame spacing [s] (> 0).
-
-    Returns
-    -------
-    Path
-        The written file.
     """
-    from pydrake.geometry import Meshcat, MeshcatVisualizer
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import DiagramBuilder
+    import warnings
 
-    from fl_drake.models import add_pendubot
+    from fl_drake.diagrams import swingup_replay
 
-    trials = _check(result)
-    if not frame_period > 0:
-        raise ValueError(f"frame_period: expected a value > 0 [s], received {frame_period!r}")
-    it = trials[-1]
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    add_pendubot(plant, result.true_parameters)
-    plant.Finalize()
-    meshcat = Meshcat()
-    visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyContextFromRoot(context)
-    visualizer.StartRecording(set_transforms_while_recording=False)
-    for t in np.arange(0.0, float(it.times[-1]), frame_period):
-        i = min(int(np.searchsorted(it.times, t)), it.times.size - 1)
-        context.SetTime(float(t))
-        plant.SetPositions(plant_context, it.actual[i, :2])
-        diagram.ForcedPublish(context)
-    visualizer.StopRecording()
-    visualizer.PublishRecording()
-    path = Path(path)
-    path.write_text(meshcat.StaticHtml())
-    return path
+    warnings.warn("fl_drake.plotting.write_swingup_html is deprecated: use "
+                  "fl_drake.diagrams.swingup_replay.write_swingup_html", DeprecationWarning, stacklevel=2)
+    return swingup_replay.write_swingup_html(result, path, frame_period)

@@ -2,31 +2,42 @@
 
 The true plant obeys the reduced actuated dynamics M̄(q) q̈_a + n̄(q, q̇) + Δ = τ_a exactly (the passive row
 eliminated with the true passive dynamics), where M̄, n̄ are the *nominal* collocated terms and Δ the torque the
-nominal model misses. With the measured q̈_a of one step and the joint torque τ_a applied over that same step ::
+nominal model misses. With the measured q̈_a of one step and the joint torque τ_a applied over that same step
+(:func:`fl_drake.residuals.actuated_residual`) ::
 
     Y_a = τ_a − M̄(q) q̈_a − n̄(q, q̇)  ( = M̄(u − q̈_a) + ε_a  when τ_a = M̄u + n̄ + ε_a was not clipped ),
 
-so the pair stays exact when the PFL saturates. Pairing: at every tick t_k the periodic update stores the actuation
-read on ``applied_actuation`` (the value the discrete plant's update at t_k uses) and the command ``u_k``; the
-last ``lag`` records are kept. The outputs combine the estimator's a-posteriori ``sample`` of step k − lag with the
-record of that same step. X = (q, q̇, q̈_a) ("measured", the paper) or (q, q̇, u) ("commanded", no
-finite-difference noise in X).
+so the pair stays exact when the PFL saturates. X = (q, q̇, q̈_a) (``"measured"``, the paper) or (q, q̇, u)
+(``"commanded"``: no finite-difference noise in X; clipped steps are then dropped with ``skip_saturated``, since the
+realised q̈_a is not the u of the pair).
+
+Record scheme (:class:`~fl_drake.systems.step_records.StepRecords`, the scheme of the iiwa's
+:class:`~fl_drake.systems.TorqueResidualTarget`): a periodic **unrestricted** update at every tick ``t_k = k Tc``
+stores the record of step k -- the controller's state estimate, the actuation it applied, its acceleration command
+and its saturation flag, read from the same context as the discrete plant's own update at ``t_k`` -- and keeps the
+last ``lag + 1`` records, indexed by step. The outputs pair the estimator's a-posteriori ``sample`` of step
+``k − lag`` with the record *whose step index is* ``k − lag`` (``k = floor(t / Tc)``): it is held both before and
+after this system's update at ``t_k``, so a learner updating at ``t_k`` (in the discrete phase, after the
+unrestricted one) adds the pair of step ``k − lag`` either way, and a missing record (the first ticks) is simply not
+found.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
+from fl_drake import _validation as v
+from fl_drake.choices import AccelerationInput, StateSource
+from fl_drake.residuals import actuated_residual
 from fl_drake.systems.partial_feedback_linearization import ReducedActuatedModel
+from fl_drake.systems.step_records import StepRecords, step_index
 
 __all__ = ["ActuatedResidualTarget", "ActuatedResidualTargetConfig"]
-
-_INPUTS = ("measured", "commanded")
 
 
 @dataclass(frozen=True)
@@ -36,29 +47,32 @@ class ActuatedResidualTargetConfig:
     Parameters
     ----------
     period_s : float
-        Control period Tc [s], > 0.
+        Control period Tc [s], > 0 (the estimator's and the controller's).
     lag : int
         Steps between the current step and the estimator's sample (``FiniteDifferenceEstimator.lag``), >= 1.
-    acceleration_input : {"measured", "commanded"}
-        Last block of X: the measured q̈_a or the command u of the step.
+    acceleration_input : AccelerationInput
+        Last block of X: the measured q̈_a (``"measured"``) or the command u of the step (``"commanded"``).
+    state_source : StateSource
+        (q, q̇) of X and of M̄, n̄: the estimate the controller applied at the sample's step (``"applied"``; with an
+        ideal encoder the discrete plant's own state of that step) or the estimator's a-posteriori ``"sample"``.
+    skip_saturated : bool
+        Flag the pairs of clipped steps invalid (needed with ``"commanded"``; Y_a itself stays exact).
     """
 
     period_s: float = 1e-3
     lag: int = 1
-    acceleration_input: str = "measured"
+    acceleration_input: AccelerationInput = AccelerationInput.MEASURED
+    state_source: StateSource = StateSource.APPLIED
+    skip_saturated: bool = False
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.period_s, int | float) and math.isfinite(self.period_s) and self.period_s > 0):
-            raise ValueError(
-                f"ActuatedResidualTargetConfig.period_s: expected a value > 0 [s], received {self.period_s!r}"
-            )
-        if isinstance(self.lag, bool) or not isinstance(self.lag, int) or self.lag < 1:
-            raise ValueError(f"ActuatedResidualTargetConfig.lag: expected an int >= 1, received {self.lag!r}")
-        if self.acceleration_input not in _INPUTS:
-            raise ValueError(
-                f"ActuatedResidualTargetConfig.acceleration_input: expected one of {_INPUTS}, "
-                f"received {self.acceleration_input!r}"
-            )
+        o = type(self).__name__
+        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        object.__setattr__(self, "lag", v.integer(o, "lag", self.lag, 1))
+        object.__setattr__(self, "acceleration_input",
+                           v.choice(o, "acceleration_input", self.acceleration_input, AccelerationInput))
+        object.__setattr__(self, "state_source", v.choice(o, "state_source", self.state_source, StateSource))
+        object.__setattr__(self, "skip_saturated", v.boolean(o, "skip_saturated", self.skip_saturated))
 
 
 class ActuatedResidualTarget(LeafSystem):
@@ -75,16 +89,19 @@ class ActuatedResidualTarget(LeafSystem):
 
     Notes
     -----
-    Ports:
+    Ports (n velocities, m actuators):
 
-    * input ``sample`` (3n,): (q, q̇, q̈) of step k − lag from the estimator;
-    * input ``sample_valid`` (1,);
+    * input ``sample`` (3n,): (q, q̇, q̈) of step k − lag from the estimator [rad, rad/s, rad/s²];
+    * input ``sample_valid`` (1,): > 0.5 when ``sample`` is valid;
+    * input ``applied_state`` (2n,): the state estimate the controller uses at the current step;
     * input ``applied_actuation`` (m,): the saturated actuator command acting over the current step [N·m];
     * input ``acceleration_command`` (m,): the PFL's u at the current step [rad/s²];
+    * input ``applied_saturated`` (1,): the PFL's saturation flag at the current step;
     * output ``training_input`` (2n + m,), ``training_target`` (m,) [N·m], ``training_valid`` (1,).
 
-    The outputs depend on ``sample``/``sample_valid`` and the stored records only. Discrete state:
-    ``[count, record_{k-1}, ..., record_{k-lag}]``, record = (actuation, u) (2m). The cloned nominal context is a
+    The outputs depend on time, ``sample``, ``sample_valid`` and the records only (never on the ``applied_*``
+    inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 1`` records of the fields
+    ``state`` (2n), ``actuation`` (m), ``command`` (m), ``saturated`` (1). The cloned nominal context is a
     performance cache without memory.
     """
 
@@ -96,82 +113,111 @@ class ActuatedResidualTarget(LeafSystem):
     ) -> None:
         super().__init__()
         config = ActuatedResidualTargetConfig() if config is None else config
-        if not isinstance(config, ActuatedResidualTargetConfig):
-            raise ValueError(f"config: expected ActuatedResidualTargetConfig, received {type(config).__name__}")
+        v.instance("ActuatedResidualTarget", "config", config, ActuatedResidualTargetConfig)
         self._config = config
         self._model = ReducedActuatedModel(plant, context)
         n, m = self._model.num_velocities, self._model.num_actuators
-        self._n, self._m, self._lag = n, m, config.lag
-        self._state_index = self.DeclareDiscreteState(np.zeros(1 + 2 * m * config.lag))
+        self._n, self._m = n, m
+        self._records = StepRecords({"state": 2 * n, "actuation": m, "command": m, "saturated": 1}, config.lag + 1)
+        self._state_index = self.DeclareDiscreteState(self._records.initial())
         self._sample_port = self.DeclareVectorInputPort("sample", 3 * n)
         self._valid_port = self.DeclareVectorInputPort("sample_valid", 1)
+        self._applied_state_port = self.DeclareVectorInputPort("applied_state", 2 * n)
         self._actuation_port = self.DeclareVectorInputPort("applied_actuation", m)
         self._command_port = self.DeclareVectorInputPort("acceleration_command", m)
-        xd = self.xd_ticket()
-        sample = self.input_port_ticket(self._sample_port.get_index())
-        valid = self.input_port_ticket(self._valid_port.get_index())
+        self._saturated_port = self.DeclareVectorInputPort("applied_saturated", 1)
+        self._pair_cache = self.DeclareCacheEntry(
+            "training pair (X, Y_a, valid)",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(2 * n + 2 * m + 1)).Clone, calc=self._calc_pair),
+            {self.time_ticket(), self._sample_port.ticket(), self._valid_port.ticket(), self.xd_ticket()},
+        )
+        tickets = {self._pair_cache.ticket()}
         self._input_port = self.DeclareVectorOutputPort(
-            "training_input", 2 * n + m, self._calc_input, prerequisites_of_calc={sample, xd}
-        )
+            "training_input", 2 * n + m, self._calc_input, prerequisites_of_calc=tickets)
         self._target_port = self.DeclareVectorOutputPort(
-            "training_target", m, self._calc_target, prerequisites_of_calc={sample, xd}
-        )
+            "training_target", m, self._calc_target, prerequisites_of_calc=tickets)
         self._valid_out_port = self.DeclareVectorOutputPort(
-            "training_valid", 1, self._calc_valid, prerequisites_of_calc={valid, xd}
-        )
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._store)
+            "training_valid", 1, self._calc_valid, prerequisites_of_calc=tickets)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._store)
 
     @property
     def config(self) -> ActuatedResidualTargetConfig:
         """The target's settings."""
         return self._config
 
-    def _oldest_record(self, context: Context) -> tuple[np.ndarray, np.ndarray, int]:
-        x = context.get_discrete_state(self._state_index).get_value()
-        m = self._m
-        record = x[1 + 2 * m * (self._lag - 1) : 1 + 2 * m * self._lag]
-        return record[:m], record[m:], int(round(x[0]))
+    @property
+    def records(self) -> StepRecords:
+        """Layout of the discrete state (step-indexed records, newest first)."""
+        return self._records
 
-    def _split(self, sample: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = self._n
-        return sample[: 2 * n], sample[2 * n :][self._model.actuated]
-
-    def target(self, sample: np.ndarray, actuation: np.ndarray) -> np.ndarray:
-        """Y_a = B_a·actuation − M̄ q̈_a − n̄ [N·m].
+    def pair(self, sample: np.ndarray, state: np.ndarray, actuation: np.ndarray,
+             command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pair (X, Y_a) of one step from its sample and what acted over it.
 
         Parameters
         ----------
         sample : numpy.ndarray
-            (q, q̇, q̈) of one step, (3n,).
+            (q, q̇, q̈) of the step, (3n,) [rad, rad/s, rad/s²].
+        state : numpy.ndarray
+            The state estimate the controller applied at that step, (2n,) (used with ``state_source="applied"``).
         actuation : numpy.ndarray
             The actuator command that acted over that step, (m,) [N·m].
+        command : numpy.ndarray
+            The acceleration command u of that step, (m,) [rad/s²].
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            X (2n + m,) and Y_a (m,) [N·m].
         """
-        x, qdd_a = self._split(np.asarray(sample, dtype=float))
-        M_bar, n_bar = self._model.terms(x)
-        return self._model.actuated_rows_of_B @ np.asarray(actuation, dtype=float) - M_bar @ qdd_a - n_bar
+        n = self._n
+        sample = np.asarray(sample, dtype=float)
+        x = np.asarray(state, dtype=float) if self._config.state_source == StateSource.APPLIED else sample[: 2 * n]
+        qdd_a = sample[2 * n:][self._model.actuated]
+        m_bar, n_bar = self._model.terms(x)
+        tau_a = self._model.actuated_rows_of_B @ np.asarray(actuation, dtype=float)
+        target = actuated_residual(tau_a, m_bar, qdd_a, n_bar)
+        last = qdd_a if self._config.acceleration_input == AccelerationInput.MEASURED else np.asarray(command, float)
+        return np.concatenate([x, last]), target
+
+    def _calc_pair(self, context: Context, value: AbstractValue) -> None:
+        out = value.get_mutable_value()
+        out[:] = 0.0
+        state = context.get_discrete_state(self._state_index).get_value()
+        slot = self._records.slot(state, step_index(context.get_time(), self._config.period_s) - self._config.lag)
+        if slot is None or self._valid_port.Eval(context)[0] <= 0.5:
+            return
+        field = lambda name: self._records.field(state, slot, name)  # noqa: E731
+        if self._config.skip_saturated and field("saturated")[0] > 0.5:
+            return
+        n, m = self._n, self._m
+        x, y = self.pair(self._sample_port.Eval(context), field("state"), field("actuation"), field("command"))
+        out[: 2 * n + m] = x
+        out[2 * n + m: 2 * n + 2 * m] = y
+        out[-1] = 1.0
+
+    def _store(self, context: Context, state: State) -> None:
+        old = context.get_discrete_state(self._state_index).get_value()
+        step = step_index(context.get_time(), self._config.period_s)
+        if self._records.newest_step(old) == step:  # already stored at this step (time did not advance)
+            return
+        new = state.get_mutable_discrete_state(self._state_index).get_mutable_value()
+        self._records.push(old, new, step, {
+            "state": self._applied_state_port.Eval(context),
+            "actuation": self._actuation_port.Eval(context),
+            "command": self._command_port.Eval(context),
+            "saturated": self._saturated_port.Eval(context),
+        })
 
     def _calc_input(self, context: Context, output: BasicVector) -> None:
-        sample = self._sample_port.Eval(context)
-        x, qdd_a = self._split(sample)
-        if self._config.acceleration_input == "commanded":
-            qdd_a = self._oldest_record(context)[1]
-        output.SetFromVector(np.concatenate([x, qdd_a]))
+        output.SetFromVector(self._pair_cache.Eval(context)[: 2 * self._n + self._m])
 
     def _calc_target(self, context: Context, output: BasicVector) -> None:
-        actuation, _, _ = self._oldest_record(context)
-        output.SetFromVector(self.target(self._sample_port.Eval(context), actuation))
+        n, m = self._n, self._m
+        output.SetFromVector(self._pair_cache.Eval(context)[2 * n + m: 2 * n + 2 * m])
 
     def _calc_valid(self, context: Context, output: BasicVector) -> None:
-        count = self._oldest_record(context)[2]
-        ok = count >= self._lag and self._valid_port.Eval(context)[0] > 0.5
-        output.SetFromVector([1.0 if ok else 0.0])
-
-    def _store(self, context: Context, discrete_state: DiscreteValues) -> None:
-        x = context.get_discrete_state(self._state_index).get_value()
-        m = self._m
-        record = np.concatenate([self._actuation_port.Eval(context), self._command_port.Eval(context)])
-        new = np.concatenate([[min(x[0] + 1.0, float(self._lag))], record, x[1 : 1 + 2 * m * (self._lag - 1)]])
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
+        output.SetFromVector(self._pair_cache.Eval(context)[-1:])
 
     def get_sample_input_port(self):
         """Input ``sample`` (3n,)."""
@@ -181,6 +227,10 @@ class ActuatedResidualTarget(LeafSystem):
         """Input ``sample_valid`` (1,)."""
         return self._valid_port
 
+    def get_applied_state_input_port(self):
+        """Input ``applied_state`` (2n,)."""
+        return self._applied_state_port
+
     def get_applied_actuation_input_port(self):
         """Input ``applied_actuation`` (m,)."""
         return self._actuation_port
@@ -188,6 +238,10 @@ class ActuatedResidualTarget(LeafSystem):
     def get_acceleration_command_input_port(self):
         """Input ``acceleration_command`` (m,)."""
         return self._command_port
+
+    def get_applied_saturated_input_port(self):
+        """Input ``applied_saturated`` (1,)."""
+        return self._saturated_port
 
     def get_training_input_output_port(self):
         """Output ``training_input`` (2n + m,)."""

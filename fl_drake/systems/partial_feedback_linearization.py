@@ -7,14 +7,20 @@ partition q = (q_a, q_u) and the nominal M̂, n̂ accordingly. The collocated PF
 
 which makes q̈_a = u when the model is exact and ε_a = 0. The actuator command is B_a⁻¹ τ_a (B_a = the actuated
 rows of B), clipped to the actuators' effort limits. n̂ = C(q, v) v − τ_g(q) + joint damping (all force elements).
+M̄ and n̄ come from :func:`fl_drake.residuals.collocated_terms` on the plant's M and inverse-dynamics bias; the
+closed-form Pendubot model (:meth:`fl_drake.planning.PendubotDynamics.reduced_actuated_terms`) computes the same terms
+symbolically, and the tests check that the two agree.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+
+from fl_drake.residuals import collocated_terms
 
 __all__ = ["CollocatedPFLController", "ReducedActuatedModel", "actuated_and_passive_indices"]
 
@@ -97,12 +103,7 @@ class ReducedActuatedModel:
         M = self._plant.CalcMassMatrix(self._context)
         self._plant.CalcForceElementsContribution(self._context, self._forces)
         bias = self._plant.CalcInverseDynamics(self._context, np.zeros(n), self._forces)
-        a, p = self.actuated, self.passive
-        M_uu_inv_M_ua = np.linalg.solve(M[np.ix_(p, p)], M[np.ix_(p, a)])
-        M_uu_inv_n_u = np.linalg.solve(M[np.ix_(p, p)], bias[p])
-        M_bar = M[np.ix_(a, a)] - M[np.ix_(a, p)] @ M_uu_inv_M_ua
-        n_bar = bias[a] - M[np.ix_(a, p)] @ M_uu_inv_n_u
-        return M_bar, n_bar
+        return collocated_terms(M, bias, self.actuated, self.passive)
 
 
 class CollocatedPFLController(LeafSystem):
@@ -159,6 +160,11 @@ class CollocatedPFLController(LeafSystem):
         self._u_port = self.DeclareVectorInputPort("acceleration_command", m)
         self._eps_port = self.DeclareVectorInputPort("residual", m)
         prereqs = {self.input_port_ticket(p.get_index()) for p in (self._state_port, self._u_port, self._eps_port)}
+        # The unclipped actuator command, computed once per input change and read by both outputs.
+        self._command_cache = self.DeclareCacheEntry(
+            "unclipped actuator command", ValueProducer(allocate=AbstractValue.Make(np.zeros(m)).Clone,
+                                                        calc=self._calc_command), prereqs)
+        prereqs = {self._command_cache.ticket()}
         self._actuation_port = self.DeclareVectorOutputPort(
             "actuation", m, self._calc_actuation, prerequisites_of_calc=prereqs
         )
@@ -191,11 +197,14 @@ class CollocatedPFLController(LeafSystem):
         M_bar, n_bar = self.reduced_terms(x)
         return M_bar @ np.asarray(u, dtype=float).ravel() + n_bar + np.asarray(residual, dtype=float).ravel()
 
-    def _command(self, context: Context) -> np.ndarray:
+    def _calc_command(self, context: Context, value: AbstractValue) -> None:
         tau = self.unsaturated_torque(
             self._state_port.Eval(context), self._u_port.Eval(context), self._eps_port.Eval(context)
         )
-        return self._Ba_inv @ tau
+        value.set_value(self._Ba_inv @ tau)
+
+    def _command(self, context: Context) -> np.ndarray:
+        return self._command_cache.Eval(context)
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(np.clip(self._command(context), -self._limits, self._limits))

@@ -1,0 +1,308 @@
+"""Pendubot swing-up learned trial by trial: plan → execute with PFL + online ε_a → refit, learn ε_u → re-plan.
+
+The nominal model is the true Pendubot's model with its inertial parameters perturbed
+(:func:`~fl_drake.perturbation.perturb_inertial_parameters`, ``relative_error = mismatch``); the simulated plant uses
+``true_parameters`` (and the :class:`~fl_drake.Disturbances`, which the controller is not told about). Each
+iteration:
+
+1. plan a rest-to-rest swing-up (0, 0, 0, 0) → (π, 0, 0, 0) on nominal + ε_u (:class:`~fl_drake.planning.
+   SwingUpPlanner`, warm-started from the previous plan, cold multi-start fallback); by default the decision input is
+   q̈_a and the torque bound applies to τ = M̄u + n̄ + ε_a with the offline ε_a GP of the previous trials, i.e. to
+   the torque the PFL will need, densely along every interval. The durations are searched in the horizons
+   ``horizons_s`` first (a short swing-up scores better and its local optima are not found from long initial
+   guesses), then up to ``planner.max_duration``; if no plan is found, once more with the bound at the knots only.
+   With ``seed_cost`` each solve is a continuation: first that cost (effort: reliable short swing-ups), then the
+   planner's own (the leaderboard score) warm-started from it;
+2. compute time-varying LQR gains along it and the goal LQR on the same model
+   (:func:`~fl_drake.planning.swing_up_feedback`);
+3. execute one trial (:func:`~fl_drake.experiments.pendubot_trial.run_swingup_trial`) for
+   max(T + ``balance_duration``, ``trial_duration_s``) -- at least the benchmark's 10-s window;
+4. score it (:func:`~fl_drake.experiments.pendubot_results.evaluate_trial`): our strict success (goal tolerances at T,
+   then the tip above ``height_fraction``·(l1 + l2) to the end), the benchmark's final-state success and the v2
+   leaderboard score of the executed true trajectory; report it through ``progress``;
+5. otherwise take the trial's samples (:func:`~fl_drake.experiments.pendubot_samples.trial_samples`, kept across
+   trials), refit the nominal model's planar base parameters on all of them
+   (:func:`~fl_drake.experiments.pendubot_identification.refit_parameters`, ``TrialDataConfig.refit_nominal``;
+   the online ε_a dataset restarts when the model changes), fit ε_u and the planner's ε_a to what the model still
+   misses and re-plan.
+
+With ``learn=False`` (the baseline) neither ε_a nor ε_u is learned: the same controller runs on the nominal model
+for one trial (repeating it would reproduce the same trial exactly).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+
+from fl_drake import _validation as v
+from fl_drake.choices import InputKind, PlannerCost
+from fl_drake.diagrams.swingup import SwingUpTrialConfig
+from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
+from fl_drake.experiments.pendubot_identification import refit_parameters
+from fl_drake.experiments.pendubot_policy import SwingUpPolicy
+from fl_drake.experiments.pendubot_results import (
+    IterationResult,
+    SwingUpResult,
+    evaluate_trial,
+    failed_iteration,
+)
+from fl_drake.experiments.pendubot_samples import (
+    TrialSamples,
+    evenly,
+    fit_offline_gp,
+    online_actuated_gp,
+    residual_targets,
+    trial_samples,
+)
+from fl_drake.experiments.pendubot_trial import run_swingup_trial
+from fl_drake.learning import OnlineGaussianProcess
+from fl_drake.models import PendubotParameters, add_pendubot
+from fl_drake.perturbation import perturb_inertial_parameters
+from fl_drake.planning.residual_dynamics import PendubotDynamics, pendubot_parameters_from_plant
+from fl_drake.planning.stabilization import swing_up_feedback
+from fl_drake.planning.swing_up import PlanningError, SwingUpPlan, SwingUpPlanner
+
+__all__ = ["IterationProgress", "nominal_parameters", "run_pendubot_swingup"]
+
+
+@dataclass(frozen=True)
+class IterationProgress:
+    """What the learning loop reports as each iteration ends.
+
+    Attributes
+    ----------
+    iteration, max_iterations : int
+        1-based index and the limit.
+    planner_time : float
+        Planner wall time of the iteration [s].
+    plan_duration : float or None
+        The plan's T [s] (None if planning failed).
+    success, benchmark_success : bool
+        Our strict success; the benchmark's final-state success.
+    final_state_error : numpy.ndarray
+        (4,) x(T) − x_goal.
+    score : float or None
+        v2 leaderboard score of the executed trial (None without a trial).
+    planning_error : str or None
+        The planner's message when it failed.
+    elapsed_s : float
+        Wall time since the loop started [s].
+    """
+
+    iteration: int
+    max_iterations: int
+    planner_time: float
+    plan_duration: float | None
+    success: bool
+    benchmark_success: bool
+    final_state_error: np.ndarray
+    score: float | None
+    planning_error: str | None
+    elapsed_s: float
+
+    def line(self) -> str:
+        """One human-readable line, e.g. for stderr."""
+        head = f"[pendubot] iteration {self.iteration}/{self.max_iterations}: planner {self.planner_time:.1f} s, "
+        if self.planning_error is not None:
+            return head + f"planning failed ({self.planning_error[:120]}) [{self.elapsed_s:.0f} s]"
+        error = np.array2string(np.asarray(self.final_state_error), precision=3, suppress_small=True)
+        score = "–" if self.score is None else f"{self.score:.3f}"
+        return (head + f"T = {self.plan_duration:.2f} s, success {self.success} (benchmark {self.benchmark_success}), "
+                f"final error {error}, v2 score {score} [{self.elapsed_s:.0f} s]")
+
+
+def nominal_parameters(true_parameters: PendubotParameters, mismatch: float, seed: int,
+                       distribution: str = "signs") -> PendubotParameters:
+    """The controller's planar parameters: the true Pendubot's model with its inertial parameters perturbed.
+
+    Parameters
+    ----------
+    true_parameters : PendubotParameters
+        The true robot.
+    mismatch : float
+        Relative error in [0, 1).
+    seed : int
+        Seed of the perturbation.
+    distribution : str
+        ``"signs"`` or ``"uniform"`` (:func:`~fl_drake.perturbation.perturb_inertial_parameters`).
+    """
+    plant = MultibodyPlant(0.0)
+    add_pendubot(plant, true_parameters)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    perturb_inertial_parameters(plant, context, mismatch, seed, distribution=str(distribution))
+    return pendubot_parameters_from_plant(plant, context, true_parameters)
+
+
+def _plan(dynamics: PendubotDynamics, planner_config, previous: SwingUpPlan | None, horizons: tuple[float, ...],
+          seed_cost: PlannerCost | None = None) -> tuple[SwingUpPlan, bool]:
+    """The first feasible plan of: each shorter horizon, the planner's own, then its own with the bound at the knots.
+
+    With ``seed_cost`` (other than the planner's cost), each try first plans with that cost and warm-starts the
+    planner's own cost from the result (kept if the second solve fails). Returns the plan and whether it needed the
+    knots-only torque bound. Raises the last PlanningError, with every failure's message, when none is feasible.
+    """
+    full = planner_config.max_duration
+    tries = [(replace(planner_config, max_duration=max(h, planner_config.min_duration)), False)
+             for h in horizons if h < full]
+    tries.append((planner_config, False))
+    if planner_config.input_kind == InputKind.ACCELERATION and planner_config.bound_midpoint_torque:
+        tries.append((replace(planner_config, bound_midpoint_torque=False), True))
+    failures = []
+    seeded = seed_cost is not None and seed_cost != planner_config.cost
+    for config, knots_only in tries:
+        try:
+            start = SwingUpPlanner(dynamics, replace(config, cost=seed_cost)).plan(previous) if seeded else previous
+            try:
+                return SwingUpPlanner(dynamics, config).plan(start), knots_only
+            except PlanningError:
+                if not seeded:
+                    raise
+                return start, knots_only
+        except PlanningError as error:
+            failures.append(f"T <= {config.max_duration:g} s{' (knots only)' if knots_only else ''}: {error}")
+            last = error
+    raise PlanningError("; ".join(failures), last.status, last.attempts)
+
+
+class _Datasets:
+    """The samples of all trials so far: every kept one for the refit, ``points_per_trial`` per trial for the GPs."""
+
+    def __init__(self, config: PendubotSwingUpConfig) -> None:
+        self.config = config
+        self.fit = self.gp = TrialSamples.empty()
+
+    def add(self, samples: TrialSamples) -> None:
+        d = self.config.trial_data
+        self.fit = self.fit.join(samples, d.refit_capacity)
+        self.gp = self.gp.join(samples.take(evenly(samples.size, d.points_per_trial)), self.config.passive.gp.capacity)
+
+
+def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
+                         progress: Callable[[IterationProgress], None] | None = None) -> SwingUpResult:
+    """Run the learning swing-up loop (see the module docstring).
+
+    Parameters
+    ----------
+    config : PendubotSwingUpConfig, optional
+        Defaults to ``PendubotSwingUpConfig()``; resolved with :meth:`PendubotSwingUpConfig.resolved`.
+    progress : callable, optional
+        Called with an :class:`IterationProgress` as each iteration ends; None = print its line to stderr when
+        ``config.verbose``.
+
+    Returns
+    -------
+    SwingUpResult
+        Every iteration, the resolved config and the policy of the last executed trial.
+    """
+    config = PendubotSwingUpConfig() if config is None else config
+    v.instance("run_pendubot_swingup", "config", config, PendubotSwingUpConfig)
+    if progress is not None and not callable(progress):
+        raise v.fail("run_pendubot_swingup", "progress", "a callable or None", progress)
+    config = config.resolved()
+    report = progress or ((lambda p: print(p.line(), file=sys.stderr, flush=True)) if config.verbose else None)
+    start = time.perf_counter()
+    true = config.true_parameters
+    initial = model = nominal_parameters(true, config.mismatch, config.seed, config.distribution)
+    planner_config = replace(config.planner, seed=config.seed)
+    data = _Datasets(config)
+    passive_gp = planner_actuated_gp = None
+    actuated_gp = online_actuated_gp(config.actuated) if config.learn else None
+    previous: SwingUpPlan | None = None
+    iterations: list[IterationResult] = []
+    policy = without = None
+    limit = config.max_iterations if config.learn else 1
+    for iteration in range(1, limit + 1):
+        dynamics = PendubotDynamics(model, passive_gp, planner_actuated_gp)
+        t0 = time.perf_counter()
+        message = None
+        try:
+            plan, fallback = _plan(dynamics, planner_config, previous, config.horizons_s, config.seed_cost)
+        except PlanningError as error:
+            message = str(error)
+        planner_time = time.perf_counter() - t0
+        if message is None:
+            try:
+                schedule = swing_up_feedback(dynamics, plan, config.feedback)
+            except ValueError as error:  # the Riccati equation along the plan could not be integrated
+                message = f"feedback: {error}"
+        if message is not None:
+            iterations.append(failed_iteration(iteration, message, planner_time, data.gp.size))
+            if report is not None:
+                report(IterationProgress(iteration, limit, planner_time, None, False, False, np.full(4, np.nan),
+                                         None, message, time.perf_counter() - start))
+            break
+        trial = SwingUpTrialConfig(true_parameters=true, nominal_parameters=model, schedule=schedule,
+                                   actuated_gp=actuated_gp, learn_online=config.learn, period_s=config.period_s,
+                                   sensing=config.sensing, estimator=config.estimator, actuated=config.actuated,
+                                   disturbances=config.disturbances, seed=config.seed)
+        duration = config.trial_duration(plan.duration)
+        record, learned = run_swingup_trial(trial, duration)
+        outcome = _evaluate(config, record, plan, duration)
+        result = IterationResult(iteration, plan, None, planner_time, record, outcome, data.gp.size, fallback, model)
+        iterations.append(result)
+        policy = SwingUpPolicy(plan=plan, schedule=schedule, actuated_gp=actuated_gp, passive_gp=passive_gp,
+                               nominal_parameters=model, period_s=config.period_s, sensing=config.sensing,
+                               estimator=config.estimator, actuated=config.actuated, learned_on=true)
+        if report is not None:
+            lb = outcome.leaderboard
+            report(IterationProgress(iteration, limit, planner_time, plan.duration, outcome.success,
+                                     outcome.benchmark_success, outcome.final_state_error,
+                                     None if lb is None else lb.score, None, time.perf_counter() - start))
+        if iteration == 1 and config.compare_without_residual and config.learn:
+            record0, _ = run_swingup_trial(replace(trial, actuated_gp=None), duration)
+            without = IterationResult(iteration, plan, None, planner_time, record0,
+                                      _evaluate(config, record0, plan, duration), data.gp.size, False, model)
+        if result.success or not config.learn:
+            break
+        if learned is not None and config.trial_data.carry_actuated_dataset:
+            actuated_gp = learned
+        refit = _learn_between_trials(config, record, data, model)
+        if refit is not model:  # the carried ε_a targets were formed with the old model
+            model, actuated_gp = refit, online_actuated_gp(config.actuated)
+        passive_gp, planner_actuated_gp = _fit_offline(config, data, model, passive_gp, planner_actuated_gp)
+        previous = plan if config.warm_start else None
+    success_at = next((it.iteration for it in iterations if it.success), None)
+    return SwingUpResult(config=config, iterations=tuple(iterations), success=success_at is not None,
+                         iterations_to_success=success_at, true_parameters=true, nominal_parameters=initial,
+                         without_residual=without, wall_time=time.perf_counter() - start, policy=policy)
+
+
+def _evaluate(config: PendubotSwingUpConfig, record, plan: SwingUpPlan, duration: float):
+    return evaluate_trial(record, plan.duration, duration, config.planner.x_goal, config.true_parameters,
+                          config.position_tolerance, config.velocity_tolerance, config.height_fraction)
+
+
+def _learn_between_trials(config: PendubotSwingUpConfig, record, data: _Datasets,
+                          model: PendubotParameters) -> PendubotParameters:
+    """Add the trial's samples to the datasets; return the refitted model (``model`` itself if not refitted)."""
+    d = config.trial_data
+    samples = trial_samples(record.times, record.states, record.reference, record.measured, record.torque,
+                            config.period_s, d.smoothing_window, d.smoothing_polyorder, d.data_error_limit,
+                            2.0 * config.planner.velocity_bound, d.sample_velocity)
+    if samples.size < 2:
+        return model
+    data.add(samples)
+    if not d.refit_nominal:
+        return model
+    f = data.fit
+    return refit_parameters(f.q, f.qd, f.qdd, f.torque, model) or model
+
+
+def _fit_offline(config: PendubotSwingUpConfig, data: _Datasets, model: PendubotParameters,
+                 passive_gp: OnlineGaussianProcess | None, planner_actuated_gp: OnlineGaussianProcess | None
+                 ) -> tuple[OnlineGaussianProcess | None, OnlineGaussianProcess | None]:
+    """The offline ε_u (and planner ε_a) GPs of every trial's samples, for the current model."""
+    if data.gp.size < 2:
+        return passive_gp, planner_actuated_gp
+    X, Y_u, Y_a = residual_targets(PendubotDynamics(model), data.gp)
+    passive_gp = fit_offline_gp(config.passive, X, Y_u, config.seed)
+    if config.trial_data.plan_with_actuated_residual:
+        planner_actuated_gp = fit_offline_gp(config.passive, X, Y_a, config.seed)
+    return passive_gp, planner_actuated_gp

@@ -1,0 +1,324 @@
+"""A learned swing-up policy you can keep: :class:`SwingUpPolicy` (save / load) and :func:`run_policy_trial`.
+
+A policy is what one trial of the learning loop executed: the plan and its feedback schedule (plain arrays), the ε_a
+GP the trial started from, the ε_u GP the plan was made with, the nominal parameters the controller assumes, the
+control period and the sensing, estimator and ε_a settings it was learned with. :meth:`SwingUpPolicy.save` writes a
+directory of ``policy.json`` (settings and parameters), ``plan.npz`` and ``schedule.npz`` (arrays, no pickle) and the
+GPs in their own versioned format (:meth:`~fl_drake.learning.OnlineGaussianProcess.save`); no pydrake object is
+stored. :func:`run_policy_trial` runs one trial of a policy on any true Pendubot with any disturbances, with the
+online ε_a on or frozen, and returns the benchmark's record: the 2-ms grid over 10 s, its final-state success and our
+strict one, and the v2 leaderboard score. :class:`PolicyTrialConfig` is the picklable form for sweeps.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from fl_drake import _validation as v
+from fl_drake.analysis import LeaderboardScores, benchmark_final_state_success, resample_record
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
+from fl_drake.config.disturbances import Disturbances
+from fl_drake.diagrams.swingup import SwingUpTrialConfig
+from fl_drake.experiments.pendubot_results import TrialRecord, evaluate_trial
+from fl_drake.experiments.pendubot_trial import run_swingup_trial
+from fl_drake.learning import GPConfig, OnlineGaussianProcess
+from fl_drake.models import PendubotParameters
+from fl_drake.planning.plan import SwingUpPlan
+from fl_drake.planning.stabilization import FeedbackSchedule
+
+__all__ = ["PolicyTrialConfig", "PolicyTrialRecord", "SwingUpPolicy", "run_policy_trial", "run_policy_trial_config"]
+
+FORMAT_NAME = "fl_drake.SwingUpPolicy"
+FORMAT_VERSION = 1
+_GP_FILES = {"actuated_gp": "actuated_gp.npz", "passive_gp": "passive_gp.npz"}
+
+
+def _plain(value: object) -> object:
+    """A config value as JSON data (enums as values, tuples as lists, nested GPConfig as its dict)."""
+    if isinstance(value, GPConfig):
+        return value.to_dict()
+    if hasattr(value, "__dataclass_fields__"):
+        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, tuple | list):
+        return [_plain(x) for x in value]
+    if isinstance(value, str):
+        return str(value)
+    return value
+
+
+def _learning_from(data: dict) -> ResidualLearningConfig:
+    data = dict(data)
+    if data.get("gp") is not None:
+        data["gp"] = GPConfig(**data["gp"])
+    return ResidualLearningConfig(**data)
+
+
+@dataclass(frozen=True, eq=False)
+class SwingUpPolicy:
+    """A swing-up policy learned by :func:`~fl_drake.experiments.run_pendubot_swingup`.
+
+    Attributes
+    ----------
+    plan : SwingUpPlan
+        The swing-up plan (knot arrays).
+    schedule : FeedbackSchedule
+        The TVLQR gains along it and the goal LQR (arrays).
+    actuated_gp : OnlineGaussianProcess or None
+        The ε_a GP a trial starts from (input (q, q̇, q̈_a or u), output [N·m]); None = no ε_a.
+    passive_gp : OnlineGaussianProcess or None
+        The ε_u GP the plan was made with (input (q, q̇, q̈_a), output [rad/s²]).
+    nominal_parameters : PendubotParameters
+        The model the controller assumes.
+    period_s : float
+        Control period [s].
+    sensing : SensingConfig
+        The sensor it was learned with.
+    estimator : EstimatorConfig
+        The estimator it was learned with.
+    actuated : ResidualLearningConfig
+        The ε_a training-pair settings (for online learning during a trial).
+    learned_on : PendubotParameters or None
+        The true Pendubot it was learned on (the default true plant of :func:`run_policy_trial`).
+    """
+
+    plan: SwingUpPlan
+    schedule: FeedbackSchedule
+    actuated_gp: OnlineGaussianProcess | None
+    passive_gp: OnlineGaussianProcess | None
+    nominal_parameters: PendubotParameters
+    period_s: float
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    actuated: ResidualLearningConfig = field(default_factory=ResidualLearningConfig)
+    learned_on: PendubotParameters | None = None
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        v.instance(o, "plan", self.plan, SwingUpPlan)
+        v.instance(o, "schedule", self.schedule, FeedbackSchedule)
+        v.instance(o, "actuated_gp", self.actuated_gp, OnlineGaussianProcess, optional=True)
+        v.instance(o, "passive_gp", self.passive_gp, OnlineGaussianProcess, optional=True)
+        v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters)
+        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        v.instance(o, "sensing", self.sensing, SensingConfig)
+        v.instance(o, "estimator", self.estimator, EstimatorConfig)
+        v.instance(o, "actuated", self.actuated, ResidualLearningConfig)
+        v.instance(o, "learned_on", self.learned_on, PendubotParameters, optional=True)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the policy to the directory ``path`` (created; files in it are replaced).
+
+        Parameters
+        ----------
+        path : str or Path
+            Directory.
+
+        Returns
+        -------
+        Path
+            The directory.
+        """
+        folder = Path(path)
+        folder.mkdir(parents=True, exist_ok=True)
+        np.savez(folder / "plan.npz", **self.plan.to_arrays())
+        np.savez(folder / "schedule.npz", **{f.name: np.asarray(getattr(self.schedule, f.name))
+                                              for f in fields(FeedbackSchedule)})
+        gps = {}
+        for name, filename in _GP_FILES.items():
+            gp = getattr(self, name)
+            if gp is not None:
+                gp.save(folder / filename, metadata={"policy": FORMAT_NAME, "role": name, "period_s": self.period_s})
+                gps[name] = filename
+        meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "period_s": self.period_s,
+                "nominal_parameters": self.nominal_parameters.as_dict(),
+                "learned_on": None if self.learned_on is None else self.learned_on.as_dict(),
+                "sensing": _plain(self.sensing), "estimator": _plain(self.estimator),
+                "actuated": _plain(self.actuated), "gps": gps}
+        (folder / "policy.json").write_text(json.dumps(meta, indent=2))
+        return folder
+
+    @classmethod
+    def load(cls, path: str | Path) -> SwingUpPolicy:
+        """Read a policy written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            The directory.
+
+        Raises
+        ------
+        ValueError
+            If the directory holds no policy of this format and version (or a GP file is unusable,
+            :class:`~fl_drake.learning.GPFileError`).
+        """
+        folder = Path(path)
+        try:
+            meta = json.loads((folder / "policy.json").read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise ValueError(f"path: expected a directory written by SwingUpPolicy.save, received {str(folder)!r} "
+                             f"({error})") from None
+        if meta.get("format") != FORMAT_NAME or meta.get("version") != FORMAT_VERSION:
+            raise ValueError(f"path: expected a {FORMAT_NAME} version {FORMAT_VERSION}, received format "
+                             f"{meta.get('format')!r} version {meta.get('version')!r} in {str(folder)!r}")
+        with np.load(folder / "plan.npz", allow_pickle=False) as data:
+            plan = SwingUpPlan.from_arrays({k: data[k] for k in data.files})
+        with np.load(folder / "schedule.npz", allow_pickle=False) as data:
+            schedule = FeedbackSchedule(**{k: data[k].copy() for k in data.files})
+        gps = {name: OnlineGaussianProcess.load(folder / filename) for name, filename in meta["gps"].items()}
+        learned_on = meta.get("learned_on")
+        return cls(plan=plan, schedule=schedule, actuated_gp=gps.get("actuated_gp"), passive_gp=gps.get("passive_gp"),
+                   nominal_parameters=PendubotParameters(**meta["nominal_parameters"]),
+                   period_s=meta["period_s"], sensing=SensingConfig(**meta["sensing"]),
+                   estimator=EstimatorConfig(**meta["estimator"]), actuated=_learning_from(meta["actuated"]),
+                   learned_on=None if learned_on is None else PendubotParameters(**learned_on))
+
+
+@dataclass(frozen=True)
+class PolicyTrialRecord:
+    """One trial of a policy, on the benchmark's grid.
+
+    Attributes
+    ----------
+    times : numpy.ndarray
+        (N,) the 2-ms grid 0, 0.002, …, 9.998 s (N = 5000 for a 10-s trial).
+    states : numpy.ndarray
+        (N, 4) true state (q1, q2, q̇1, q̇2) [rad, rad/s].
+    torques : numpy.ndarray
+        (N,) shoulder torque applied over [t_k, t_k+1) [N·m].
+    success : bool
+        The robustness benchmark's criterion: the final state within (0.35, 0.35, 1, 1) of (π, 0, 0, 0).
+    success_strict : bool
+        Ours: within (0.05 rad, 0.5 rad/s) of the goal at the plan's end and the tip above 0.9 (l1 + l2) after.
+    leaderboard : LeaderboardScores or None
+        v2 criteria and score of the trial.
+    record : TrialRecord
+        The full-rate logs.
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    torques: np.ndarray
+    success: bool
+    success_strict: bool
+    leaderboard: LeaderboardScores | None
+    record: TrialRecord
+
+    def summary(self) -> dict[str, object]:
+        """JSON-ready metrics (no time series)."""
+        final = self.record.states[-1].tolist() if self.record.times.size else None
+        return {"success": self.success, "success_strict": self.success_strict, "final_state": final,
+                "duration_s": float(self.record.times[-1]) if self.record.times.size else 0.0,
+                "leaderboard": None if self.leaderboard is None else self.leaderboard.as_dict()}
+
+
+def run_policy_trial(policy: SwingUpPolicy, true_parameters: PendubotParameters | None = None,
+                     disturbances: Disturbances | None = None, learn_online: bool = True, duration_s: float = 10.0,
+                     *, seed: int = 0) -> PolicyTrialRecord:
+    """Run one trial of ``policy`` on a true Pendubot, from rest hanging down.
+
+    Parameters
+    ----------
+    policy : SwingUpPolicy
+        The policy.
+    true_parameters : PendubotParameters, optional
+        The simulated robot; None = the robot the policy was learned on (else its nominal model).
+    disturbances : Disturbances, optional
+        Conditions the policy is not told about; None = none.
+    learn_online : bool
+        Keep learning ε_a during the trial (False = the policy's ε_a GP frozen).
+    duration_s : float
+        Simulated time [s], > 0 (the benchmark: 10).
+    seed : int
+        Seed of the encoder noise (>= 0).
+
+    Returns
+    -------
+    PolicyTrialRecord
+    """
+    v.instance("run_policy_trial", "policy", policy, SwingUpPolicy)
+    true = true_parameters or policy.learned_on or policy.nominal_parameters
+    v.instance("run_policy_trial", "true_parameters", true, PendubotParameters)
+    disturbances = Disturbances() if disturbances is None else disturbances
+    trial = SwingUpTrialConfig(true_parameters=true, nominal_parameters=policy.nominal_parameters,
+                               schedule=policy.schedule, actuated_gp=policy.actuated_gp,
+                               learn_online=v.boolean("run_policy_trial", "learn_online", learn_online),
+                               period_s=policy.period_s, sensing=policy.sensing, estimator=policy.estimator,
+                               actuated=policy.actuated, disturbances=disturbances, seed=seed)
+    duration = v.positive("run_policy_trial", "duration_s", duration_s, unit="s")
+    record, _ = run_swingup_trial(trial, duration)
+    outcome = evaluate_trial(record, policy.plan.duration, duration, tuple(policy.schedule.goal_state), true,
+                             0.05, 0.5, 0.9)
+    ended = record.times.size > 1 and record.times[-1] >= duration - 1e-9
+    success = bool(ended and benchmark_final_state_success(record.states[-1]))
+    times, states, torques = resample_record(record.times, record.states, record.torque, t_final=duration) \
+        if record.times.size > 1 else (np.zeros(0), np.zeros((0, 4)), np.zeros(0))
+    return PolicyTrialRecord(times=times, states=states, torques=torques, success=success,
+                             success_strict=outcome.success, leaderboard=outcome.leaderboard, record=record)
+
+
+@dataclass(frozen=True)
+class PolicyTrialConfig:
+    """One policy trial as a picklable run config (for :func:`fl_drake.robustness.run_sweep`).
+
+    Parameters
+    ----------
+    policy_path : str
+        Directory of a saved :class:`SwingUpPolicy` (each worker loads it).
+    true_parameters : PendubotParameters or None
+        The simulated robot (None = the one it was learned on).
+    disturbances : Disturbances
+        Conditions of the trial.
+    learn_online : bool
+        Online ε_a on (True) or frozen.
+    duration_s : float
+        [s], > 0.
+    seed : int
+        Encoder-noise seed (>= 0).
+    """
+
+    policy_path: str
+    true_parameters: PendubotParameters | None = None
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    learn_online: bool = True
+    duration_s: float = 10.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        if not isinstance(self.policy_path, str | Path) or not str(self.policy_path):
+            raise v.fail(o, "policy_path", "a directory path", self.policy_path)
+        object.__setattr__(self, "policy_path", str(self.policy_path))
+        v.instance(o, "true_parameters", self.true_parameters, PendubotParameters, optional=True)
+        v.instance(o, "disturbances", self.disturbances, Disturbances)
+        object.__setattr__(self, "learn_online", v.boolean(o, "learn_online", self.learn_online))
+        object.__setattr__(self, "duration_s", v.positive(o, "duration_s", self.duration_s, unit="s"))
+        object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
+
+    def with_disturbances(self, disturbances: Disturbances) -> PolicyTrialConfig:
+        """A copy with other disturbances.
+
+        Parameters
+        ----------
+        disturbances : Disturbances
+            The new conditions.
+        """
+        return replace(self, disturbances=disturbances)
+
+
+def run_policy_trial_config(config: PolicyTrialConfig) -> dict[str, object]:
+    """Runner of :class:`PolicyTrialConfig` for sweeps: load the policy, run the trial, return its summary.
+
+    Parameters
+    ----------
+    config : PolicyTrialConfig
+        The trial.
+    """
+    v.instance("run_policy_trial_config", "config", config, PolicyTrialConfig)
+    policy = SwingUpPolicy.load(config.policy_path)
+    return run_policy_trial(policy, config.true_parameters, config.disturbances, config.learn_online,
+                            config.duration_s, seed=config.seed).summary()

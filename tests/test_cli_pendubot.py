@@ -1,0 +1,46 @@
+"""``fl-drake pendubot``: one default per setting (the config's), choices from the enums, the config it builds."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from fl_drake.choices import Distribution, PlannerCost, values
+from fl_drake.cli import build_parser
+from fl_drake.cli.pendubot import config_from_args
+from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
+from fl_drake.models import PendubotParameters
+
+
+def _parse(*argv: str) -> argparse.Namespace:
+    return build_parser().parse_args(["pendubot", *argv])
+
+
+def test_defaults_are_the_configs():
+    args = _parse()
+    default = PendubotSwingUpConfig()
+    assert (args.mismatch, args.seed, args.max_iterations) == (default.mismatch, default.seed, default.max_iterations)
+    assert args.distribution == default.distribution
+    config = config_from_args(args)
+    assert config.planner == default.planner and config.sensing == default.sensing
+    assert config.true_parameters == PendubotParameters()
+
+
+def test_choices_come_from_the_enums_and_reach_theconfig_from_args():
+    for cost in values(PlannerCost):
+        assert _parse("--cost", cost).cost == cost
+    for distribution in values(Distribution):
+        assert _parse("--distribution", distribution).distribution == distribution
+    config = config_from_args(_parse("--robot", "dfki_c0", "--cost", "effort", "--encoder-bits", "16", "--perturbation",
+                            "uniform"))
+    assert config.true_parameters == PendubotParameters.dfki_c0()
+    assert config.planner.cost is PlannerCost.EFFORT and config.sensing.encoder_bits == 16
+    assert config.distribution is Distribution.UNIFORM
+
+
+def test_bad_values_are_rejected():
+    with pytest.raises(SystemExit):
+        _parse("--cost", "cheapest")
+    with pytest.raises(ValueError, match="PendubotSwingUpConfig.mismatch"):
+        config_from_args(_parse("--mismatch", "1.5"))
