@@ -19,6 +19,12 @@ __all__ = ["RUNNERS", "import_path", "resolve", "runner_for"]
 
 RUNNERS: dict[str, str] = {
     "fl_drake.experiments.iiwa_tracking:IiwaTrackingConfig": "fl_drake.experiments.iiwa_tracking:run_iiwa_tracking",
+    "fl_drake.experiments.pendubot_config:PendubotSwingUpConfig":
+        "fl_drake.experiments.pendubot_learning:run_pendubot_swingup",
+    "fl_drake.experiments.pendubot_policy:PolicyTrialConfig":
+        "fl_drake.experiments.pendubot_policy:run_policy_trial_config",
+    "fl_drake.experiments.pendubot_robustness:RobustnessPoint":
+        "fl_drake.experiments.pendubot_robustness:run_robustness_point",
 }
 """Config type ``"module:qualname"`` → runner ``"module:function"`` (one line per sweepable config type)."""
 

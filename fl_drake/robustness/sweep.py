@@ -142,8 +142,8 @@ def _one_thread_environment() -> Iterator[None]:
                 os.environ[name] = value
 
 
-def _default_pool(pending: int) -> cf.ProcessPoolExecutor:
-    workers = max(1, min(os.cpu_count() or 1, pending))
+def _default_pool(pending: int, max_workers: int | None) -> cf.ProcessPoolExecutor:
+    workers = max(1, min(max_workers or os.cpu_count() or 1, pending))
     return cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                   initializer=initialize_worker)
 
@@ -209,6 +209,7 @@ def run_sweep(
     *,
     runner: Callable[[object], object] | str | None = None,
     retry_failed: bool = False,
+    max_workers: int | None = None,
 ) -> list[SweepRecord]:
     """Run every config (in parallel on ``executor``) and return one record per config, in the order of ``configs``.
 
@@ -240,6 +241,8 @@ def run_sweep(
     retry_failed : bool
         Also recompute points recorded in ``results`` with a runner failure (executor failures are always
         recomputed).
+    max_workers : int, optional
+        Size of the default local pool (>= 1; default ``os.cpu_count()``); ignored with an ``executor``.
 
     Returns
     -------
@@ -258,6 +261,9 @@ def run_sweep(
     callback = _progress_callback(progress)
     if not isinstance(retry_failed, bool):
         raise ValueError(f"retry_failed: expected a bool, received {retry_failed!r}")
+    if max_workers is not None and (isinstance(max_workers, bool) or not isinstance(max_workers, int)
+                                    or max_workers < 1):
+        raise ValueError(f"max_workers: expected None or an int >= 1, received {max_workers!r}")
     path = _results_path(results)
     previous, missing_newline = read_lines(path) if path is not None else ({}, False)
 
@@ -292,7 +298,7 @@ def run_sweep(
         return records  # type: ignore[return-value]
 
     own = executor is None
-    pool = _default_pool(len(pending)) if own else executor
+    pool = _default_pool(len(pending), max_workers) if own else executor
     out = _ResultsFile(path, missing_newline)
     futures: dict[cf.Future, _Point] = {}
     clean = False
