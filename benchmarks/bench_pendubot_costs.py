@@ -22,8 +22,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_swingup import config_for  # noqa: E402
 
-from fl_drake.choices import PlannerCost, values  # noqa: E402
-from fl_drake.experiments.pendubot_config import PendubotModel  # noqa: E402
+from fl_drake.choices import (  # noqa: E402
+    PendubotModel,  # noqa: E402
+    PlannerCost,
+    values,
+)
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup  # noqa: E402
 from fl_drake.reporting.pendubot import cost_comparison_table  # noqa: E402
 

@@ -20,9 +20,14 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from fl_drake.choices import PlannerCost, values  # noqa: E402
-from fl_drake.experiments.pendubot_config import PendubotModel, PendubotSwingUpConfig  # noqa: E402
+from fl_drake.choices import (  # noqa: E402
+    PendubotModel,  # noqa: E402
+    PlannerCost,
+    values,
+)
+from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig  # noqa: E402
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup  # noqa: E402
+from fl_drake.models import PendubotParameters  # noqa: E402
 from fl_drake.reporting.pendubot import seed_table  # noqa: E402
 
 
@@ -49,7 +54,7 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
     """
     base = PendubotSwingUpConfig()
     planner = base.planner if cost is None else dataclasses.replace(base.planner, cost=cost)
-    true = PendubotModel(robot).parameters()
+    true = PendubotParameters.named(robot)
     return PendubotSwingUpConfig(mismatch=mismatch, seed=seed, max_iterations=max_iterations,
                                  encoder_bits=encoder_bits, true_parameters=true, planner=planner, learn=learn)
 

@@ -18,8 +18,11 @@ __all__ = [
     "Distribution",
     "FailureOrigin",
     "InputKind",
+    "PendubotModel",
     "PlannerCost",
     "Robot",
+    "RobustnessCondition",
+    "RobustnessVariant",
     "SampleVelocity",
     "ScoreVersion",
     "Selection",
@@ -145,6 +148,41 @@ class FailureOrigin(StrEnum):
 
     RUNNER = "runner"
     EXECUTOR = "executor"
+
+
+class PendubotModel(StrEnum):
+    """A named true Pendubot: the PILCO-sized default (3.5 N·m) or the DFKI C.0 hardware model (6 N·m)
+    (:meth:`fl_drake.models.PendubotParameters.named`)."""
+
+    DEFAULT = "default"
+    DFKI_C0 = "dfki_c0"
+
+
+class RobustnessVariant(StrEnum):
+    """How the learned Pendubot controller meets a perturbed robot: its policy with the online ε_a on, frozen, or the
+    whole learning loop re-run on the perturbed robot."""
+
+    ONLINE = "online"
+    FROZEN = "frozen"
+    RELEARN = "relearn"
+
+
+class RobustnessCondition(StrEnum):
+    """The RealAIGym robustness v2 conditions, varied one at a time (in the benchmark's order)."""
+
+    M1R1 = "m1r1"
+    I1 = "I1"
+    M2R2 = "m2r2"
+    M2 = "m2"
+    I2 = "I2"
+    ROTOR_INERTIA = "rotor_inertia"
+    DAMPING = "damping"
+    COULOMB_FRICTION = "coulomb_friction"
+    VELOCITY_NOISE = "velocity_noise"
+    TORQUE_NOISE = "torque_noise"
+    TORQUE_RESPONSE = "torque_response"
+    DELAY = "delay"
+    PULSES = "pulses"
 
 
 class Robot(StrEnum):

@@ -220,6 +220,21 @@ class PendubotParameters:
                    I2=max(I2_pivot - m2 * r2**2, 0.0), **others)
 
     @classmethod
+    def named(cls, model: str) -> PendubotParameters:
+        """The parameters of a named Pendubot (:class:`fl_drake.choices.PendubotModel`).
+
+        Parameters
+        ----------
+        model : PendubotModel or str
+            ``"default"`` (:class:`PendubotParameters`'s defaults) or ``"dfki_c0"`` (:meth:`dfki_c0`).
+        """
+        from fl_drake._validation import choice
+        from fl_drake.choices import PendubotModel
+
+        model = choice("PendubotParameters", "named.model", model, PendubotModel)
+        return cls.dfki_c0() if model is PendubotModel.DFKI_C0 else cls()
+
+    @classmethod
     def dfki_c0(cls) -> PendubotParameters:
         """The DFKI hardware pendubot design C.0 / model 3.0 in the *simulation leaderboard* setting.
 

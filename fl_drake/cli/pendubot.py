@@ -34,7 +34,7 @@ def add_parser(subparsers) -> None:
         description="Plan -> execute with PFL + online eps_a -> learn eps_u -> re-plan, until the swing-up succeeds. "
                     "Prints each iteration as it ends, then the per-iteration table (leaderboard v2 criteria).",
     )
-    from fl_drake.experiments.pendubot_config import PendubotModel
+    from fl_drake.choices import PendubotModel
 
     parser.add_argument("--robot", choices=values(PendubotModel), default=str(PendubotModel.DEFAULT),
                         help="true Pendubot: PILCO-sized default (3.5 N*m) or the DFKI C.0 hardware model (6 N*m)")
@@ -62,11 +62,12 @@ def config_from_args(args: argparse.Namespace):
     args : argparse.Namespace
         Parsed arguments of the ``pendubot`` subcommand.
     """
-    from fl_drake.experiments.pendubot_config import PendubotModel, PendubotSwingUpConfig
+    from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
+    from fl_drake.models import PendubotParameters
 
     base = PendubotSwingUpConfig()
     planner = base.planner if args.cost is None else dataclasses.replace(base.planner, cost=args.cost)
-    true = PendubotModel(args.robot).parameters()
+    true = PendubotParameters.named(args.robot)
     return PendubotSwingUpConfig(mismatch=args.mismatch, seed=args.seed, max_iterations=args.max_iterations,
                                  encoder_bits=args.encoder_bits, distribution=args.distribution,
                                  true_parameters=true, planner=planner, learn=not args.no_learning,

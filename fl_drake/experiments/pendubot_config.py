@@ -12,10 +12,17 @@ sensor-aware rule; every result carries the resolved config.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from enum import StrEnum
 
 from fl_drake import _validation as v
-from fl_drake.choices import AccelerationInput, Distribution, InputKind, PlannerCost, SampleVelocity, StateSource
+from fl_drake.choices import (
+    AccelerationInput,
+    Distribution,
+    InputKind,
+    PendubotModel,
+    PlannerCost,
+    SampleVelocity,
+    StateSource,
+)
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config._aliases import into, keyword_aliases, rename
 from fl_drake.config.disturbances import Disturbances
@@ -39,17 +46,6 @@ _OFFLINE_NOISE = 0.02  # offline q̈ noise allowed, as a fraction of the acceler
 DEFAULT_ACCELERATION_SCALE = 50.0
 """Input scale of the acceleration block of ε_a [rad/s²] when ``actuated.input_scale`` is None; also the task's
 acceleration scale ``a_s`` of the sensor-aware rule."""
-
-
-class PendubotModel(StrEnum):
-    """A named true Pendubot: the PILCO-sized default (3.5 N·m) or the DFKI C.0 hardware model (6 N·m)."""
-
-    DEFAULT = "default"
-    DFKI_C0 = "dfki_c0"
-
-    def parameters(self) -> PendubotParameters:
-        """Its :class:`~fl_drake.models.PendubotParameters`."""
-        return PendubotParameters.dfki_c0() if self is PendubotModel.DFKI_C0 else PendubotParameters()
 
 
 def default_actuated_learning() -> ResidualLearningConfig:

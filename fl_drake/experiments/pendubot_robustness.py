@@ -22,13 +22,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from enum import StrEnum
 
 import numpy as np
 
 from fl_drake import _validation as v
 from fl_drake.analysis import BENCHMARK_T_FINAL
-from fl_drake.choices import values
+from fl_drake.choices import RobustnessCondition, RobustnessVariant, values
 from fl_drake.config.disturbances import PENDUBOT_SCALING_NAMES, Disturbances, random_torque_pulses
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup
@@ -48,14 +47,6 @@ __all__ = [
     "summarize_robustness",
 ]
 
-class RobustnessVariant(StrEnum):
-    """How the learned controller meets a perturbed robot (see the module docstring)."""
-
-    ONLINE = "online"
-    FROZEN = "frozen"
-    RELEARN = "relearn"
-
-
 VARIANTS = values(RobustnessVariant)
 """The variants' names."""
 _NUM_VALUES = 21
@@ -66,8 +57,6 @@ _SWEEPS: dict[str, tuple[float, float]] = {
     "rotor_inertia": (0.0, 1e-4), "damping": (-0.1, 0.1), "coulomb_friction": (-0.2, 0.2),
     "velocity_noise": (0.0, 0.5), "torque_noise": (0.0, 1.1), "torque_response": (0.1, 2.0), "delay": (0.0, 0.04),
 }
-RobustnessCondition = StrEnum("RobustnessCondition", {name.upper(): name for name in (*_SWEEPS, "pulses")})
-RobustnessCondition.__doc__ = "The benchmark's robustness v2 conditions (one varied at a time), in order."
 CONDITIONS: tuple[str, ...] = values(RobustnessCondition)
 """The conditions' names."""
 
