@@ -32,7 +32,7 @@ from fl_drake.reporting.pendubot import seed_table  # noqa: E402
 
 
 def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
-               cost: str | None, learn: bool = True) -> PendubotSwingUpConfig:
+               cost: str | None, learn: bool = True, paper: bool = False) -> PendubotSwingUpConfig:
     """The run of one seed.
 
     Parameters
@@ -51,16 +51,19 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
         Planner cost (None = the library's default).
     learn : bool
         False = the no-learning baseline.
+    paper : bool
+        Start from :meth:`PendubotSwingUpConfig.paper` (the paper's loop: GPs only) instead of the defaults.
     """
-    base = PendubotSwingUpConfig()
+    base = PendubotSwingUpConfig.paper() if paper else PendubotSwingUpConfig()
     planner = base.planner if cost is None else dataclasses.replace(base.planner, cost=cost)
     true = PendubotParameters.named(robot)
-    return PendubotSwingUpConfig(mismatch=mismatch, seed=seed, max_iterations=max_iterations,
-                                 encoder_bits=encoder_bits, true_parameters=true, planner=planner, learn=learn)
+    return dataclasses.replace(base, mismatch=mismatch, seed=seed, max_iterations=max_iterations,
+                               sensing=dataclasses.replace(base.sensing, encoder_bits=encoder_bits),
+                               true_parameters=true, planner=planner, learn=learn)
 
 
 def run_benchmark(seeds: list[int], robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
-                  cost: str | None, baseline: bool) -> dict[str, object]:
+                  cost: str | None, baseline: bool, paper: bool = False) -> dict[str, object]:
     """Run the learning loop (and optionally the no-learning baseline) for every seed; return the JSON report.
 
     Parameters
@@ -71,16 +74,20 @@ def run_benchmark(seeds: list[int], robot: str, mismatch: float, max_iterations:
         See :func:`config_for`.
     baseline : bool
         Also run the no-learning baseline of each seed.
+    paper : bool
+        The paper's loop (:meth:`PendubotSwingUpConfig.paper`).
     """
     runs, baselines = [], []
     for seed in seeds:
         start = time.perf_counter()
-        result = run_pendubot_swingup(config_for(seed, robot, mismatch, max_iterations, encoder_bits, cost),
+        result = run_pendubot_swingup(config_for(seed, robot, mismatch, max_iterations, encoder_bits, cost,
+                                                 paper=paper),
                                       progress=lambda p, s=seed: print(f"seed {s}: {p.line()}", file=sys.stderr,
                                                                        flush=True))
         runs.append(result.summary())
         if baseline:
-            base = run_pendubot_swingup(config_for(seed, robot, mismatch, 1, encoder_bits, cost, learn=False))
+            base = run_pendubot_swingup(config_for(seed, robot, mismatch, 1, encoder_bits, cost, learn=False,
+                                                   paper=paper))
             baselines.append(base.summary())
         print(f"seed {seed}: success={result.success} trials={result.iterations_to_success} "
               f"score={runs[-1]['score_v2']} ({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
@@ -90,7 +97,7 @@ def run_benchmark(seeds: list[int], robot: str, mismatch: float, max_iterations:
     first = [r["iterations"][0]["planner_time_s"] for r in runs]
     warm = [it["planner_time_s"] for r in runs for it in r["iterations"][1:]]
     return {
-        "robot": robot, "mismatch": mismatch, "encoder_bits": encoder_bits, "cost": cost or "default",
+        "robot": robot, "paper": paper, "mismatch": mismatch, "encoder_bits": encoder_bits, "cost": cost or "default",
         "seeds": seeds, "max_iterations": max_iterations,
         "successes": len(successes), "within_5": sum(1 for n in successes if n <= 5),
         "within_3": sum(1 for n in successes if n <= 3),
@@ -124,11 +131,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--encoder-bits", type=int, default=None)
     parser.add_argument("--cost", choices=values(PlannerCost), default=None)
     parser.add_argument("--baseline", action="store_true", help="also run the no-learning baseline")
+    parser.add_argument("--paper", action="store_true", help="the paper's loop (GPs only, no model refit)")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "bench_swingup.json")
     args = parser.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = run_benchmark(seeds, args.robot, args.mismatch, args.max_iterations, args.encoder_bits, args.cost,
-                           args.baseline)
+                           args.baseline, args.paper)
     print(seed_table(report["runs"]))
     print(f"\n{report['successes']}/{len(seeds)} learned ({report['within_5']} within 5, {report['within_3']} within 3 "
           f"trials); trials median {report['trials_median']}, max {report['trials_max']}; v2 score median "

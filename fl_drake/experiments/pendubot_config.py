@@ -343,6 +343,32 @@ class PendubotSwingUpConfig:
         scale = self.actuated.input_scale
         return DEFAULT_ACCELERATION_SCALE if scale is None else scale[4]
 
+    @classmethod
+    def paper(cls, **overrides: object) -> PendubotSwingUpConfig:
+        """The paper's loop: a fixed nominal model corrected by the GPs alone, the paper's ε_a input, ∫τ² + T plans.
+
+        No base-parameter refit between trials (``trial_data.refit_nominal=False``), ε_a input X = (q, q̇, q̈_a) with
+        the measured q̈_a, the planner's effort cost with no seed cost and no shorter horizon first. Everything else
+        (sensor-aware defaults, 10-s trial records, leaderboard scores per trial) as the default. Measured at 30 %
+        mismatch (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``): see the closing table of
+        :class:`PendubotSwingUpConfig`'s benchmark in the README.
+
+        Parameters
+        ----------
+        **overrides
+            Any other field.
+        """
+        base = cls()
+        options: dict[str, object] = {
+            "trial_data": replace(base.trial_data, refit_nominal=False),
+            "actuated": replace(base.actuated, acceleration_input=AccelerationInput.MEASURED),
+            "planner": replace(base.planner, cost=PlannerCost.EFFORT),
+            "seed_cost": None,
+            "horizons_s": (),
+        }
+        options.update(overrides)
+        return cls(**options)
+
     def resolved(self) -> PendubotSwingUpConfig:
         """A copy with every "None = the rule" setting made explicit.
 
