@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
+import sys
 from pathlib import Path
 
-from fl_drake.choices import Robot, values
+from fl_drake.choices import Robot, RobustnessVariant, values
 
 __all__ = ["add_parser", "run"]
 
-_VARIANTS = ("online", "frozen", "relearn")
+_VARIANTS = values(RobustnessVariant)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -55,85 +55,26 @@ def _executor(args: argparse.Namespace):
     return client, client.get_executor()
 
 
-def _pendubot(args: argparse.Namespace, executor, out: Path) -> dict:
-    from fl_drake.experiments.pendubot_robustness import robustness_points, summarize_robustness
-    from fl_drake.plotting.robustness import plot_condition_curves, plot_success_bars
-    from fl_drake.reporting.robustness import pendubot_robustness_table
-    from fl_drake.robustness import run_sweep
+def _figures(report: dict, robot: str, out: Path) -> list[Path]:
+    from fl_drake.plotting.robustness import plot_condition_curves, plot_robustness_bars
 
-    learning = _pendubot_learning(args.seed)
-    policy = args.policy
-    if policy is None and ({"online", "frozen"} & set(args.variants)):
-        policy = out / "policy"
-        if not (policy / "policy.json").is_file():
-            from fl_drake.experiments.pendubot_learning import run_pendubot_swingup
-
-            print("[robustness] learning the policy on the DFKI C.0 robot (30 % mismatch) ...", flush=True)
-            result = run_pendubot_swingup(learning)
-            if not result.success:
-                raise ValueError(f"--policy: expected a learned policy, received a learning run that failed after "
-                                 f"{len(result.iterations)} trials (seed {args.seed})")
-            result.policy.save(policy)
-    quick = {"num_values": 3, "num_pulse_runs": 3} if args.quick else {}
-    summaries, curves, timing = {}, {}, {}
-    for variant in args.variants:
-        points = robustness_points(variant, policy_path=None if policy is None else str(policy),
-                                   learning=learning, **quick)
-        start = time.perf_counter()
-        records = run_sweep(points, executor=executor, results=out / f"robustness_{variant}.jsonl",
-                            max_workers=args.workers)
-        timing[variant] = time.perf_counter() - start
-        summaries[variant] = summarize_robustness(records)
-        for record in records:
-            if record.result is None:
-                continue
-            entry = curves.setdefault(record.result["condition"], {}).setdefault(variant, ([], []))
-            entry[0].append(record.result["value"])
-            entry[1].append(float(bool(record.result["success"])))
-    figures = [plot_success_bars({v: s["fractions"] for v, s in summaries.items()}, out / "robustness_bars.png",
-                                 "Pendubot (DFKI C.0, 30 % mismatch): robustness v2 success fraction"),
-               plot_condition_curves({c: {v: curves[c][v] for v in curves[c] if c != "pulses"}
-                                      for c in curves if c != "pulses"}, out / "robustness_curves.png")]
-    return {"robot": "pendubot", "summaries": summaries, "wall_time_s": timing,
-            "table": pendubot_robustness_table(summaries), "figures": [str(f) for f in figures],
-            "policy": None if policy is None else str(policy)}
-
-
-def _pendubot_learning(seed: int):
-    from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
-    from fl_drake.models import PendubotParameters
-
-    return PendubotSwingUpConfig(true_parameters=PendubotParameters.dfki_c0(), mismatch=0.3, seed=seed,
-                                 max_iterations=5)
-
-
-def _iiwa(args: argparse.Namespace, executor, out: Path) -> dict:
-    from fl_drake.experiments.iiwa_robustness import (
-        iiwa_robustness_configs,
-        iiwa_robustness_points,
-        summarize_iiwa_robustness,
-    )
-    from fl_drake.plotting.robustness import plot_condition_curves
-    from fl_drake.reporting.iiwa import robustness_table
-    from fl_drake.robustness import run_sweep
-
-    points = iiwa_robustness_points(quick=args.quick)
-    start = time.perf_counter()
-    records = run_sweep(iiwa_robustness_configs(points), executor=executor, results=out / "robustness_iiwa.jsonl",
-                        max_workers=args.workers)
-    wall = time.perf_counter() - start
-    rows = summarize_iiwa_robustness(records, points)
+    if robot == Robot.PENDUBOT:
+        summaries, curves = report["summaries"], report["curves"]
+        swept = {c: per for c, per in curves.items() if c != "pulses"}
+        figures = [plot_robustness_bars({v: s["fractions"] for v, s in summaries.items()}, out / "robustness_bars.png",
+                                        "Pendubot (DFKI C.0, 30 % mismatch): robustness v2 success fraction")]
+        if swept:
+            figures.append(plot_condition_curves(swept, out / "robustness_curves.png"))
+        return figures
     curves: dict = {}
-    for row in rows:
+    for row in report["rows"]:
         for key, label in (("nominal_over_learned", "nominal / learned (median)"),
                            ("learned_over_oracle", "learned / oracle (median)")):
             if row[key] is not None:
-                entry = curves.setdefault(row["condition"], {}).setdefault(label, ([], []))
-                entry[0].append(row["value"])
-                entry[1].append(row[key][1])
-    figure = plot_condition_curves(curves, out / "robustness_iiwa.png", ylabel="ratio", log_y=True)
-    return {"robot": "iiwa", "rows": rows, "wall_time_s": wall, "table": robustness_table(rows),
-            "figures": [str(figure)]}
+                xs, ys = curves.setdefault(row["condition"], {}).setdefault(label, ([], []))
+                xs.append(row["value"])
+                ys.append(row[key][1])
+    return [plot_condition_curves(curves, out / "robustness_iiwa.png", ylabel="ratio", log_y=True)]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -148,15 +89,29 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected an int >= 1, received {args.workers}")
+    from fl_drake.experiments.robustness_runs import run_iiwa_robustness, run_pendubot_robustness
+    from fl_drake.reporting.iiwa import robustness_table as iiwa_table
+    from fl_drake.reporting.pendubot import robustness_table as pendubot_table
+
+    def say(message: str) -> None:
+        print(f"[robustness] {message}", file=sys.stderr, flush=True)
+
     client, executor = _executor(args)
     try:
-        report = _pendubot(args, executor, out) if args.robot == Robot.PENDUBOT else _iiwa(args, executor, out)
+        if args.robot == Robot.PENDUBOT:
+            report = run_pendubot_robustness(out, args.variants, args.quick, executor, args.workers, args.policy,
+                                             args.seed, say)
+            table = pendubot_table(report["summaries"])
+        else:
+            report = run_iiwa_robustness(out, args.quick, executor, args.workers, say)
+            table = iiwa_table(report["rows"])
     finally:
         if client is not None:
             client.close()
-    (out / "robustness.md").write_text(report["table"] + "\n")
-    (out / "robustness.json").write_text(json.dumps(report, indent=2, default=str))
-    print(report["table"])
-    for path in (*report["figures"], out / "robustness.md", out / "robustness.json"):
+    figures = _figures(report, args.robot, out)
+    (out / "robustness.md").write_text(table + "\n")
+    (out / "robustness.json").write_text(json.dumps({"robot": args.robot, **report}, indent=2, default=str))
+    print(table)
+    for path in (*figures, out / "robustness.md", out / "robustness.json"):
         print(f"wrote {path}")
     return 0

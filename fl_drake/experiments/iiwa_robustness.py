@@ -19,7 +19,8 @@ condition           values                                                 how
 
 ``quick=True`` keeps the ends and the middle of every range and shortens the runs to 8 s.
 
-Measured (``python benchmarks/bench_iiwa_robustness.py``; default task, 20 s, seed 0, 20 % mismatch unless varied;
+Measured (``python benchmarks/bench_robustness.py --robots iiwa``; default task, 20 s, seed 0, 20 % mismatch unless
+varied;
 nominal/learned, min – median – max over joints 1–6): mismatch 0.1–0.5: 61–805, learned within 1.5× of the oracle;
 stated encoders of 16–24 bit: ≥ 60 (14 bit: 13–28; 12 bit: 2.8–3.9, where the rule's 63-sample window smooths the
 task's accelerations too); stated friction × 0.5–3: 17–323, far better than the oracle, which does not know it.

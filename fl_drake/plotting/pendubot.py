@@ -4,7 +4,6 @@
   iteration, and the actuated-joint error of iteration 1 with and without ε_a.
 * :func:`plot_swingup_frames` -- Fig. 5 analogue: stroboscopic frames of the last (successful) trial.
 * :func:`plot_swingup_scores` -- the v2 leaderboard score of each executed trial and the planner time;
-* :func:`plot_robustness_bars` -- DFKI-style bars of the robustness sweeps (success fraction per condition).
 
 Figures only, from results: no simulation, no diagram (the Meshcat replay is
 :func:`fl_drake.diagrams.swingup_replay.write_swingup_html`).
@@ -12,7 +11,6 @@ Figures only, from results: no simulation, no diagram (the Meshcat replay is
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -22,7 +20,6 @@ from fl_drake.experiments.pendubot_results import IterationResult, SwingUpResult
 from fl_drake.systems.trajectory_stabilizer import wrap_angle
 
 __all__ = [
-    "plot_robustness_bars",
     "plot_swingup_frames",
     "plot_swingup_iterations",
     "plot_swingup_scores",
@@ -170,46 +167,6 @@ def plot_swingup_scores(result: SwingUpResult, path: str | Path) -> Path:
     axes[1].set_xlabel("iteration")
     axes[1].set_ylabel("planner time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_robustness_bars(fractions: Mapping[str, Mapping[str, float]], path: str | Path,
-                         title: str = "Pendubot robustness (DFKI v2 conditions)") -> Path:
-    """DFKI-style bars: success fraction per condition, variants side by side, as PNG.
-
-    Parameters
-    ----------
-    fractions : Mapping[str, Mapping[str, float]]
-        Variant name → (condition → success fraction in [0, 1]), e.g. the ``"fractions"`` of
-        :func:`fl_drake.experiments.pendubot_robustness.summarize_robustness` per variant.
-    path : str or Path
-        Output file (.png).
-    title : str
-        Figure title.
-
-    Returns
-    -------
-    Path
-        The written file.
-    """
-    if not fractions:
-        raise ValueError("fractions: expected at least one variant, received none")
-    conditions = sorted({c for per in fractions.values() for c in per})
-    width = 0.8 / len(fractions)
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(conditions) * len(fractions) + 2.0), 4.0))
-    x = np.arange(len(conditions))
-    for j, (variant, per) in enumerate(fractions.items()):
-        ax.bar(x + (j - (len(fractions) - 1) / 2) * width, [per.get(c, np.nan) for c in conditions], width,
-               label=f"{variant} (mean {np.nanmean([per.get(c, np.nan) for c in conditions]):.2f})")
-    ax.set_xticks(x, conditions, rotation=30, ha="right")
-    ax.set_ylim(0.0, 1.05)
-    ax.set_ylabel("success fraction")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -11,50 +11,49 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_condition_curves", "plot_success_bars"]
+__all__ = ["plot_condition_curves", "plot_robustness_bars"]
 
 
-def plot_success_bars(fractions: Mapping[str, Mapping[str, float]], path: str | Path, title: str = "") -> Path:
-    """Success fraction per condition, one bar per variant side by side (the RealAIGym robustness figure).
+def plot_robustness_bars(fractions: Mapping[str, Mapping[str, float]], path: str | Path,
+                         title: str = "Pendubot robustness (DFKI v2 conditions)") -> Path:
+    """DFKI-style bars: success fraction per condition, variants side by side, as PNG.
 
     Parameters
     ----------
     fractions : Mapping[str, Mapping[str, float]]
-        Variant → condition → success fraction in [0, 1]. Conditions are drawn in the order of the first variant;
-        each variant's mean over its conditions goes into the legend.
+        Variant name → (condition → success fraction in [0, 1]), e.g. the ``"fractions"`` of
+        :func:`fl_drake.experiments.pendubot_robustness.summarize_robustness` per variant.
     path : str or Path
-        PNG file to write.
+        Output file (.png).
     title : str
         Figure title.
 
     Returns
     -------
     Path
-        ``path``.
+        The written file.
     """
     import matplotlib.pyplot as plt
 
     if not fractions:
         raise ValueError("fractions: expected at least one variant, received none")
-    variants = list(fractions)
-    conditions = list(next(iter(fractions.values())))
-    width = 0.8 / len(variants)
+    conditions: list[str] = []
+    for per in fractions.values():
+        conditions += [c for c in per if c not in conditions]
+    width = 0.8 / len(fractions)
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(conditions) * len(fractions) + 2.0), 4.0))
     x = np.arange(len(conditions))
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(conditions) + 2.0), 3.6))
-    for i, variant in enumerate(variants):
-        values = [float(fractions[variant].get(c, np.nan)) for c in conditions]
-        mean = float(np.nanmean(values)) if values else float("nan")
-        ax.bar(x + (i - (len(variants) - 1) / 2) * width, values, width, label=f"{variant} (mean {mean:.3f})")
-    ax.set_xticks(x, conditions, rotation=35, ha="right")
+    for j, (variant, per) in enumerate(fractions.items()):
+        ax.bar(x + (j - (len(fractions) - 1) / 2) * width, [per.get(c, np.nan) for c in conditions], width,
+               label=f"{variant} (mean {np.nanmean([per.get(c, np.nan) for c in conditions]):.2f})")
+    ax.set_xticks(x, conditions, rotation=30, ha="right")
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("success fraction")
-    ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
-    if title:
-        ax.set_title(title)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 

@@ -96,7 +96,9 @@ def cost_comparison_table(rows: Sequence[Mapping[str, object]]) -> str:
 
 
 def robustness_table(summaries: Mapping[str, Mapping[str, object]]) -> str:
-    """Success fraction per condition, variants side by side, and the mean (the benchmark's robustness score).
+    """Success fraction per condition (successes / runs), variants side by side, and the mean (the robustness score).
+
+    A re-learn variant (its summary has ``trials``) gets a second table: the trials its successful runs needed.
 
     Parameters
     ----------
@@ -104,7 +106,22 @@ def robustness_table(summaries: Mapping[str, Mapping[str, object]]) -> str:
         Variant name → :func:`fl_drake.experiments.pendubot_robustness.summarize_robustness` output.
     """
     variants = list(summaries)
-    conditions = sorted({c for s in summaries.values() for c in s["fractions"]})
-    rows = [[c, *(summaries[v]["fractions"].get(c) for v in variants)] for c in conditions]
-    rows.append(["**mean**", *(summaries[v]["score"] for v in variants)])
-    return markdown_table(["condition", *variants], rows)
+    conditions: list[str] = []
+    for summary in summaries.values():
+        conditions += [c for c in summary["fractions"] if c not in conditions]
+
+    def cell(variant: str, condition: str) -> object:
+        counts = summaries[variant].get("counts", {}).get(condition)
+        fraction = summaries[variant]["fractions"].get(condition)
+        return fraction if counts is None else f"{fraction:.3f} ({counts[0]}/{counts[1]})"
+
+    rows = [[c, *(cell(v, c) for v in variants)] for c in conditions]
+    rows.append(["**mean (score)**", *(summaries[v]["score"] for v in variants)])
+    table = markdown_table(["condition", *variants], rows)
+    for variant in variants:
+        trials = summaries[variant].get("trials")
+        if trials:
+            body = [[c, len(t), max(t), sum(t) / len(t)] for c, t in trials.items()]
+            table += (f"\n\nTrials needed by the successful runs of {variant}:\n\n"
+                      + markdown_table(["condition", "successes", "max trials", "mean trials"], body))
+    return table

@@ -1,0 +1,91 @@
+"""Robustness sweeps, full grids: the Pendubot's benchmark protocol and the iiwa grid, with the 1- vs 2-worker speed-up.
+
+Runs :func:`fl_drake.experiments.robustness_runs.run_pendubot_robustness` (online / frozen / re-learn, 21 values per
+condition and 50 pulse runs: about 1,000 runs) and :func:`~fl_drake.experiments.robustness_runs.run_iiwa_robustness`
+on a local pool of 2 workers, then re-runs one sweep per robot with 1 worker (Pendubot: the *online* variant; iiwa:
+the whole grid) into a fresh directory for the speed-up. Prints the tables and writes ``bench_robustness.json``::
+
+    python benchmarks/bench_robustness.py [--robots pendubot iiwa] [--quick] [--no-speedup] [--out DIR]
+
+Every sweep streams to a JSON-lines file under ``--out``: re-running an interrupted benchmark resumes (the
+speed-up directories are emptied first, so their timings are always fresh).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from fl_drake.experiments.robustness_runs import run_iiwa_robustness, run_pendubot_robustness  # noqa: E402
+from fl_drake.reporting.iiwa import robustness_table as iiwa_table  # noqa: E402
+from fl_drake.reporting.pendubot import robustness_table as pendubot_table  # noqa: E402
+
+
+def _say(message: str) -> None:
+    print(f"[bench_robustness {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point (see the module docstring).
+
+    Parameters
+    ----------
+    argv : list[str], optional
+        Arguments (default: ``sys.argv[1:]``).
+    """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", nargs="+", choices=("pendubot", "iiwa"), default=["pendubot", "iiwa"])
+    parser.add_argument("--quick", action="store_true", help="reduced grids (a check, not the figures)")
+    parser.add_argument("--no-speedup", action="store_true", help="skip the 1-worker re-runs")
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "robustness")
+    args = parser.parse_args(argv)
+    report: dict[str, object] = {"quick": args.quick, "cpus": os.cpu_count()}
+    if "pendubot" in args.robots:
+        full = run_pendubot_robustness(args.out / "pendubot", quick=args.quick, max_workers=2, progress=_say)
+        report["pendubot"] = full
+        total = sum(full["wall_time_s"].values())
+        _say(f"pendubot: {sum(full['runs'].values())} runs on 2 workers in {total:.0f} s")
+        print(pendubot_table(full["summaries"]))
+        if not args.no_speedup:
+            single = args.out / "pendubot_1worker"
+            shutil.rmtree(single, ignore_errors=True)
+            one = run_pendubot_robustness(single, variants=["online"], quick=args.quick, max_workers=1,
+                                          policy=full["policy"], progress=_say)
+            report["pendubot_speedup"] = {"variant": "online", "runs": one["runs"]["online"],
+                                          "wall_1_worker_s": one["wall_time_s"]["online"],
+                                          "wall_2_workers_s": full["wall_time_s"]["online"],
+                                          "speedup": one["wall_time_s"]["online"] / full["wall_time_s"]["online"]}
+    if "iiwa" in args.robots:
+        two = args.out / "iiwa_2workers"
+        shutil.rmtree(two, ignore_errors=True)
+        grid = run_iiwa_robustness(two, quick=args.quick, max_workers=2, progress=_say)
+        report["iiwa"] = grid
+        print(iiwa_table(grid["rows"]))
+        if not args.no_speedup:
+            single = args.out / "iiwa_1worker"
+            shutil.rmtree(single, ignore_errors=True)
+            one = run_iiwa_robustness(single, quick=args.quick, max_workers=1, progress=_say)
+            report["iiwa_speedup"] = {"runs": one["runs"], "wall_1_worker_s": one["wall_time_s"],
+                                      "wall_2_workers_s": grid["wall_time_s"],
+                                      "speedup": one["wall_time_s"] / grid["wall_time_s"]}
+    for key in ("pendubot_speedup", "iiwa_speedup"):
+        if key in report:
+            s = report[key]
+            print(f"{key}: {s['runs']} runs, 1 worker {s['wall_1_worker_s']:.0f} s, 2 workers "
+                  f"{s['wall_2_workers_s']:.0f} s, speed-up {s['speedup']:.2f}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "bench_robustness.json"
+    path.write_text(json.dumps(report, indent=2, default=str))
+    _say(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
