@@ -3,7 +3,9 @@
 The public names below are imported lazily (on first attribute access), so that ``fl-drake`` can set
 ``OPENBLAS_NUM_THREADS`` before numpy loads. Subpackages: :mod:`fl_drake.learning` (GP, numpy/scipy only),
 :mod:`fl_drake.systems` (LeafSystems), :mod:`fl_drake.planning`, :mod:`fl_drake.diagrams` (builders),
-:mod:`fl_drake.experiments`, :mod:`fl_drake.plotting`, :mod:`fl_drake.cli`.
+:mod:`fl_drake.experiments`, :mod:`fl_drake.analysis` (metrics), :mod:`fl_drake.robustness` (sweeps),
+:mod:`fl_drake.plotting`, :mod:`fl_drake.reporting`, :mod:`fl_drake.config` and :mod:`fl_drake.choices` (every
+configuration and choice), :mod:`fl_drake.cli`.
 """
 
 from __future__ import annotations
@@ -24,6 +26,13 @@ _EXPORTS = {
     "MODELS_DIR": "fl_drake.models",
     "ParameterPerturbation": "fl_drake.perturbation",
     "perturb_inertial_parameters": "fl_drake.perturbation",
+    # configuration (one config per concept) and the choices
+    "SensingConfig": "fl_drake.config",
+    "EstimatorConfig": "fl_drake.config",
+    "ResidualLearningConfig": "fl_drake.config",
+    "Disturbances": "fl_drake.config",
+    "TorquePulse": "fl_drake.config",
+    "Payload": "fl_drake.config",
     # learning
     "GPConfig": "fl_drake.learning",
     "OnlineGaussianProcess": "fl_drake.learning",
@@ -45,6 +54,12 @@ _EXPORTS = {
     "SinusoidalTrajectory": "fl_drake.systems",
     "SinusoidalTrajectoryConfig": "fl_drake.systems",
     "TrajectoryStabilizer": "fl_drake.systems",
+    "AdaptiveComputedTorqueController": "fl_drake.systems",
+    "AdaptiveGains": "fl_drake.systems",
+    "FeedbackLinearizationLaw": "fl_drake.systems",
+    "TorqueResidualSampler": "fl_drake.systems",
+    "make_drake_idc": "fl_drake.systems",
+    "InertialRegressor": "fl_drake.inertial_regressor",
     # planning
     "PlanningError": "fl_drake.planning",
     "SwingUpConfig": "fl_drake.planning",
@@ -54,6 +69,7 @@ _EXPORTS = {
     "TrackingDiagramConfig": "fl_drake.diagrams",
     "build_tracking_diagram": "fl_drake.diagrams",
     "build_swingup_diagram": "fl_drake.diagrams",
+    "SwingUpTrialConfig": "fl_drake.diagrams",
     "residual_gp_for_task": "fl_drake.diagrams",
     # experiments
     "IiwaTrackingConfig": "fl_drake.experiments",
@@ -63,6 +79,14 @@ _EXPORTS = {
     "PendubotSwingUpConfig": "fl_drake.experiments",
     "SwingUpResult": "fl_drake.experiments",
     "run_pendubot_swingup": "fl_drake.experiments",
+    "SwingUpPolicy": "fl_drake.experiments",
+    "run_policy_trial": "fl_drake.experiments",
+    "run_iiwa_payload": "fl_drake.experiments",
+    "run_iiwa_reuse": "fl_drake.experiments",
+    "run_iiwa_baselines": "fl_drake.experiments",
+    # analysis and sweeps
+    "leaderboard_scores": "fl_drake.analysis",
+    "run_sweep": "fl_drake.robustness",
     "ReproduceConfig": "fl_drake.experiments",
     "reproduce": "fl_drake.experiments",
 }

@@ -135,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
         written.append(plot_payload_change(comparison.results, out / "payload_iiwa.png"))
         written.append(_write_json(out / "iiwa_payload.json", comparison.metrics()))
     else:
-        from fl_drake.plotting.iiwa import plot_fig2_analogue, plot_rms_bars, write_meshcat_html
+        from fl_drake.diagrams.iiwa_replay import write_meshcat_html
+        from fl_drake.plotting.iiwa import plot_fig2_analogue, plot_rms_bars
 
         comparison = run_iiwa_comparison(config, ("nominal", "learned", "oracle"), progress=_progress)
         print(tables.comparison_table(comparison))

@@ -6,7 +6,8 @@
 * :class:`ResidualLearningConfig` -- how one residual GP learns (training pairs, dataset, kernel, scaling);
 * :class:`Disturbances` -- what a real robot brings that the controller is *not* told about (noise, delay, torque
   response and noise, friction, rotor inertia, torque pulses, scaled true-plant parameters); it never changes the
-  sensor-aware defaults.
+  sensor-aware defaults;
+* :class:`Payload` -- a payload the *true* iiwa picks up during a run.
 
 The experiment configs (:class:`fl_drake.IiwaTrackingConfig`, :class:`fl_drake.PendubotSwingUpConfig`) hold these
 instead of copying their fields. Every choice is an enum of :mod:`fl_drake.choices`; every config is frozen and
@@ -17,12 +18,14 @@ value.
 from fl_drake.config.disturbances import Disturbances, ParameterScaling, TorquePulse, random_torque_pulses
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
+from fl_drake.config.payload import Payload
 from fl_drake.config.sensing import SensingConfig
 
 __all__ = [
     "Disturbances",
     "EstimatorConfig",
     "ParameterScaling",
+    "Payload",
     "ResidualLearningConfig",
     "SensingConfig",
     "TorquePulse",

@@ -1,29 +1,46 @@
-"""Builders: the only places that wire systems into Diagrams (one builder per diagram)."""
+"""Builders: the only places that wire systems into Diagrams (one builder per diagram), and their wiring stages."""
 
+from fl_drake.diagrams.disturbances import (
+    add_actuation_disturbances,
+    add_generalized_force_disturbances,
+    add_measurement_disturbances,
+    add_velocity_noise,
+)
+from fl_drake.diagrams.iiwa_replay import IiwaReplay, build_iiwa_replay, write_meshcat_html
 from fl_drake.diagrams.residual_gp import (
     ACCELERATION_SCALES,
     LearnerOptions,
+    load_residual_gp,
     residual_gp_for_task,
+    residual_gp_metadata,
 )
-from fl_drake.diagrams.swingup import (
-    SwingUpDiagram,
-    build_swingup_diagram,
-)
-from fl_drake.diagrams.tracking import (
-    CONTROLLERS,
-    TrackingDiagram,
-    TrackingDiagramConfig,
-    build_tracking_diagram,
-)
+from fl_drake.diagrams.swingup import SwingUpDiagram, SwingUpTrialConfig, build_swingup_diagram, nominal_pendubot_plant
+from fl_drake.diagrams.swingup_replay import ReplayDiagram, build_replay_diagram, write_replay_html, write_swingup_html
+from fl_drake.diagrams.tracking import CONTROLLERS, TrackingDiagram, TrackingDiagramConfig, build_tracking_diagram
 
 __all__ = [
     "ACCELERATION_SCALES",
     "CONTROLLERS",
+    "IiwaReplay",
     "LearnerOptions",
+    "ReplayDiagram",
     "SwingUpDiagram",
+    "SwingUpTrialConfig",
     "TrackingDiagram",
     "TrackingDiagramConfig",
+    "add_actuation_disturbances",
+    "add_generalized_force_disturbances",
+    "add_measurement_disturbances",
+    "add_velocity_noise",
+    "build_iiwa_replay",
+    "build_replay_diagram",
     "build_swingup_diagram",
     "build_tracking_diagram",
+    "load_residual_gp",
+    "nominal_pendubot_plant",
     "residual_gp_for_task",
+    "residual_gp_metadata",
+    "write_meshcat_html",
+    "write_replay_html",
+    "write_swingup_html",
 ]

@@ -1,12 +1,13 @@
 """A Meshcat replay Diagram of logged iiwa runs: one robot per run, side by side, driven by logged positions.
 
 :func:`build_iiwa_replay` only wires the systems (a continuous MultibodyPlant holding the robots, a SceneGraph, a
-MeshcatVisualizer); :func:`fl_drake.plotting.write_meshcat_html` sets the logged positions frame by frame and
+MeshcatVisualizer); :func:`write_meshcat_html` sets the logged positions frame by frame and
 saves the recording. No simulation happens.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from fl_drake import _validation as v
 from fl_drake.models import IIWA7_URDF, register_model_package
 
-__all__ = ["IiwaReplay", "build_iiwa_replay"]
+__all__ = ["IiwaReplay", "build_iiwa_replay", "write_meshcat_html"]
 
 
 @dataclass(frozen=True)
@@ -82,3 +83,56 @@ def build_iiwa_replay(names: tuple[str, ...], meshcat: Meshcat, spacing_m: float
     builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     return IiwaReplay(builder.Build(), plant, tuple(instances), visualizer)
+
+
+def write_meshcat_html(
+    results: Mapping[str, object],
+    path: str | Path,
+    meshcat: object | None = None,
+    frame_stride: int = 20,
+) -> Path:
+    """Replay logged runs side by side in Meshcat and save the animation as a self-contained HTML file.
+
+    One iiwa per run, 0.8 m apart along the world y axis (:func:`fl_drake.diagrams.iiwa_replay.build_iiwa_replay`),
+    drawn from the logged joint positions (no simulation).
+
+    Parameters
+    ----------
+    results : Mapping[str, TrackingResult]
+        Runs by name (e.g. nominal, learned), placed in this order.
+    path : str or Path
+        Output ``.html`` file (parent directories are created).
+    meshcat : pydrake.geometry.Meshcat, optional
+        A Meshcat instance to draw into; default: a new one (``StartMeshcat``, offline on localhost).
+    frame_stride : int
+        Animate every ``frame_stride``-th logged sample (>= 1).
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    from pydrake.geometry import StartMeshcat
+
+    runs = dict(results)
+    if not runs or any(not hasattr(r, "q") or not hasattr(r, "t") for r in runs.values()):
+        raise ValueError(f"results: expected a non-empty mapping of name -> TrackingResult, received {results!r}")
+    if isinstance(frame_stride, bool) or not isinstance(frame_stride, int) or frame_stride < 1:
+        raise ValueError(f"frame_stride: expected an int >= 1, received {frame_stride!r}")
+    meshcat = StartMeshcat() if meshcat is None else meshcat
+    replay = build_iiwa_replay(tuple(runs), meshcat)
+    context = replay.diagram.CreateDefaultContext()
+    plant_context = replay.plant.GetMyMutableContextFromRoot(context)
+    replay.visualizer.StartRecording(set_transforms_while_recording=False)
+    first = next(iter(runs.values()))
+    for i in range(0, first.t.size, frame_stride):
+        context.SetTime(float(first.t[i]))
+        for instance, result in zip(replay.instances, runs.values(), strict=True):
+            replay.plant.SetPositions(plant_context, instance, result.q[min(i, result.q.shape[0] - 1)])
+        replay.diagram.ForcedPublish(context)
+    replay.visualizer.StopRecording()
+    replay.visualizer.PublishRecording()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path

@@ -66,11 +66,23 @@ class ReuseResult:
     gp_path: Path
 
     def first_second_rms(self, which: str) -> np.ndarray:
-        """``(n,)`` RMS error over the first second of ``"warm"`` or ``"scratch"`` [rad]."""
+        """``(n,)`` RMS error over the first second of ``"warm"`` or ``"scratch"`` [rad].
+
+        Parameters
+        ----------
+        which : str
+            ``"warm"`` (started from the saved GP) or ``"scratch"``.
+        """
         return self._run(which).rms_error_over(0.0, 1.0)
 
     def final_period_rms(self, which: str) -> np.ndarray:
-        """``(n,)`` final-period RMS error of ``"warm"`` or ``"scratch"`` [rad]."""
+        """``(n,)`` final-period RMS error of ``"warm"`` or ``"scratch"`` [rad].
+
+        Parameters
+        ----------
+        which : str
+            ``"warm"`` (started from the saved GP) or ``"scratch"``.
+        """
         return self._run(which).final_period_rms_error
 
     def _run(self, which: str) -> TrackingResult:

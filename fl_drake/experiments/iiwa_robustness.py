@@ -126,7 +126,13 @@ def iiwa_robustness_points(base: IiwaTrackingConfig | None = None, quick: bool =
 
 
 def iiwa_robustness_configs(points: Sequence[RobustnessPoint]) -> list[IiwaTrackingConfig]:
-    """The configs of ``points`` in order (point by point, controller by controller), for ``run_sweep``."""
+    """The configs of ``points`` in order (point by point, controller by controller), for ``run_sweep``.
+
+    Parameters
+    ----------
+    points : sequence of RobustnessPoint
+        The grid (:func:`iiwa_robustness_points`).
+    """
     return [config for point in points for config in point.configs.values()]
 
 

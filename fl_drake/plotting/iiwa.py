@@ -177,53 +177,25 @@ def plot_payload_change(results: Mapping[str, TrackingResult], path: str | Path,
     return _save(fig, path)
 
 
-def write_meshcat_html(
-    results: Mapping[str, TrackingResult],
-    path: str | Path,
-    meshcat: object | None = None,
-    frame_stride: int = 20,
-) -> Path:
-    """Replay logged runs side by side in Meshcat and save the animation as a self-contained HTML file.
-
-    One iiwa per run, 0.8 m apart along the world y axis (:func:`fl_drake.diagrams.iiwa_replay.build_iiwa_replay`),
-    drawn from the logged joint positions (no simulation).
+def write_meshcat_html(results: Mapping[str, TrackingResult], path: str | Path, meshcat: object | None = None,
+                       frame_stride: int = 20) -> Path:
+    """Deprecated: use :func:`fl_drake.diagrams.iiwa_replay.write_meshcat_html` (plotting builds no diagram).
 
     Parameters
     ----------
     results : Mapping[str, TrackingResult]
-        Runs by name (e.g. nominal, learned), placed in this order.
+        Runs by name.
     path : str or Path
-        Output ``.html`` file (parent directories are created).
+        Output ``.html`` file.
     meshcat : pydrake.geometry.Meshcat, optional
-        A Meshcat instance to draw into; default: a new one (``StartMeshcat``, offline on localhost).
+        A Meshcat instance to draw into.
     frame_stride : int
         Animate every ``frame_stride``-th logged sample (>= 1).
-
-    Returns
-    -------
-    Path
-        The written file.
     """
-    from pydrake.geometry import StartMeshcat
+    import warnings
 
-    from fl_drake.diagrams.iiwa_replay import build_iiwa_replay
+    from fl_drake.diagrams.iiwa_replay import write_meshcat_html as write
 
-    runs = _runs(results)
-    if isinstance(frame_stride, bool) or not isinstance(frame_stride, int) or frame_stride < 1:
-        raise ValueError(f"frame_stride: expected an int >= 1, received {frame_stride!r}")
-    meshcat = StartMeshcat() if meshcat is None else meshcat
-    replay = build_iiwa_replay(tuple(runs), meshcat)
-    context = replay.diagram.CreateDefaultContext()
-    plant_context = replay.plant.GetMyMutableContextFromRoot(context)
-    replay.visualizer.StartRecording(set_transforms_while_recording=False)
-    first = next(iter(runs.values()))
-    for i in range(0, first.t.size, frame_stride):
-        context.SetTime(float(first.t[i]))
-        for instance, result in zip(replay.instances, runs.values(), strict=True):
-            replay.plant.SetPositions(plant_context, instance, result.q[min(i, result.q.shape[0] - 1)])
-        replay.diagram.ForcedPublish(context)
-    replay.visualizer.StopRecording()
-    replay.visualizer.PublishRecording()
-    path = _output(path)
-    path.write_text(meshcat.StaticHtml())
-    return path
+    warnings.warn("fl_drake.plotting.write_meshcat_html is deprecated: use fl_drake.diagrams.iiwa_replay."
+                  "write_meshcat_html", DeprecationWarning, stacklevel=2)
+    return write(results, path, meshcat, frame_stride)
