@@ -46,6 +46,7 @@ from fl_drake.planning import (  # noqa: E402
     pendubot_parameters_from_plant,
     sampled_plan_torque,
 )
+from fl_drake.reporting.benchmarks import planner_table  # noqa: E402
 
 ROBOTS = {"default": PendubotParameters, "dfki_c0": PendubotParameters.dfki_c0}
 
@@ -158,11 +159,7 @@ def _table(report: dict[str, object]) -> str:
             lines.append(f"{head} yes | {r['cost']:.3f} | {r['duration_s']:.2f} | {times} {ratio:.3f} |")
         else:
             lines.append(f"{head} no | | | {times} |")
-    lines += ["", "| robot/cost/mode | median wall [s] | max wall [s] | median CPU [s] | max CPU [s] | successes | "
-              "max τ / bound |", "|---|---|---|---|---|---|---|"]
-    for key, s in report["summary"].items():
-        lines.append(f"| {key} | {s['median_s']:.2f} | {s['max_s']:.2f} | {s['median_cpu_s']:.2f} | "
-                     f"{s['max_cpu_s']:.2f} | {s['successes']}/{s['runs']} | {s['max_torque_ratio']:.3f} |")
+    lines += ["", planner_table(report)]
     return "\n".join(lines)
 
 

@@ -12,14 +12,17 @@ learned/oracle (the oracle does not know the friction).
 instead of the rule (how its constants were chosen). Runs go through :func:`fl_drake.robustness.run_sweep` on a
 local process pool (``--workers``), streamed to ``--results`` (re-running resumes).
 
+Writes the rows as JSON (``--out``; the table of the README is rendered from it by
+:func:`fl_drake.reporting.benchmarks.sensing_seeds_table`).
+
 Usage: ``python benchmarks/bench_sensing.py [--scenarios 20bit_friction 16bit ideal] [--workers 2]
-[--candidates 11/1e-4 21/1e-3] [--duration 20]``
+[--candidates 11/1e-4 21/1e-3] [--duration 20] [--out PATH]``
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
+import json
 import os
 import sys
 from dataclasses import replace
@@ -31,7 +34,7 @@ import numpy as np  # noqa: E402
 
 from fl_drake.config import EstimatorConfig, SensingConfig  # noqa: E402
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig  # noqa: E402
-from fl_drake.reporting.tables import markdown_table  # noqa: E402
+from fl_drake.reporting.benchmarks import sensing_seeds_table  # noqa: E402
 from fl_drake.robustness import run_sweep  # noqa: E402
 
 SCENARIOS = {"20bit_friction": {"encoder_bits": 20, "friction": True}, "16bit": {"encoder_bits": 16}, "ideal": {},
@@ -57,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--results", type=Path, default=Path(__file__).parent / "results" / "bench_sensing.jsonl")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_sensing.json")
     args = parser.parse_args(argv)
     candidates = args.candidates or [None]
     configs, index = [], {}
@@ -70,13 +74,12 @@ def main(argv: list[str] | None = None) -> int:
             for candidate in candidates:
                 index[(scenario, mismatch, seed, candidate)] = len(configs)
                 configs.append(_learned(base, candidate))
-    with cf.ProcessPoolExecutor(args.workers) as executor:
-        records = run_sweep(configs, executor=executor, results=args.results)
+    records = run_sweep(configs, results=args.results, max_workers=args.workers)
     failed = [r for r in records if not r.ok]
     for record in failed:
         print(f"failed: {record.error}", file=sys.stderr)
+    rows = []
     for scenario in args.scenarios:
-        rows = []
         for mismatch, seed in POINTS:
             nominal = records[index[(scenario, mismatch, seed, "nominal")]]
             oracle = records[index[(scenario, mismatch, seed, "oracle")]]
@@ -86,15 +89,17 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 final = {name: np.asarray(r.result["final_period_rms_error"])[MOVING]
                          for name, r in (("nominal", nominal), ("oracle", oracle), ("learned", learned))}
-                ratio = final["nominal"] / final["learned"]
-                estimator = learned.config.estimator
-                rows.append([mismatch, seed, estimator.smoothing_window or "cd",
-                             learned.config.learning.gp.noise_variance, ratio.min(), np.median(ratio),
-                             " ".join(f"{x:.0f}" for x in ratio), (final["nominal"] / final["oracle"]).min(),
-                             (final["learned"] / final["oracle"]).max(), learned.result["real_time_factor"]])
-        print(f"\n### {scenario}: IiwaTrackingConfig({', '.join(f'{k}={v}' for k, v in SCENARIOS[scenario].items())})")
-        print(markdown_table(["mismatch", "seed", "window", "GP noise", "min nom/learned", "median",
-                              "joints 1-6", "min nom/oracle", "max learned/oracle", "real-time factor"], rows))
+                rows.append({"scenario": scenario, "candidate": candidate, "mismatch": mismatch, "seed": seed,
+                             "window": learned.config.estimator.smoothing_window,
+                             "noise_variance": learned.config.learning.gp.noise_variance,
+                             "nominal_over_learned": (final["nominal"] / final["learned"]).tolist(),
+                             "nominal_over_oracle": (final["nominal"] / final["oracle"]).tolist(),
+                             "learned_over_oracle": (final["learned"] / final["oracle"]).tolist(),
+                             "real_time_factor": learned.result["real_time_factor"]})
+    print(sensing_seeds_table(rows))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"duration_s": args.duration, "rows": rows}, indent=2))
+    print(f"wrote {args.out}", file=sys.stderr)
     return 1 if failed else 0
 
 

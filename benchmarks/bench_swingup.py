@@ -28,7 +28,7 @@ from fl_drake.choices import (  # noqa: E402
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig  # noqa: E402
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup  # noqa: E402
 from fl_drake.models import PendubotParameters  # noqa: E402
-from fl_drake.reporting.pendubot import seed_table  # noqa: E402
+from fl_drake.reporting.benchmarks import swingup_seeds_table  # noqa: E402
 
 
 def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
@@ -137,12 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = run_benchmark(seeds, args.robot, args.mismatch, args.max_iterations, args.encoder_bits, args.cost,
                            args.baseline, args.paper)
-    print(seed_table(report["runs"]))
-    print(f"\n{report['successes']}/{len(seeds)} learned ({report['within_5']} within 5, {report['within_3']} within 3 "
-          f"trials); trials median {report['trials_median']}, max {report['trials_max']}; v2 score median "
-          f"{report['score_v2_median']}, min {report['score_v2_min']}; planner median "
-          f"{report['planner_time_median_s']:.2f} s (first {report['planner_time_first_median_s']:.2f} s), max "
-          f"{report['planner_time_max_s']:.2f} s")
+    print(swingup_seeds_table(report))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2))
     print(f"wrote {args.out}", file=sys.stderr)

@@ -87,8 +87,8 @@ _EXPORTS = {
     # analysis and sweeps
     "leaderboard_scores": "fl_drake.analysis",
     "run_sweep": "fl_drake.robustness",
-    "ReproduceConfig": "fl_drake.experiments",
-    "reproduce": "fl_drake.experiments",
+    "ReproduceConfig": "fl_drake.reporting.reproduce",
+    "reproduce": "fl_drake.reporting.reproduce",
 }
 
 __all__ = sorted(_EXPORTS)

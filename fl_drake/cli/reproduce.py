@@ -29,14 +29,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run :func:`fl_drake.experiments.reproduce.reproduce`, print the report; return 0.
+    """Run :func:`fl_drake.reporting.reproduce.reproduce`, print the report; return 0.
 
     Parameters
     ----------
     args : argparse.Namespace
         ``out`` (Path) and ``quick`` (bool).
     """
-    from fl_drake.experiments.reproduce import ReproduceConfig, reproduce
+    from fl_drake.reporting.reproduce import ReproduceConfig, reproduce
 
     start = time.perf_counter()
 

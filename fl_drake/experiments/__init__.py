@@ -28,7 +28,6 @@ from fl_drake.experiments.pendubot_robustness import (
     summarize_robustness,
 )
 from fl_drake.experiments.pendubot_samples import actuated_residual_samples, passive_residual_samples
-from fl_drake.experiments.reproduce import ReproduceConfig, ReproduceResult, reproduce
 from fl_drake.experiments.robustness_runs import run_iiwa_robustness, run_pendubot_robustness
 
 __all__ = [
@@ -42,8 +41,6 @@ __all__ = [
     "PendubotSwingUpConfig",
     "PolicyTrialConfig",
     "PolicyTrialRecord",
-    "ReproduceConfig",
-    "ReproduceResult",
     "ResidualGPOptions",
     "ReuseResult",
     "SwingUpPolicy",
@@ -58,7 +55,6 @@ __all__ = [
     "iiwa_robustness_points",
     "other_task",
     "passive_residual_samples",
-    "reproduce",
     "robustness_points",
     "run_iiwa_baselines",
     "run_iiwa_comparison",

@@ -1,0 +1,142 @@
+"""Tables of the benchmark scripts, rendered from the JSON they write (the scripts print them, the README shows them).
+
+One function per benchmark output: :func:`planner_table` (``bench_planner.py``), :func:`swingup_seeds_table`
+(``bench_swingup.py``), :func:`sensing_seeds_table` (``bench_sensing.py``), :func:`robustness_tables`
+(``bench_robustness.py`` / ``fl-drake robustness``), :func:`tracking_speed_table` (``bench_tracking.py``) and
+:func:`gp_table` (``bench_gp.py``). Each takes the JSON-ready report the script writes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from fl_drake.reporting.iiwa import robustness_table as iiwa_robustness_table
+from fl_drake.reporting.pendubot import robustness_table as pendubot_robustness_table
+from fl_drake.reporting.pendubot import seed_table
+from fl_drake.reporting.tables import markdown_table
+
+__all__ = ["gp_table", "planner_table", "robustness_tables", "sensing_seeds_table", "swingup_seeds_table",
+           "tracking_speed_table"]
+
+
+def planner_table(report: Mapping[str, object]) -> str:
+    """Planner time per robot, cost and mode (cold, cold with GP residuals, warm re-plan with them) over the seeds.
+
+    Parameters
+    ----------
+    report : Mapping
+        The JSON of ``benchmarks/bench_planner.py`` (``summary``: ``"robot/cost/mode"`` → statistics).
+    """
+    rows = []
+    for key, s in report["summary"].items():
+        robot, cost, mode = key.split("/")
+        rows.append([robot, cost, mode, f"{s['successes']}/{s['runs']}", s["median_s"], s["max_s"],
+                     s["median_cpu_s"], s["max_cpu_s"], s["max_torque_ratio"]])
+    return markdown_table(["robot", "cost", "mode", "success", "median wall [s]", "max wall [s]", "median CPU [s]",
+                           "max CPU [s]", "max τ / bound (1-ms check)"], rows)
+
+
+def swingup_seeds_table(report: Mapping[str, object]) -> str:
+    """One row per seed of a learning-loop benchmark, then the totals (trials, scores, planner times).
+
+    Parameters
+    ----------
+    report : Mapping
+        The JSON of ``benchmarks/bench_swingup.py``.
+    """
+    n = len(report["seeds"])
+    total = markdown_table(
+        ["robot", "loop", "encoder bits", "learned", "within 3 / 5 trials", "trials (median, max)",
+         "v2 score (median, min)", "planner [s] (median, max)", "no-learning baseline"],
+        [[report["robot"], "paper (GPs only)" if report.get("paper") else "default", report["encoder_bits"] or "ideal",
+          f"{report['successes']}/{n}", f"{report['within_3']} / {report['within_5']}",
+          f"{report['trials_median']}, {report['trials_max']}",
+          None if report["score_v2_median"] is None else
+          f"{report['score_v2_median']:.3f}, {report['score_v2_min']:.3f}",
+          f"{report['planner_time_median_s']:.2f}, {report['planner_time_max_s']:.2f}",
+          None if report.get("baseline_successes") is None else f"{report['baseline_successes']}/{n}"]])
+    return seed_table(report["runs"]) + "\n\n" + total
+
+
+def sensing_seeds_table(rows: list[Mapping[str, object]]) -> str:
+    """The stated-sensor seed table: the rule's choices and nominal/learned per point.
+
+    Parameters
+    ----------
+    rows : list of Mapping
+        One per (scenario, mismatch, seed), as ``benchmarks/bench_sensing.py`` writes them: ``scenario``,
+        ``mismatch``, ``seed``, ``window`` (None = central differences), ``noise_variance``, ``nominal_over_learned``
+        (joints 1-6), ``nominal_over_oracle``, ``learned_over_oracle``, ``real_time_factor``.
+    """
+    body = []
+    for r in rows:
+        ratio = np.asarray(r["nominal_over_learned"], dtype=float)
+        body.append([r["scenario"], r["mismatch"], r["seed"], r["window"] or "central", r["noise_variance"],
+                     float(ratio.min()), float(np.median(ratio)), float(np.min(r["nominal_over_oracle"])),
+                     float(np.max(r["learned_over_oracle"]))])
+    return markdown_table(["stated sensor", "mismatch", "seed", "window", "GP noise", "min nominal/learned",
+                           "median", "min nominal/oracle", "max learned/oracle"], body)
+
+
+def robustness_tables(report: Mapping[str, object]) -> str:
+    """The robustness report of ``fl-drake robustness`` / ``bench_robustness.py``: tables and wall times.
+
+    Parameters
+    ----------
+    report : Mapping
+        ``robustness.json`` (one robot: ``summaries`` or ``rows``) or ``bench_robustness.json`` (``pendubot``,
+        ``iiwa`` and the speed-ups).
+    """
+    parts = []
+    pendubot = report.get("pendubot", report if "summaries" in report else None)
+    if pendubot is not None:
+        runs, wall = sum(pendubot["runs"].values()), sum(pendubot["wall_time_s"].values())
+        parts += [pendubot_robustness_table(pendubot["summaries"]), "",
+                  f"{runs} runs in {wall / 60:.0f} min."]
+    iiwa = report.get("iiwa", report if "rows" in report else None)
+    if iiwa is not None:
+        parts += ["", iiwa_robustness_table(iiwa["rows"]), "",
+                  f"{iiwa['runs']} runs in {iiwa['wall_time_s'] / 60:.0f} min."]
+    speed = [[key.split("_")[0], s["runs"], s["wall_1_worker_s"], s["wall_2_workers_s"], s["speedup"]]
+             for key, s in report.items() if key.endswith("_speedup")]
+    if speed:
+        parts += ["", markdown_table(["robot", "runs", "1 worker [s]", "2 workers [s]", "speed-up"], speed)]
+    return "\n".join(parts).strip("\n")
+
+
+def tracking_speed_table(report: Mapping[str, object]) -> str:
+    """Real-time factor of each loop and the learned loop's ratio to the C++ peer, measured in one run.
+
+    Parameters
+    ----------
+    report : Mapping
+        The JSON of ``benchmarks/bench_tracking.py`` (``loops``: name → ``real_time_factor``,
+        ``us_per_period``; optional ``systems``: name → µs per period).
+    """
+    loops = report["loops"]
+    peer = report.get("peer", "drake_idc_cpp")
+    rows = [[name, loop["real_time_factor"], loop["us_per_period"],
+             loop["real_time_factor"] / loops[peer]["real_time_factor"] if peer in loops else None]
+            for name, loop in loops.items()]
+    table = markdown_table(["loop", "real-time factor", "µs per 1-ms period", "ratio to the C++ peer"], rows)
+    systems = report.get("systems")
+    if systems:
+        table += "\n\n" + markdown_table(["system (learned loop)", "µs per period"], list(systems.items()))
+    return table
+
+
+def gp_table(report: Mapping[str, object]) -> str:
+    """GP add / predict cost per dataset size against scikit-learn's refit + predict.
+
+    Parameters
+    ----------
+    report : Mapping
+        The JSON of ``benchmarks/bench_gp.py`` (``rows``: one per n with ``n``, ``add_us``, ``predict_us``,
+        ``add_predict_us``, optional ``target_us`` and ``sklearn_us``).
+    """
+    return markdown_table(["n", "add [µs]", "predict [µs]", "add + predict [µs]", "target [µs]",
+                           "scikit-learn refit + predict [µs]"],
+                          [[r["n"], r["add_us"], r["predict_us"], r["add_predict_us"], r.get("target_us"),
+                            r.get("sklearn_us")] for r in report["rows"]])
