@@ -12,13 +12,14 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from fl_drake.reporting.iiwa import reuse_table
 from fl_drake.reporting.iiwa import robustness_table as iiwa_robustness_table
 from fl_drake.reporting.pendubot import robustness_table as pendubot_robustness_table
 from fl_drake.reporting.pendubot import seed_table
 from fl_drake.reporting.tables import markdown_table
 
-__all__ = ["gp_table", "planner_table", "robustness_tables", "sensing_seeds_table", "swingup_seeds_table",
-           "tracking_speed_table"]
+__all__ = ["gp_table", "planner_table", "reuse_tables", "robustness_tables", "sensing_seeds_table",
+           "swingup_seeds_table", "tracking_speed_table"]
 
 
 def planner_table(report: Mapping[str, object]) -> str:
@@ -140,3 +141,14 @@ def gp_table(report: Mapping[str, object]) -> str:
                            "scikit-learn refit + predict [µs]"],
                           [[r["n"], r["add_us"], r["predict_us"], r["add_predict_us"], r.get("target_us"),
                             r.get("sklearn_us")] for r in report["rows"]])
+
+
+def reuse_tables(report: Mapping[str, object]) -> str:
+    """Warm vs from-scratch tables of ``benchmarks/bench_reuse.py``, one per second task.
+
+    Parameters
+    ----------
+    report : Mapping
+        Second-task label → ``ReuseResult.metrics()``.
+    """
+    return "\n\n".join(f"{label}:\n\n{reuse_table(metrics)}" for label, metrics in report.items())

@@ -14,11 +14,15 @@ figure cannot be typed by hand between markers.
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
-__all__ = ["BLOCK", "readme_blocks", "readme_drift", "update_readme"]
+__all__ = ["BLOCK", "RESULTS_DIR", "readme_blocks", "readme_drift", "readme_renderers", "update_readme"]
+
+RESULTS_DIR = Path(__file__).resolve().parents[2] / "docs" / "results"
+"""The committed results files the README's tables are rendered from (a source checkout's ``docs/results``)."""
 
 BLOCK = re.compile(r"(<!-- fl_drake:table (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /fl_drake:table -->)", re.S)
 """The marker pattern of a generated README block."""
@@ -84,3 +88,45 @@ def update_readme(readme: str | Path, renderers: Mapping[str, Callable[[], str]]
 
     path.write_text(BLOCK.sub(replace, text), encoding="utf-8")
     return changed
+
+
+def _load(path: Path) -> dict:
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callable[[], str]]:
+    """Block name → renderer for every committed results file found in ``results_dir``.
+
+    ``reproduce/metrics.json`` (``fl-drake reproduce --out docs/results/reproduce``) gives the blocks of
+    :func:`fl_drake.reporting.reproduce.report_tables`; the benchmark JSONs give ``iiwa-seeds``
+    (``bench_sensing.json``), ``swingup-seeds-<name>`` (``bench_swingup_<name>.json``), ``planner``
+    (``bench_planner.json``), ``robustness`` (``robustness/bench_robustness.json``), ``tracking-speed``
+    (``bench_tracking.json``), ``gp`` (``bench_gp.json``) and ``iiwa-reuse`` (``reuse/reuse.json``).
+
+    Parameters
+    ----------
+    results_dir : str or Path
+        The directory of the committed results.
+    """
+    from fl_drake.reporting import benchmarks
+    from fl_drake.reporting.reproduce import report_tables
+
+    root = Path(results_dir)
+    renderers: dict[str, Callable[[], str]] = {}
+    metrics = root / "reproduce" / "metrics.json"
+    if metrics.is_file():
+        tables = report_tables(_load(metrics))
+        renderers.update({name: (lambda t=table: t) for name, table in tables.items()})
+    simple = {"iiwa-seeds": ("bench_sensing.json", lambda r: benchmarks.sensing_seeds_table(r["rows"])),
+              "planner": ("bench_planner.json", benchmarks.planner_table),
+              "robustness": ("robustness/bench_robustness.json", benchmarks.robustness_tables),
+              "tracking-speed": ("bench_tracking.json", benchmarks.tracking_speed_table),
+              "gp": ("bench_gp.json", benchmarks.gp_table),
+              "iiwa-reuse": ("reuse/reuse.json", benchmarks.reuse_tables)}
+    for name, (file, render) in simple.items():
+        if (root / file).is_file():
+            renderers[name] = lambda f=root / file, r=render: r(_load(f))
+    for path in sorted(root.glob("bench_swingup_*.json")):
+        name = "swingup-seeds-" + path.stem.removeprefix("bench_swingup_")
+        renderers[name] = lambda f=path: benchmarks.swingup_seeds_table(_load(f))
+    return renderers
