@@ -44,3 +44,13 @@ def test_bad_values_are_rejected():
         _parse("--cost", "cheapest")
     with pytest.raises(ValueError, match="PendubotSwingUpConfig.mismatch"):
         config_from_args(_parse("--mismatch", "1.5"))
+
+
+def test_paper_flag_and_disturbance_flags_reach_the_config():
+    config = config_from_args(_parse("--paper", "--torque-noise", "0.2", "--delay", "0.002", "--damping", "-0.05",
+                                     "--seed", "4"))
+    assert not config.trial_data.refit_nominal and config.actuated.acceleration_input == "measured"
+    assert config.planner.cost == "effort" and config.seed_cost is None
+    d = config.disturbances
+    assert (d.torque_noise_std, d.delay_s, d.damping, d.seed) == (0.2, 0.002, -0.05, 4)
+    assert config_from_args(_parse()).trial_data.refit_nominal  # the default loop refits the model

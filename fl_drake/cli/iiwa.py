@@ -25,6 +25,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fl_drake.choices import AccelerationInput, values
+from fl_drake.cli._disturbance_args import add_disturbance_arguments, disturbances_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -50,12 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--payload-at", type=float, default=None, help="attach time [s] (half the run)")
     parser.add_argument("--save-gp", type=Path, default=None, help="save the learned GP to this file")
     parser.add_argument("--load-gp", type=Path, default=None, help="start the learned controller from this GP file")
-    group = parser.add_argument_group("disturbances (not told to the controller)")
-    group.add_argument("--position-noise", type=float, default=0.0, help="σ of position noise [rad]")
-    group.add_argument("--velocity-noise", type=float, default=0.0, help="σ of velocity-estimate noise [rad/s]")
-    group.add_argument("--delay", type=float, default=0.0, help="measurement delay [s], whole periods")
-    group.add_argument("--torque-noise", type=float, default=0.0, help="σ of motor torque noise [N·m]")
-    group.add_argument("--torque-response", type=float, default=1.0, help="torque response factor k in (0, 2]")
+    add_disturbance_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("results/iiwa"), help="output directory (results/iiwa)")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat HTML animation")
     parser.set_defaults(func=run)
@@ -73,13 +69,10 @@ def _progress(*labels_and_fraction: object) -> None:
 
 
 def _config(args: argparse.Namespace) -> object:
-    from fl_drake.config.disturbances import Disturbances
     from fl_drake.config.payload import Payload
     from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig
 
-    disturbances = Disturbances(position_noise_std=args.position_noise, velocity_noise_std=args.velocity_noise,
-                                delay_s=args.delay, torque_noise_std=args.torque_noise,
-                                torque_response=args.torque_response, seed=args.seed)
+    disturbances = disturbances_from_args(args)
     payload = None
     if args.payload_kg is not None:
         at = 0.5 * args.duration if args.payload_at is None else args.payload_at

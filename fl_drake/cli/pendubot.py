@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from fl_drake.choices import Distribution, PlannerCost, values
+from fl_drake.cli._disturbance_args import add_disturbance_arguments, disturbances_from_args
 
 __all__ = ["add_parser", "config_from_args", "run"]
 
@@ -49,6 +50,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--cost", choices=values(PlannerCost), default=None,
                         help="planner cost (default: the library's)")
     parser.add_argument("--no-learning", action="store_true", help="baseline: no eps_a / eps_u (one trial)")
+    parser.add_argument("--paper", action="store_true",
+                        help="the paper's loop: GPs only (no model refit), measured q̈_a in ε_a, effort plans")
+    add_disturbance_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("results/pendubot"), help="output directory")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat animation")
     parser.set_defaults(func=run)
@@ -65,13 +69,14 @@ def config_from_args(args: argparse.Namespace):
     from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
     from fl_drake.models import PendubotParameters
 
-    base = PendubotSwingUpConfig()
+    base = PendubotSwingUpConfig.paper() if args.paper else PendubotSwingUpConfig()
     planner = base.planner if args.cost is None else dataclasses.replace(base.planner, cost=args.cost)
     true = PendubotParameters.named(args.robot)
-    return PendubotSwingUpConfig(mismatch=args.mismatch, seed=args.seed, max_iterations=args.max_iterations,
-                                 encoder_bits=args.encoder_bits, distribution=args.distribution,
-                                 true_parameters=true, planner=planner, learn=not args.no_learning,
-                                 compare_without_residual=not args.no_learning)
+    return dataclasses.replace(base, mismatch=args.mismatch, seed=args.seed, max_iterations=args.max_iterations,
+                               sensing=dataclasses.replace(base.sensing, encoder_bits=args.encoder_bits),
+                               distribution=args.distribution, true_parameters=true, planner=planner,
+                               learn=not args.no_learning, compare_without_residual=not args.no_learning,
+                               disturbances=disturbances_from_args(args))
 
 
 def run(args: argparse.Namespace) -> int:
