@@ -1,9 +1,10 @@
 """Benchmark: sliding-window GP update and prediction cost, fl_drake vs scikit-learn; batched mean gradients.
 
 Steady state (dataset full and sliding), 21 inputs, 7 outputs, n in {100, 200, 500, 1000}. For each n:
-microseconds per ``add`` (including the amortised refactorisation every ``refactor_every = 200`` updates; the
-slide alone is also shown), per ``predict`` (mean only, and mean + std) of one point, and per step of add + predict
-(target 150 us at n = 500; wall clock, and process CPU time, which other processes on the machine disturb less); the
+microseconds per ``add`` (including the amortised refactorisation every ``refactor_every = 1000`` updates, the
+default; the slide alone is also shown), per ``predict`` (mean only, and mean + std) of one point, per step of add +
+predict (target 150 us at n = 500; wall clock, and process CPU time, which other processes on the machine disturb
+less) and of the learner's hot path ``add_and_predict(x, y, query, validate=False)`` (one kernel product for both); the
 peer is scikit-learn's ``GaussianProcessRegressor`` refitted (``optimizer=None``) on the window and queried at every
 step. Each figure is the median over 5 blocks of the mean time per call (the best block is kept in the JSON).
 
@@ -59,7 +60,7 @@ def _time_per_call(fn, reps: int) -> float:
     return float(np.median(_blocks(fn, reps)[0]))
 
 
-def _filled_gp(n: int, rng: np.random.Generator, extra: int, refactor_every: int = 200):
+def _filled_gp(n: int, rng: np.random.Generator, extra: int, refactor_every: int = 1000):
     gp = OnlineGaussianProcess(
         D, P, SquaredExponentialKernel((LENGTHSCALE,) * D),
         GPConfig(capacity=n, noise_variance=NOISE, refactor_every=refactor_every),
@@ -85,13 +86,23 @@ def bench_fl_drake(n: int, reps: int, rng: np.random.Generator) -> dict:
     gp, X, Y = _filled_gp(n, rng, 2 * BLOCKS * reps + 10)
     Xq = rng.normal(size=(reps, D))
     add = _adder(gp, X, Y, n)
-    add_us = _time_per_call(add, reps)  # each block holds reps / 200 refactorisations
+    add_us = _time_per_call(add, reps)  # each block holds reps / refactor_every refactorisations
 
     def step(i):
         add(i)
         gp.predict(Xq[i])
 
     step_wall, step_cpu = _blocks(step, reps)
+    offset = [n + 2 * BLOCKS * reps]
+    X2 = rng.normal(size=(BLOCKS * reps + 10, D))
+    Y2 = np.sin(X2[:, :P]) + 0.1 * X2[:, P: 2 * P]
+
+    def fused(i):
+        j = offset[0] - n - 2 * BLOCKS * reps
+        gp.add_and_predict(X2[j], Y2[j], Xq[i], validate=False)
+        offset[0] += 1
+
+    fused_wall, _ = _blocks(fused, reps)
     slide_gp, Xs, Ys = _filled_gp(n, rng, BLOCKS * reps + 10, refactor_every=10**9)
     slide_us = _time_per_call(_adder(slide_gp, Xs, Ys, n), reps)
     predict_us = _time_per_call(lambda i: gp.predict(Xq[i]), reps)
@@ -105,6 +116,7 @@ def bench_fl_drake(n: int, reps: int, rng: np.random.Generator) -> dict:
         "add_predict_us": float(np.median(step_wall)),
         "add_predict_cpu_us": float(np.median(step_cpu)),
         "add_predict_best_block_us": min(step_wall),
+        "add_and_predict_fast_us": float(np.median(fused_wall)),
         "full_refactor_us": refactor_us,
         "reps": reps,
         "refactor_every": gp.config.refactor_every,
@@ -208,7 +220,12 @@ def main(argv: list[str] | None = None) -> int:
         system = None if args.no_system else bench_system(n, 300 if args.quick else 1000, rng)
         rows.append(
             {
-                "n": n,
+                "n": n,  # the flat keys of fl_drake.reporting.benchmarks.gp_table, then the details
+                "add_us": ours["add_us"],
+                "predict_us": ours["predict_us"],
+                "add_predict_us": ours["add_predict_us"],
+                "target_us": TARGETS_US.get(n),
+                "sklearn_us": None if peer is None else peer["refit_predict_us"],
                 "fl_drake": ours,
                 "sklearn": peer,
                 "drake_system": system,
@@ -219,10 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nSliding-window GP, d={D}, p={P}, OPENBLAS_NUM_THREADS=1, {'quick' if args.quick else 'full'} run\n")
     print(
         "| n | add [us] | slide only [us] | predict [us] | predict+std [us] | add+predict [us] | add+predict CPU [us] "
-        "| target [us] | full refactor [us] | sklearn refit+predict [us] | speed-up "
+        "| add_and_predict, fast [us] | target [us] | full refactor [us] | sklearn refit+predict [us] | speed-up "
         "| Simulator step, learn / predict-only [us] |"
     )
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         o, s, tgt = r["fl_drake"], r["sklearn"], r["target_add_predict_us"]
         tgt_txt = "-" if tgt is None else f"{tgt:.0f} ({'ok' if o['add_predict_us'] <= tgt else 'MISSED'})"
@@ -232,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"| {r['n']} | {o['add_us']:.1f} | {o['slide_only_us']:.1f} | {o['predict_us']:.1f} | "
             f"{o['predict_std_us']:.1f} | {o['add_predict_us']:.1f} | {o['add_predict_cpu_us']:.1f} | "
-            f"{tgt_txt} | {o['full_refactor_us']:.0f} | {sk:.0f} | {sk / o['add_predict_us']:.0f}x | {sys_txt} |"
+            f"{o['add_and_predict_fast_us']:.1f} | {tgt_txt} | {o['full_refactor_us']:.0f} | {sk:.0f} | "
+            f"{sk / o['add_predict_us']:.0f}x | {sys_txt} |"
         )
     print("\nadd+predict: one add (window full, sliding) then one predict per step, wall clock (CPU: process time, "
           f"insensitive to other processes; load average {os.getloadavg()[0]:.2f})")

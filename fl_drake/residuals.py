@@ -48,21 +48,21 @@ def torque_residual(mass_matrix: np.ndarray, u: np.ndarray, qddot: np.ndarray, e
     eps : numpy.ndarray
         ``(n,)`` (or ``(N, n)``) learned correction that acted over the step [N·m].
     out : numpy.ndarray, optional
-        ``(n,)`` buffer to write a single sample's result into (no allocation on the hot path).
+        ``(n,)`` buffer to write a single sample's result into (no copy on the hot path); it may be ``u`` or
+        ``qddot`` itself, not ``eps``.
 
     Returns
     -------
     numpy.ndarray
         ``(n,)`` or ``(N, n)``.
     """
+    if out is not None and np.ndim(mass_matrix) == 2:  # the hot path (one sample): no copy of ``out``
+        np.dot(mass_matrix, np.subtract(u, qddot), out=out)
+        out += eps
+        return out
     if np.ndim(mass_matrix) == 3:
         return np.einsum("kij,kj->ki", mass_matrix, np.asarray(u) - np.asarray(qddot)) + eps
-    if out is None:
-        return mass_matrix @ (u - qddot) + eps
-    np.subtract(u, qddot, out=out)
-    np.dot(mass_matrix, out.copy(), out=out)
-    out += eps
-    return out
+    return mass_matrix @ (u - qddot) + eps
 
 
 def collocated_terms(mass_matrix: np.ndarray, bias: np.ndarray, actuated: np.ndarray, passive: np.ndarray

@@ -11,11 +11,12 @@ from pydrake.systems.primitives import LogVectorOutput
 from scipy.signal import savgol_filter
 
 from fl_drake.config import EstimatorConfig
-from fl_drake.config.sensing import acceleration_average_weights, fir_weights
+from fl_drake.config.sensing import acceleration_average_weights, causal_slope_weights, fir_weights
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.systems.finite_difference import (
     FiniteDifferenceConfig,
     FiniteDifferenceEstimator,
+    check_velocity_weights,
     savgol_derivatives,
 )
 from fl_drake.systems.joint_encoder import JointEncoder
@@ -157,6 +158,55 @@ def test_exact_on_quadratic_trajectories(window, polyorder, sample_velocity):
     np.testing.assert_allclose(state[:, :3], _quadratic(t)[0], atol=1e-12, rtol=0)
     np.testing.assert_allclose(state[:, 3:], _B + _C * (2 * t[:, None] - period), atol=1e-9, rtol=0)
     np.testing.assert_array_equal(logs["state"].data()[3:, 0], 0.0)
+
+
+def test_a_causal_velocity_filter_is_exact_on_quadratics_once_its_window_is_full():
+    """Quadratic least-squares slope over 7 samples at the newest one: q̇(t_k) = b + 2 c t_k exactly (the backward
+    difference, b + c (2 t_k − Tc), before 7 samples exist); the sample of the 3-point stencil is unchanged."""
+    period = 1e-2
+    weights = causal_slope_weights(7, 2, period)
+    estimator = FiniteDifferenceEstimator(3, EstimatorConfig(), period_s=period, velocity_weights=weights)
+    np.testing.assert_array_equal(estimator.velocity_weights, weights)
+    builder = DiagramBuilder()
+    source = builder.AddSystem(_QuadraticSource())
+    builder.AddSystem(estimator)
+    builder.Connect(source.get_output_port(), estimator.get_measured_position_input_port())
+    state_log = LogVectorOutput(estimator.get_estimated_state_output_port(), builder, period)
+    sample_log = LogVectorOutput(estimator.get_sample_output_port(), builder, period)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.2)
+    context = simulator.get_context()
+    steps = np.round(state_log.FindLog(context).sample_times() / period).astype(int)
+    state = state_log.FindLog(context).data().T
+    t = steps[:, None] * period
+    full = steps >= 6
+    np.testing.assert_allclose(state[full, 3:], _B + 2 * _C * t[full], atol=1e-9, rtol=0)
+    early = (steps >= 1) & ~full
+    np.testing.assert_allclose(state[early, 3:], _B + _C * (2 * t[early] - period), atol=1e-9, rtol=0)
+    q, qdot, qddot = _quadratic((steps[steps >= 2] - 1) * period)
+    np.testing.assert_allclose(sample_log.FindLog(context).data().T[steps >= 2], np.hstack([q, qdot, qddot]),
+                               atol=1e-8, rtol=0)
+
+
+@pytest.mark.parametrize(("window", "degree"), [(2, 1), (5, 1), (9, 2), (12, 3)])
+def test_causal_slope_weights_differentiate_polynomials_of_their_degree(window, degree):
+    """Σ c_i p(−i Tc) = p'(0) for every polynomial p of degree <= ``degree``; the backward difference for (2, 1)."""
+    period = 2e-3
+    c = causal_slope_weights(window, degree, period)
+    times = -period * np.arange(window)
+    for power in range(degree + 1):
+        assert c @ times**power == pytest.approx(1.0 if power == 1 else 0.0, abs=1e-9 / period)
+    if (window, degree) == (2, 1):
+        np.testing.assert_allclose(c, [1 / period, -1 / period], rtol=1e-12)
+    assert c @ times ** (degree + 1) != pytest.approx(0.0, abs=1e-12)  # not exact one degree higher
+
+
+@pytest.mark.parametrize("weights", [[1.0], [1.0, 1.0], [1e3, -2e3], [np.nan, 1.0], "ab"])
+def test_bad_velocity_weights_are_refused(weights):
+    with pytest.raises(ValueError, match=r"^FiniteDifferenceEstimator\.velocity_weights: expected None or >= 2"):
+        check_velocity_weights("FiniteDifferenceEstimator", weights, 1e-3)
+    with pytest.raises(ValueError, match=r"causal_slope_weights\.window"):
+        causal_slope_weights(2, 2, 1e-3)
 
 
 class _FeedbackTorque(LeafSystem):

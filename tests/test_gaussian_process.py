@@ -106,7 +106,7 @@ def test_ten_thousand_slides_without_refactor_stay_exact():
 
 
 def test_deferred_updates_on_a_larger_window_stay_exact():
-    """2000 slides of a 40-sample window, no refactorisation: 250 batched dsyr2k flushes of deferred pairs."""
+    """2000 slides of a 40-sample window, no refactorisation: 500 batched dsyr2k flushes of deferred pairs."""
     rng = np.random.default_rng(21)
     gp = make_gp(d=3, p=3, capacity=40, noise=1e-3, refactor_every=10**9, out_scale=np.array([1.0, 2.0, 0.5]))
     X = rng.uniform(-2, 2, size=(2040, 3))
@@ -178,6 +178,34 @@ def test_validate_false_gives_bit_identical_updates():
     Xq = rng.normal(size=(5, 2))
     for a, b in zip(checked.predict(Xq, return_std=True), fast.predict(Xq, return_std=True), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("cfg", [{}, {"decimation": 3}, {"selection": "variance", "variance_threshold": 0.02}])
+def test_add_and_predict_is_add_then_predict_and_matches_the_batch_gp(cfg):
+    """Filling, then sliding (the one-product kernel rows of the steady state), across refactors and flushes; the
+    fast single-query predict(validate=False) too."""
+    rng = np.random.default_rng(21)
+    fused = make_gp(d=3, p=3, capacity=12, refactor_every=37, out_scale=np.array([1.0, 2.0, 0.5]), **cfg)
+    reference = fused.copy()
+    X, Xq = rng.normal(size=(120, 3)), rng.normal(size=(120, 3))
+    Y = target(X)
+    for x, y, q in zip(X, Y, Xq, strict=True):
+        mean = fused.add_and_predict(x, y, q)
+        reference.add(x, y)
+        np.testing.assert_allclose(mean, reference.predict(q), rtol=0, atol=1e-11)
+        np.testing.assert_array_equal(reference.predict(q, validate=False), reference.predict(q))
+    assert fused.n_samples == reference.n_samples == 12
+    np.testing.assert_array_equal(fused.X, reference.X)
+    assert_matches_batch(fused, Xq[:5], 1e-7)
+
+
+def test_add_and_predict_validates_its_arguments():
+    gp = make_gp()
+    with pytest.raises(ValueError, match=r"^OnlineGaussianProcess\.add_and_predict\.query: expected a finite array"):
+        gp.add_and_predict(np.zeros(2), np.zeros(2), [np.nan, 0.0])
+    with pytest.raises(ValueError, match=r"^OnlineGaussianProcess\.add_and_predict\.x: "):
+        gp.add_and_predict(np.zeros(3), np.zeros(2), np.zeros(2))
+    assert gp.n_samples == 0
 
 
 def test_variance_policy_at_capacity_matches_batch():
@@ -475,11 +503,13 @@ def test_singular_kernel_matrix_is_refactored_with_jitter():
     gp = OnlineGaussianProcess(2, 1, SquaredExponentialKernel((1.0, 1.0)),
                                GPConfig(capacity=4, noise_variance=0.0, jitter=1e-300))
     x = np.array([0.1, 0.2])
-    for _ in range(9):  # filling, then sliding
+    for _ in range(9):  # filling, then sliding; whether a slide is refused depends on the round-off of s ≈ 0
         assert gp.add(x, np.array([3.0]))
-    mean, std = gp.predict(x, return_std=True)
-    np.testing.assert_allclose(mean, [3.0], rtol=1e-6)
-    assert np.isfinite(std).all() and std[0] < 0.05
+        mean, std = gp.predict(x, return_std=True)
+        # The jittered refactorisation (jitter from 1e-12 of the mean diagonal, growing tenfold) shifts the
+        # interpolant by a relative 2e-4 here; an accepted bordering update keeps it to round-off.
+        np.testing.assert_allclose(mean, [3.0], rtol=1e-3)
+        assert np.isfinite(std).all() and std[0] < 0.05
 
 
 def _snapshot(gp):

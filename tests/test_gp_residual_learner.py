@@ -197,6 +197,52 @@ def test_non_finite_samples_are_skipped():
     assert learner.gp_in(ctx).n_samples == 0 and learner.skipped_samples_in(ctx) == 5
 
 
+class PackedSource(LeafSystem):
+    """[x, y, valid, query] of the trajectory, with the sample invalid every third tick and non-finite at t = 0.25."""
+
+    def __init__(self, period):
+        super().__init__()
+        self._period = period
+        self.DeclareVectorOutputPort("sample", 7, self._calc)
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        k = round(t / self._period)
+        x = x_of_t(t)
+        y = f(x) if k != 25 else np.array([np.nan, 0.0])
+        output.SetFromVector(np.concatenate([x, y, [0.0 if k % 3 == 2 else 1.0], x_of_t(t + 0.5 * self._period)]))
+
+
+def test_packed_input_learns_and_predicts_as_the_four_ports():
+    """The packed port [x, y, valid, query]: the same dataset and the same held prediction, computed independently
+    here by replaying the samples into a copy of the GP."""
+    period = 0.01
+    builder = DiagramBuilder()
+    learner = builder.AddSystem(GaussianProcessResidualLearner(make_gp(capacity=40), ResidualLearnerConfig(
+        period_s=period, packed_input=True)))
+    source = builder.AddSystem(PackedSource(period))
+    builder.Connect(source.get_output_port(0), learner.get_learning_sample_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(1.0)
+    context = learner.GetMyContextFromRoot(simulator.get_context())
+    replay = make_gp(capacity=40)
+    for k in range(100):  # ticks t_k < 1.0
+        x = x_of_t(k * period)
+        if k % 3 != 2 and k != 25:
+            replay.add(x, f(x))
+    assert learner.skipped_samples_in(context) == 1 and learner.gp_in(context).n_samples == replay.n_samples
+    np.testing.assert_array_equal(learner.gp_in(context).X, replay.X)
+    query = x_of_t(99 * period + 0.5 * period)
+    np.testing.assert_allclose(learner.get_prediction_output_port().Eval(context), replay.predict(query),
+                               rtol=0, atol=1e-9)  # add_and_predict vs add + predict: round-off only
+    assert learner.get_learning_sample_input_port().size() == 2 * 2 + 2 + 1
+    with pytest.raises(RuntimeError, match="training_input is not declared"):
+        learner.get_training_input_input_port()
+    with pytest.raises(RuntimeError, match="learning_sample is not declared"):
+        GaussianProcessResidualLearner(make_gp()).get_learning_sample_input_port()
+
+
 def test_ports_and_validation():
     learner = GaussianProcessResidualLearner(make_gp(), ResidualLearnerConfig(output_std=True))
     names = {
@@ -226,6 +272,8 @@ def test_ports_and_validation():
         (lambda: ResidualLearnerConfig(learn=1), "ResidualLearnerConfig.learn: expected a bool, received 1"),
         (lambda: ResidualLearnerConfig(output_std="no"),
          "ResidualLearnerConfig.output_std: expected a bool, received 'no'"),
+        (lambda: ResidualLearnerConfig(packed_input=None),
+         "ResidualLearnerConfig.packed_input: expected a bool, received None"),
         (lambda: GaussianProcessResidualLearner(make_gp(), query_dim=3),
          "GaussianProcessResidualLearner.query_dim: expected None or gp.input_dim = 2, received 3"),
         (lambda: GaussianProcessResidualLearner(make_gp(), query_dim="2"),

@@ -112,6 +112,21 @@ def test_noise_statistics_and_seed_reproducibility():
     assert np.all(encoder.measure(q, 12) != encoder.measure(q, 11))
 
 
+def test_consecutive_steps_draw_independent_noise_on_every_joint():
+    """7 joints (more than the 4 normals of one Philox block): step k + 1's noise of any joint is uncorrelated with
+    step k's of any joint. 3000 steps: the sample correlation of independent normals has σ ≈ 1/√3000 ≈ 0.018, so
+    every one of the 49 pairs stays below 0.1 (5.5σ). Overlapping streams (counters k and k + 1 in the same word)
+    gave 0.94-0.95 for joints 1-3 at k + 1 against joints 5-7 at k."""
+    encoder = JointEncoder(7, SensingConfig(noise_std=1.0), seed=3)
+    noise = np.array([encoder.measure(np.zeros(7), k) for k in range(3000)])
+    later, earlier = noise[1:], noise[:-1]
+    correlation = np.corrcoef(later.T, earlier.T)[:7, 7:]  # [i, j]: joint i at k + 1 vs joint j at k
+    assert np.abs(correlation).max() < 0.1, np.abs(correlation).max()
+    same_step = np.corrcoef(noise.T) - np.eye(7)
+    assert np.abs(same_step).max() < 0.1
+    np.testing.assert_array_equal(encoder.measure(np.zeros(7), 1234), noise[1234])  # a function of (seed, k) only
+
+
 def _simulate_source_encoder(config, duration, log_period=None, estimator_config=None, period=1e-3, hold=True):
     builder = DiagramBuilder()
     source = builder.AddSystem(_SineStateSource([0.7, -0.4], [3.0, 5.0], [0.1, 1.0]))

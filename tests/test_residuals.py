@@ -43,6 +43,11 @@ def test_torque_residual_batch_and_buffer_forms_agree_with_the_single_form():
         expected = m[k] @ (u[k] - qdd[k]) + eps[k]
         np.testing.assert_allclose(batch[k], expected, atol=1e-12)
         np.testing.assert_allclose(torque_residual(m[k], u[k], qdd[k], eps[k], out=out), expected, atol=1e-12)
+        for alias in ("u", "qdd"):  # the buffer may be u or q̈ (written in place)
+            values = {"u": u[k].copy(), "qdd": qdd[k].copy(), "eps": eps[k].copy()}
+            result = torque_residual(m[k], values["u"], values["qdd"], values["eps"], out=values[alias])
+            assert result is values[alias]
+            np.testing.assert_allclose(result, expected, atol=1e-12)
 
 
 def _pendubot(q2: float, v: np.ndarray, p: dict) -> tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ from pydrake.systems.analysis import Simulator
 
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
-from fl_drake.config.sensing import acceleration_average_weights
+from fl_drake.config.sensing import acceleration_average_weights, causal_slope_weights
 from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
 from fl_drake.learning import GPConfig
 from fl_drake.models import IIWA7_URDF, add_iiwa7
@@ -174,6 +174,45 @@ def test_smoothed_samples_pair_the_window_averages_of_u_and_eps():
     assert worst_model < 1e-3, worst_model
 
 
+@pytest.mark.parametrize(("stated", "unstated"), [(2, 0), (0, 2), (1, 1)])
+def test_a_measurement_delay_delays_the_estimate_by_exactly_its_periods(stated, unstated):
+    """A delay of d periods (stated in the sensing config and/or an unstated disturbance): the estimate the
+    controller applied at tick j (X of the pair of step j = k − lag) is the plant's own (q, v) of step j − d, and
+    Y = M̂(q_X)(u_j − q̈_s) + ε_j with the plant's acceleration of step s = j − (unstated delay), to 1e-8: the lag
+    counts the stated delay only (the controller is not told about the other, so its pairs are misaligned)."""
+    config = TrackingDiagramConfig(controller="learned", log_training=True,
+                                   sensing=SensingConfig(delay_s=stated * TC),
+                                   disturbances=Disturbances(delay_s=unstated * TC, pulses=()))
+    tracking = build_tracking_diagram(config)
+    logs = _simulate(tracking, 0.3)
+    state, X, Y = logs["state"], logs["training_input"], logs["training_target"]
+    u, eps = logs["commanded_acceleration"], logs["correction"]
+    lag, delay = 1 + stated, stated + unstated
+    nominal, nominal_context = tracking.nominal_plant, tracking.nominal_context.Clone()
+    valid = np.flatnonzero(logs["training_valid"] > 0.5)
+    assert valid.size > 200 and valid[0] <= lag + 3  # an unstated delay makes the loop clip a few steps
+    for k in valid:
+        j = k - lag
+        np.testing.assert_allclose(X[k, :14], state[max(j - delay, 0)], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(X[k, 14:], u[j], rtol=0, atol=1e-12)
+        s = j - unstated
+        a = (state[s + 1, 7:] - state[s, 7:]) / TC
+        nominal.SetPositions(nominal_context, X[k, :7])
+        np.testing.assert_allclose(Y[k], nominal.CalcMassMatrix(nominal_context) @ (u[j] - a) + eps[j],
+                                   rtol=1e-9, atol=1e-8)
+
+
+def test_the_estimate_of_step_0_is_the_initial_state_at_rest():
+    """The initialization event: before the first update the controller sees (q_0, 0)."""
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned"))
+    simulator = Simulator(tracking.diagram)
+    tracking.set_initial_state(simulator.get_mutable_context())
+    simulator.Initialize()
+    estimate = tracking.estimator.get_estimated_state_output_port().Eval(
+        tracking.estimator.GetMyContextFromRoot(simulator.get_context()))
+    np.testing.assert_array_equal(estimate, tracking.initial_state)
+
+
 def test_a_user_model_file_is_served(tmp_path):
     """A 3-link arm: the oracle at its floor, nominal ≥ 5× off, learned within 3× of the oracle after 2 s."""
     path = tmp_path / "three_link.urdf"
@@ -228,6 +267,25 @@ def test_sensor_aware_defaults_are_resolved_and_explicit_settings_kept():
     assert explicit.resolved().estimator.smoothing_window == 7
     assert explicit.resolved().learning.gp.noise_variance == 0.5
     assert build_tracking_diagram(config).config == resolved
+
+
+def test_the_controllers_velocity_filter_follows_the_stated_sensor():
+    """16 bit: σ_m = 2π/2¹⁶/√12; the backward difference (√2 σ_m/Tc = 0.039 rad/s) and the 5-sample quadratic slope
+    (0.031) leave more than 0.8 % of the task's velocity scale π rad/s (0.025), the 7-sample one (0.019) does not;
+    20 bit, ideal and any stated friction: the backward difference. Nominal and learned controllers use the same
+    estimate."""
+    assert TrackingDiagramConfig().velocity_scale == pytest.approx(np.pi)  # joint 5: 2 · 0.5 · π
+    sigma = 2 * np.pi / 2**16 / np.sqrt(12)
+    for window, expected in ((2, False), (5, False), (7, True)):
+        c = np.array([1.0, -1.0]) / TC if window == 2 else causal_slope_weights(window, 2, TC)
+        assert (np.linalg.norm(c) * sigma <= 0.008 * np.pi) == expected
+    for controller in ("learned", "nominal"):
+        coarse = build_tracking_diagram(TrackingDiagramConfig(controller=controller, encoder_bits=16))
+        np.testing.assert_array_equal(coarse.estimator.velocity_weights, causal_slope_weights(7, 2, TC))
+        for fine in (TrackingDiagramConfig(controller=controller, encoder_bits=20),
+                     TrackingDiagramConfig(controller=controller),
+                     TrackingDiagramConfig(controller=controller, encoder_bits=16, friction=True)):
+            np.testing.assert_allclose(build_tracking_diagram(fine).estimator.velocity_weights, [1 / TC, -1 / TC])
 
 
 def test_old_names_map_onto_the_composed_config():

@@ -15,13 +15,17 @@ from fl_drake import _validation as v
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.learning import GPConfig
 
-__all__ = ["FRICTION_NOISE_VARIANCE_FLOOR", "NOISE_VARIANCE_FLOOR", "RELATIVE_ACCELERATION_NOISE", "SensingConfig",
-           "acceleration_average_weights", "fir_weights"]
+__all__ = ["FRICTION_NOISE_VARIANCE_FLOOR", "NOISE_VARIANCE_FLOOR", "RELATIVE_ACCELERATION_NOISE",
+           "RELATIVE_VELOCITY_NOISE", "SensingConfig", "acceleration_average_weights", "causal_slope_weights",
+           "fir_weights"]
 
 _WINDOWS = (None, *range(5, 102, 2))  # central differences, then the centred Savitzky–Golay windows
 # The rule's constants (measured; see the SensingConfig docstring).
 RELATIVE_ACCELERATION_NOISE = 0.04
 """q̈ noise the estimator may leave, as a fraction of the task's acceleration scale (the rule's window)."""
+RELATIVE_VELOCITY_NOISE = 0.008
+"""q̇ noise the controllers' velocity estimate may leave, as a fraction of the task's velocity scale."""
+_VELOCITY_WINDOWS = tuple(range(5, 22, 2))  # the causal quadratic slopes the rule tries (longer ones lag too much)
 NOISE_VARIANCE_FLOOR = 1e-5
 """GP noise variance of an ideal sensor [scaled output units²] (the rule's floor)."""
 FRICTION_NOISE_VARIANCE_FLOOR = 1e-3
@@ -50,6 +54,26 @@ class SensingConfig:
     22 bit → window 5, 20 bit → 7, 18 bit → 13, 16 bit → 21, 14 bit → 37, 12 bit → 63; noise variance 1e-5 (ideal)
     and 1.4e-4 – 3.7e-4 otherwise.
 
+    **The controllers' velocity.** Every FL controller differentiates the measured positions causally. The backward
+    difference ``(q_k − q_{k−1}) / Tc`` has the noise ``√2 σ_m / Tc`` (0.039 rad/s at 16 bit, 1 ms; times K_D = 20,
+    0.8 rad/s² of command noise): measured, it was the floor of even the oracle with a 16-bit encoder
+    (nominal/oracle 20 on seed 2). When the stated sensor is not ideal the controllers use instead the slope at the
+    newest sample of the least-squares quadratic through the last w samples (:func:`causal_slope_weights`: exact on
+    quadratics, noise ``‖c‖₂ σ_m``, a lag-free estimate whose bias grows with w through the cubic term), w the
+    smallest of 5, 7, …, 21 whose noise is at most :data:`RELATIVE_VELOCITY_NOISE` = 0.8 % of the task's velocity
+    scale ``v_s`` (the iiwa task: the largest velocity range, π rad/s), and the backward difference where it already
+    is (:meth:`controller_velocity_weights`); with stated unmodeled friction the backward difference too. On the
+    iiwa task at 1 ms: 18 bit and finer → the backward difference, 16 bit → 7 samples, 14 bit → 15, 12 bit → 21 (the
+    cap). The estimator of the a-posteriori samples above is unchanged. How w was chosen (16-bit encoder, the 8
+    points below; min over joints and points of nominal/learned, and the median over points of its median over
+    joints): the backward difference 14.8 / 166,
+    quadratic slope over 7 samples 18.4 / 253, 9: 16.4 / 236, 11: 18.7 / 225, 15: 9.6 / 97, 21: 3.6 / 52 (longer
+    windows: the bias; nominal/oracle min rises from 20 to 190–210 with 7–15 samples; the learned controller's RMS
+    error over joints 1–6 falls 1.3–1.9× on every point, the oracle's 10×). With friction it did not pay: 16 bit +
+    friction, 7 samples: min 35.6 instead of 35.3 and higher medians, but the learned RMS error 13 % and 18 % larger
+    on two points (seeds 0 and 4 at 0.2, within 3 % elsewhere); 20 bit + friction, 9 samples: min 53.4 instead of
+    52.4 (the unfiltered noise, 0.0025 rad/s, is below the target anyway).
+
     The smoothed q̈ is paired with the same window average of the u and ε that acted
     (:mod:`fl_drake.systems.residual_targets`). Pairing it with the centre step's u and ε instead fails with small
     noise variances (20 bit + friction, window 21, noise 1e-4: nominal/learned ≈ 1 on seed 0).
@@ -66,34 +90,42 @@ class SensingConfig:
     and the 20-bit encoder with friction, window 7 with 1e-3: 52 (3.7e-4: 56).
 
     **The rule, measured** (``python benchmarks/bench_sensing.py --scenarios 20bit_friction 16bit ideal ideal_friction
-    16bit_friction``; the default
-    task, 20 s, no setting besides the sensor; final-period RMS ratios over joints 1–6; the oracle has the same
-    encoder and does not know the friction):
+    16bit_friction``; the default task, 20 s, no setting besides the sensor; final-period RMS ratios over joints 1–6;
+    the oracle has the same encoder and velocity estimate and does not know the friction):
 
     ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
     stated sensor (rule: window, GP     point: mismatch 0.2                                     0.3
-    noise)                              seed →                 0      1      2      3      4      0      1      2
+    noise, controllers' velocity)       seed →                 0      1      2      3      4      0      1      2
     ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
-    ``encoder_bits=20, friction=True``  nominal/learned min     64     57     56     67     67     65     52     52
-    (7, 1e-3)                           median                 135    129     99    168    135    157    203    117
-    ``encoder_bits=16``                 nominal/learned min     60     45     16     98     23    107     53     15
-    (21, 3.5e-4)                        median                 199    113    124    222    159    207    185    135
+    ``encoder_bits=20, friction=True``  nominal/learned min     63     57     60     67     66     65     52     53
+    (7, 1e-3, backward difference)      median                 139    147    112    171    133    169    183    117
+    ``encoder_bits=16``                 nominal/learned min    156     73     18    234     31    147     60     22
+    (21, 3.5e-4, 7-sample slope)        median                 279    169    179    307    267    344    238    213
+                                        nominal/oracle min    1063    559    193   1633    409   1475    807    285
+                                        learned/oracle max    28.7   23.5   19.5   16.9   19.5   37.7   37.6   23.7
+    the same, backward difference       nominal/learned min     80     52     15    102     31     82     59     16
+    (before the velocity rule)          median                 171    145    100    222    190    229    162    147
                                         nominal/oracle min     110     72     20    118     43    152    104     30
-                                        learned/oracle max    1.81   1.82   1.61   1.76   1.83   2.06   2.04   2.28
-    ideal (central differences, 1e-5)   nominal/learned min    110     61     19    114     43    151     74     26
-                                        median                 278    181    123    332    238    368    276    172
+                                        learned/oracle max    1.70   1.80   2.14   1.72   2.02   2.14   2.18   2.08
+    ideal (central differences, 1e-5,   nominal/learned min    110     61     19    114     43    151     74     26
+    backward difference)                median                 278    181    123    332    238    368    276    172
                                         nominal/oracle min     112     67     21    116     44    155     97     31
                                         learned/oracle max    1.07   1.10   1.16   1.08   1.07   1.14   1.30   1.27
-    ``friction=True`` (ideal encoder;   nominal/learned min     71     73     65     83     87     72     68     59
-    central differences, 1e-3)          median                 148    167    122    191    159    174    226    130
-    ``encoder_bits=16, friction=True``  nominal/learned min     45     40     44     50     50     47     37     38
-    (21, 1e-3)                          median                  98     88     61    109     75    108    100     77
+    ``friction=True`` (ideal encoder;   nominal/learned min     71     71     65     85     86     72     66     59
+    central differences, 1e-3)          median                 148    175    122    185    151    174    232    130
+    ``encoder_bits=16, friction=True``  nominal/learned min     49     40     35     46     51     45     37     41
+    (21, 1e-3, backward difference)     median                  98     86     59    109     70     95    103     65
     ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
 
-    Where nominal/learned is low (seed 2, seed 4: joint 1; seed 1: joint 6) it is low for the oracle too: those
-    joints' nominal error is small, and nominal/oracle -- the FL law on the true model with the same encoder -- is
-    the ceiling. With friction the oracle does not know it either: the learned controller beats it 25–60×
-    (learned/oracle 0.016–0.066).
+    Where nominal/learned is low with an ideal encoder (seed 2, seed 4: joint 1; seed 1: joint 6) it is low for the
+    oracle too: those joints' nominal error is small, and nominal/oracle is the ceiling. With the 16-bit encoder the
+    causal quadratic slope lifts that ceiling tenfold (the oracle's RMS error over joints 1–6: 1.9e-4 → 1.8e-5 rad);
+    the learned controller's error falls 1.3–1.9× on every point and is now limited by its GP (learned/oracle
+    17–38), not by the controllers' velocity: seed 2, joint 1 stays at 18 and 22. With friction the oracle does not
+    know it: the learned controller beats it 20–60× (learned/oracle 0.016–0.050). The 16-bit figures are sensitive
+    to round-off level changes of the implementation (backward difference, seed 0, joint 1: 60 with the previous
+    release's code, 80 now, 90 with the previous GP update order), so read them to ±30 %; the ideal-sensor figures
+    are identical to the previous release's.
 
     Parameters
     ----------
@@ -159,6 +191,32 @@ class SensingConfig:
         return int(steps)
 
     # ------------------------------------------------------------------ the rule
+    def controller_velocity_weights(self, period_s: float, velocity_scale: float,
+                                    friction: bool = False) -> np.ndarray | None:
+        """Causal FIR weights [1/s] of the controllers' velocity estimate (newest first), or None: the backward
+        difference ``(q_k − q_{k−1}) / Tc`` (the rule: class docstring).
+
+        Parameters
+        ----------
+        period_s : float
+            Control period Tc [s].
+        velocity_scale : float
+            The task's velocity scale v_s [rad/s] (the iiwa: the largest velocity range of the desired trajectory).
+        friction : bool
+            The true plant has stated unmodeled friction (then the backward difference: measured, no gain).
+        """
+        target = RELATIVE_VELOCITY_NOISE * v.positive("SensingConfig", "velocity_scale", velocity_scale,
+                                                      unit="rad/s")
+        h = v.positive("SensingConfig", "period_s", period_s, unit="s")
+        sigma = self.measurement_std
+        if v.boolean("SensingConfig", "friction", friction) or sigma == 0.0 or math.sqrt(2.0) * sigma / h <= target:
+            return None
+        for window in _VELOCITY_WINDOWS:
+            weights = causal_slope_weights(window, 2, h)
+            if float(np.linalg.norm(weights)) * sigma <= target:
+                return weights
+        return causal_slope_weights(_VELOCITY_WINDOWS[-1], 2, h)
+
     def acceleration_noise_std(self, estimator: EstimatorConfig, period_s: float) -> float:
         """``σ_q̈`` [rad/s²] of the a-posteriori acceleration that ``estimator`` forms from this sensor.
 
@@ -238,6 +296,29 @@ class SensingConfig:
 def _acceleration_gain(estimator: EstimatorConfig, period_s: float) -> float:
     """‖c‖₂ of the acceleration weights of ``estimator`` at ``period_s`` [1/s²]."""
     return float(np.linalg.norm(fir_weights(estimator, period_s)[2]))
+
+
+def causal_slope_weights(window: int, degree: int, period_s: float) -> np.ndarray:
+    """FIR weights ``c`` (window,) [1/s], newest first: the slope at the newest sample of the least-squares polynomial
+    of ``degree`` through the last ``window`` samples (a causal velocity estimate ``q̇_k ≈ Σ_i c_i q_{k−i}``).
+
+    Exact on polynomials of degree <= ``degree`` (``Σ c_i = 0``, ``−Σ i c_i Tc = 1``, ...); white position noise of
+    standard deviation σ_m gives ``‖c‖₂ σ_m``. ``window=2, degree=1`` is the backward difference.
+
+    Parameters
+    ----------
+    window : int
+        Samples, >= degree + 1.
+    degree : int
+        Polynomial degree, >= 1.
+    period_s : float
+        Sampling period Tc [s], > 0.
+    """
+    degree = v.integer("causal_slope_weights", "degree", degree, 1)
+    window = v.integer("causal_slope_weights", "window", window, degree + 1)
+    h = v.positive("causal_slope_weights", "period_s", period_s, unit="s")
+    times = -h * np.arange(window)
+    return np.linalg.pinv(np.vander(times, degree + 1, increasing=True))[1]
 
 
 def fir_weights(estimator: EstimatorConfig, period_s: float) -> np.ndarray:

@@ -2,35 +2,41 @@
 
 Signal flow at one control period Tc (all sampled systems tick at ``t_k = k Tc``)::
 
-    plant ─state─▶ encoder ─q_meas─▶ [delay, noise] ─▶ estimator ─(q, q̇)_k─▶ controller ─τ_k─▶ [torque dist.] ─▶ plant
-      │                                  │ sample (q, q̇, q̈)_{k−lag}         ▲ ε_k   │ u_k, τ requested
-      └─▶ friction, pulses (true plant)  ▼                                  │       ▼
-                                    residual target ◀── records (q̂, q̂̇, u, ε, clipped) of every tick
-                                         │ X, Y, valid of step k − lag; query (q̂_k, q̂̇_k, u_k)
-                                         ▼
-                                    learner (GP) ─────────── prediction ε (held) ──────┘
+    plant ─state─▶ encoder ─q─▶ [delay, noise] ─▶ estimator ─(q̂, q̂̇)_k─▶ controller ─τ_k─▶ [torque dist.] ─▶ plant
+      │                                              & residual    ▲ ε_k      │ u_k, τ requested
+      └─▶ friction, pulses (true plant)              target ◀── applied_signals (q̂, q̂̇, u, ε, τ) of every tick
+                                                      │ X, Y, valid of step k − lag
+                                                      ▼
+                          learning_sample [X, Y, valid | query (q̂_k, q̂̇_k, u_k)] ─▶ learner (GP) ─▶ ε (held) ─┘
 
-Named systems: ``plant``, ``encoder`` (a C++ ``MatrixGain`` selecting q when the sensor is ideal, else a
-:class:`~fl_drake.systems.JointEncoder`), ``estimator`` -- for the learned controller
-``estimator_and_residual_target``, the estimator and the residual target fused in one Python system
-(:class:`~fl_drake.systems.TorqueResidualSampler`: one cache entry, one update per tick) -- ``trajectory`` and
-``controller`` (Diagrams of Drake's C++ blocks: :class:`~fl_drake.systems.trajectory_source.SinusoidalTrajectorySource`,
-:class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw`), ``learner``, ``friction``, ``log``. The disturbance
+The paper's blocks and the named systems: the robot is ``plant``; the position measurement is ``encoder`` (a C++
+``MatrixGain`` selecting q when the sensor is ideal, else a :class:`~fl_drake.systems.JointEncoder`); numerical
+differentiation *and* the data point of eq. (10) are one Python system, ``estimator_and_residual_target``
+(:class:`~fl_drake.systems.TorqueResidualSampler`, learned controller) or ``estimator``
+(:class:`~fl_drake.systems.FiniteDifferenceEstimator`, the others); the GP regression of ε is ``learner``
+(:class:`~fl_drake.systems.GaussianProcessResidualLearner`); the FL law ``τ = M̂u + n̂ + ε`` with its outer PD loop is
+``controller`` and the desired motion ``trajectory`` (Diagrams of Drake's C++ blocks:
+:class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw`,
+:class:`~fl_drake.systems.trajectory_source.SinusoidalTrajectorySource`); ``applied_signals`` and ``learning_sample``
+are C++ ``Multiplexer`` s (one port evaluation each for the two Python systems); ``friction``, ``log``. The disturbance
 stages come from :mod:`fl_drake.diagrams.disturbances`.
 
-Timing: the plant (sampled output ports, Drake's default), encoder, estimator and residual target update in the
-unrestricted phase of a tick, from the same context; the learner updates in the discrete phase after it and reads the
-target's held pair and query of the same step. The encoder, estimator and controller are direct feedthrough within a
-tick, so ``τ_k`` is computed from ``q_k`` and acts over the step ``k → k+1``. The learner's prediction is a discrete
-state: the ε applied over step k is the prediction made at ``t_{k−1}`` at the query of step k − 1, and the residual
-target pairs each acceleration with the ε (and u) that actually acted. The estimator holds its samples, so the
-encoder needs no memory of its own (its only reader samples before the plant's update).
+Timing. The discrete plant steps in the unrestricted phase of ``t_k`` (Drake 1.51). The learned controller's two
+Python systems update in the *discrete* phase after it, from the same context: the sampler reads the plant's new
+``q_{k+1}`` and holds the estimate of step k + 1 (a state output: the controller reads no Python output port), the
+record of step k (what the controller applied: the estimate, ``u_k``, ``ε_k``, the requested torque -- all still
+held) and the pair of step ``k + 1 − lag``; the learner adds the pair held since ``t_{k−1}`` (of step ``k − lag``) and
+predicts at the live query of step k: the ε applied over step k + 1. So ``τ_k`` is computed from ``q_k`` and acts over
+``k → k+1``, and every acceleration is paired with the u and ε that produced it. A measurement delay of d periods is
+built one period shorter, with samples held before the step (:class:`~fl_drake.systems.TorqueResidualSampler`), so
+that the estimate of step k is the measurement of step ``k − d`` for this reader too. The other controllers' estimator
+updates in the unrestricted phase, before the plant's step, and outputs ``(q_k, q̇_k)`` by direct feedthrough.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, SceneGraph
@@ -99,7 +105,7 @@ class TrackingDiagram:
         clipped), ``correction`` (n: ε applied), ``commanded_acceleration`` (n; zero for adaptive and drake_idc).
     training_logger : VectorLogSink or None
         ``log_training`` (with ``log_training``): ``training_input`` (3n), ``training_target`` (n),
-        ``training_valid`` (1). Loggers sample before the updates of a tick: :meth:`logs` aligns these rows.
+        ``training_valid`` (1): row k is the pair held during step k, the one the learner adds at ``t_k``.
     perturbation : ParameterPerturbation or None
         True vs nominal parameters (None for the oracle).
     initial_state : numpy.ndarray
@@ -177,11 +183,9 @@ class TrackingDiagram:
         out = {"t": log.sample_times().copy()}
         out.update({name: data[:, rows].copy() for name, rows in self.log_layout.items()})
         if self.training_logger is not None:
-            # The logger samples before the updates of a tick, so it sees the pair held since the previous tick:
-            # shift by one row so that row k is the pair the learner adds at t_k (the last row: none, invalid).
-            held = self.training_logger.FindLog(context).data().T
-            training = np.zeros_like(held)
-            training[:-1] = held[1:]
+            # The logger samples before the updates of a tick: it sees the pair held since the previous tick's
+            # discrete update, the one the learner adds at t_k.
+            training = self.training_logger.FindLog(context).data().T
             n = self.plant.num_velocities()
             out["training_input"] = training[:, :3 * n]
             out["training_target"] = training[:, 3 * n:4 * n]
@@ -215,20 +219,37 @@ def _add_controller(builder: DiagramBuilder, config: TrackingDiagramConfig, nomi
     return builder.AddNamedSystem("controller", system)
 
 
+def _after_step_path(config: TrackingDiagramConfig) -> tuple:
+    """Sensing, disturbances and encoder hold of a measurement path read *after* the plant's step.
+
+    A reader in the discrete phase of ``t_k`` (the :class:`TorqueResidualSampler`) sees the plant's ``q_{k+1}``
+    directly, but a sample held before the step (any delay stage) one period late: with a delay of d >= 1 periods
+    the path is built with d − 1 (taken off the stated delay first) and an encoder that holds its samples.
+    """
+    tc, sensing, disturbances = config.period_s, config.sensing, config.disturbances
+    if sensing.delay_steps(tc) > 0:
+        return replace(sensing, delay_s=sensing.delay_s - tc), disturbances, True
+    if disturbances.delay_steps(tc) > 0:
+        return sensing, replace(disturbances, delay_s=disturbances.delay_s - tc), True
+    return sensing, disturbances, False
+
+
 def _add_sensing(builder: DiagramBuilder, config: TrackingDiagramConfig, plant: MultibodyPlant,
                  estimator: System) -> tuple:
     n, tc = plant.num_positions(), config.period_s
-    sensing = config.sensing
-    if sensing.is_ideal and sensing.delay_s == 0.0:
+    sensing, disturbances, hold = config.sensing, config.disturbances, False
+    if isinstance(estimator, TorqueResidualSampler):
+        sensing, disturbances, hold = _after_step_path(config)
+    if sensing.is_ideal and sensing.delay_s == 0.0 and not hold:
         encoder = builder.AddNamedSystem("encoder", MatrixGain(np.hstack([np.eye(n), np.zeros((n, n))])))
         builder.Connect(plant.get_state_output_port(), encoder.get_input_port())
         measured = encoder.get_output_port()
     else:
         encoder = builder.AddNamedSystem("encoder", JointEncoder(n, sensing, period_s=tc, seed=config.seed,
-                                                                 hold=False))
+                                                                 hold=hold))
         builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
         measured = encoder.get_measured_position_output_port()
-    measured = add_measurement_disturbances(builder, measured, config.disturbances, tc)
+    measured = add_measurement_disturbances(builder, measured, disturbances, tc)
     name = "estimator_and_residual_target" if isinstance(estimator, TorqueResidualSampler) else "estimator"
     estimator = builder.AddNamedSystem(name, estimator)
     builder.Connect(measured, estimator.get_measured_position_input_port())
@@ -299,12 +320,15 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
 
     builder.AddSystem(plant)
     trajectory = builder.AddNamedSystem("trajectory", SinusoidalTrajectorySource(config.trajectory))
+    velocity = config.sensing.controller_velocity_weights(  # the controllers' q̇; None: the backward difference
+        tc, config.velocity_scale, friction=config.friction_parameters() is not None)
     if gp is not None:  # the estimator and the residual target fused (one Python update per tick)
         target_config = ResidualTargetConfig.for_estimator(config.estimator, tc, config.learning,
                                                            config.sensing.delay_steps(tc))
-        estimator_system = TorqueResidualSampler(nominal, nominal_context, config.estimator, target_config)
+        estimator_system = TorqueResidualSampler(nominal, nominal_context, config.estimator, target_config,
+                                                 velocity, packed_applied=True)
     else:
-        estimator_system = FiniteDifferenceEstimator(n, config.estimator, period_s=tc)
+        estimator_system = FiniteDifferenceEstimator(n, config.estimator, period_s=tc, velocity_weights=velocity)
     encoder, estimator, estimate = _add_sensing(builder, config, plant, estimator_system)
     controller = _add_controller(builder, config, nominal, nominal_context)
     builder.Connect(estimate, controller.GetInputPort("estimated_state"))
@@ -333,13 +357,16 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
     if gp is not None:
         target = estimator
         learner = builder.AddNamedSystem("learner", GaussianProcessResidualLearner(
-            gp, ResidualLearnerConfig(period_s=tc)))
-        builder.Connect(estimate, target.get_applied_state_input_port())
-        builder.Connect(u_port, target.get_applied_acceleration_input_port())
-        builder.Connect(controller.GetOutputPort("requested_force"), target.get_requested_force_input_port())
-        builder.Connect(learner.get_prediction_output_port(), target.get_applied_correction_input_port())
-        for name in ("training_input", "training_target", "training_valid", "query"):
-            builder.Connect(target.GetOutputPort(name), learner.GetInputPort(name))
+            gp, ResidualLearnerConfig(period_s=tc, packed_input=True)))
+        applied = builder.AddNamedSystem("applied_signals", Multiplexer([2 * n, n, n, n]))
+        for i, port in enumerate((estimate, u_port, learner.get_prediction_output_port(),
+                                  controller.GetOutputPort("requested_force"))):
+            builder.Connect(port, applied.get_input_port(i))
+        builder.Connect(applied.get_output_port(0), target.get_applied_input_port())
+        sample = builder.AddNamedSystem("learning_sample", Multiplexer([4 * n + 1, 2 * n, n]))  # [X, Y, valid, query]
+        for i, port in enumerate((target.get_training_pair_output_port(), estimate, u_port)):
+            builder.Connect(port, sample.get_input_port(i))
+        builder.Connect(sample.get_output_port(0), learner.get_learning_sample_input_port())
         correction = learner.get_prediction_output_port()
     elif config.controller == Controller.ORACLE and config.payload is not None:
         after = nominal_context.Clone()

@@ -265,6 +265,11 @@ class TrackingDiagramConfig:
         return self.model_path is None and self.model_builder is None
 
     @property
+    def velocity_scale(self) -> float:
+        """The task's velocity scale v_s [rad/s]: the largest velocity range ``max 2A mω0``."""
+        return float(max(self.trajectory.ranges()[1].max(), 1e-6))
+
+    @property
     def acceleration_scale(self) -> float:
         """The task's acceleration scale a_s [rad/s²]: the largest acceleration range ``max 2A(mω0)²``."""
         return float(max(self.trajectory.ranges()[2].max(), 1e-6))

@@ -32,7 +32,7 @@ from scipy.linalg import blas
 
 from fl_drake.learning._kernel_math import se_kernel_lower, spd_inverse_lower
 
-PENDING = 8  # deferred rank-2 pairs per dsyr2k flush (measured best at n = 200 and 500)
+PENDING = 4  # deferred rank-2 pairs per dsyr2k flush (in the 1 kHz iiwa loop at n = 200: 4 beat 8 by ~10 us/step)
 _dsymv = blas.dsymv
 _dgemv = blas.dgemv
 _dsymm = blas.dsymm
@@ -62,7 +62,10 @@ class SlidingWindowInverse:
     ----------
     X, Y, Z, zz, hzz, Ys : numpy.ndarray
         Per slot: raw inputs ``(capacity, d)``, raw targets ``(capacity, p)``, scaled inputs ``z = x * zscale``,
-        ``|z|^2``, ``0.5 |z|^2`` and scaled targets; rows ``[:n]`` are occupied. Written only by this class.
+        ``|z|^2``, ``0.5 |z|^2`` and scaled targets; rows ``[:n]`` are occupied. Written only by this class. ``Z`` is
+        the first ``d`` columns of ``ZC = [Z | log sf2 − hzz | 1]`` (one product gives a kernel row's exponent).
+    zq : numpy.ndarray
+        ``(d,)`` scaled-query buffer, the first ``d`` entries of ``[zq, 1, −|zq|²/2]`` (see :meth:`kernel_row`).
     kinv : numpy.ndarray
         ``(capacity, capacity)`` Fortran-ordered base matrix ``B``; see the module docstring.
     alpha : numpy.ndarray
@@ -92,9 +95,14 @@ class SlidingWindowInverse:
         self.tiny = 0.5 * self.reg  # smallest accepted Schur complement
         self.X = np.zeros((cap, d))
         self.Y = np.zeros((cap, p))
-        self.Z = np.zeros((cap, d))
+        self.ZC = np.ones((cap, d + 2))
+        self.ZC[:, d] = self.log_sf2
+        self.Z = self.ZC[:, :d]  # a view
         self.zz = np.zeros(cap)
         self.hzz = np.zeros(cap)
+        self._zaug = np.ones(d + 2)
+        self.zq = self._zaug[:d]  # a view: kernel_row(zq, ...) needs no copy
+        self.ys = np.zeros(p)  # scaled-target buffer of the caller
         self.Ys = np.zeros((cap, p))
         self.kinv = np.zeros((cap, cap), order="F")
         self.alpha = np.zeros((cap, p), order="F")  # Fortran order: the sliding update is one in-place dgemm
@@ -106,10 +114,23 @@ class SlidingWindowInverse:
         self._Ccol = [self._C[:, j] for j in range(2 * PENDING)]
         self._sign = np.tile([-1.0, 1.0], PENDING)
         self._t = np.zeros(2 * PENDING)
-        self._k = np.zeros(cap)  # kernel-row work buffer
-        self._U = np.zeros((cap, 2), order="F")  # columns b (column i of Kinv) and v (bordering vector)
-        self._b, self._v = self._U[:, 0], self._U[:, 1]
+        # Work buffers of a slide: U = [e_i, k, k_q] (the evicted slot's unit vector, the new sample's kernel row,
+        # a query's kernel row) and V = Kinv [e_i, k] = [b, v] (the deferred pairs' part of both in one product).
+        self._U = np.zeros((cap, 3), order="F")
+        self._U2 = self._U[:, :2]
+        self._k, self._kq = self._U[:, 1], self._U[:, 2]  # kernel-row work buffers
+        self._rows = self._U[:, 1:3].T  # (2, capacity) C-contiguous: the new sample's and the query's rows
+        self._marked = 0  # the slot whose entry of U[:, 0] is 1 (or 0 before the first slide)
+        self._V = np.zeros((cap, 2), order="F")
+        self._b, self._v = self._V[:, 0], self._V[:, 1]
+        self._T = np.zeros((2 * PENDING, 2))
+        self._Cr = [self._C[:, :2 * r] for r in range(PENDING + 1)]  # the deferred pairs, r at a time
+        self._Tr = [self._T[:2 * r] for r in range(PENDING + 1)]
+        self._sign_column = self._sign[:, None].copy()
         self._braw = np.zeros(cap)  # column i of the base B
+        self._pair_z = np.ones((2, d + 2))  # rows [z, 1, −|z|²/2] of the new sample and of the query
+        self.pair_zx, self.pair_zq = self._pair_z[0, :d], self._pair_z[1, :d]
+        self._dz = np.zeros(d)
         self._R = np.zeros((2, p))
         self._w = np.zeros(cap)
 
@@ -127,6 +148,7 @@ class SlidingWindowInverse:
         self.__init__(*state["params"])
         for name in self._STATE:
             getattr(self, name)[:] = state[name]
+        np.subtract(self.log_sf2, self.hzz, out=self.ZC[:, -2])
         self.n, self.head, self.since_refactor, self.pending = state["counters"]
 
     def __deepcopy__(self, memo: dict) -> SlidingWindowInverse:
@@ -137,59 +159,23 @@ class SlidingWindowInverse:
 
     # ------------------------------------------------------------------ reads
     def kernel_row(self, z: np.ndarray, zz: float) -> np.ndarray:
-        """``k(z, Z[:n])`` written into a work buffer; returns that ``(n,)`` view (valid until the next call)."""
+        """``k(z, Z[:n])`` written into a work buffer; returns that ``(n,)`` view (valid until the next call).
+
+        ``z`` may be :attr:`zq` itself (no copy). The exponent ``log sf2 − |z − z_i|² / 2`` is
+        ``[z_i, log sf2 − |z_i|²/2, 1] · [z, 1, −|z|²/2]``: one product with ``ZC``.
+        """
         n = self.n
-        k = self._k[:n]
-        _ddot(self.Z[:n], z, out=k)
-        k -= self.hzz[:n]
-        k += self.log_sf2 - 0.5 * zz  # k = log sf2 - |z - z_i|^2 / 2
+        if z is not self.zq:
+            self.zq[:] = z
+        self._zaug[-1] = -0.5 * zz
+        if n == self.capacity:
+            k = self._k
+            _ddot(self.ZC, self._zaug, out=k)
+        else:
+            k = self._k[:n]
+            _ddot(self.ZC[:n], self._zaug, out=k)
         np.minimum(k, self.log_sf2, out=k)  # squared distance >= 0 despite round-off
-        np.exp(k, out=k)
-        return k
-
-    def cross_kernel(self, Zq: np.ndarray) -> np.ndarray:
-        """Kernel ``(m, n)`` between scaled queries ``Zq`` ``(m, d)`` and the samples (formula of :meth:`kernel_row`).
-
-        The exponent ``log sf2 + z . z_i - |z_i|^2 / 2 - |z|^2 / 2`` is one matrix product of augmented arrays.
-        """
-        n = self.n
-        m, d = Zq.shape
-        Q = np.empty((m, d + 2))
-        Q[:, :d] = Zq
-        Q[:, d] = 1.0
-        Q[:, d + 1] = np.einsum("ij,ij->i", Zq, Zq)
-        Q[:, d + 1] *= -0.5
-        S = np.empty((n, d + 2))
-        S[:, :d] = self.Z[:n]
-        np.subtract(self.log_sf2, self.hzz[:n], out=S[:, d])
-        S[:, d + 1] = 1.0
-        E = Q @ S.T
-        np.minimum(E, self.log_sf2, out=E)  # squared distance >= 0 despite round-off
-        return np.exp(E, out=E)
-
-    def mean_and_gradient(self, Zq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean ``(m, p)`` and ``d mean / d z`` ``(m, p, d)`` at scaled queries, scaled output units.
-
-        ``d mean_o / d z = sum_i A_io k_i (z_i - z) = G_o - mean_o (z - c)`` with ``G_o = sum_i A_io k_i (z_i - c)``:
-        mean and all ``G_o`` come from one matrix product; the centre ``c`` (mean of the samples) keeps the
-        subtraction well conditioned far from the origin.
-        """
-        m, d = Zq.shape
-        p = self.alpha.shape[1]
-        n = self.n
-        if n == 0:
-            return np.zeros((m, p)), np.zeros((m, p, d))
-        A = self.alpha[:n]
-        Z = self.Z[:n]
-        c = Z.mean(0)
-        W = np.empty((n, p, d + 1))  # per output: A_o * (Z - c) and A_o
-        np.multiply(A[:, :, None], (Z - c)[:, None, :], out=W[:, :, :d])
-        W[:, :, d] = A
-        GM = (self.cross_kernel(Zq) @ W.reshape(n, p * (d + 1))).reshape(m, p, d + 1)
-        mean = GM[:, :, d]
-        G = GM[:, :, :d]
-        G -= mean[:, :, None] * (Zq - c)[:, None, :]
-        return mean, G
+        return np.exp(k, out=k)
 
     def _add_pending_times(self, q: np.ndarray, out: np.ndarray) -> None:
         """``out += P @ q`` with ``P = sum_j (c_j c_j' - a_j a_j')`` (the deferred pairs); ``q`` ``(n,)``."""
@@ -198,6 +184,36 @@ class SlidingWindowInverse:
         _ddot(C.T, q, out=t)
         t *= self._sign[:r2]
         _dgemv(1.0, C, t, 1.0, out, overwrite_y=1)
+
+    def pair_kernel_rows(self) -> float:
+        """Kernel rows of :attr:`pair_zx` (new sample) and :attr:`pair_zq` (query) against the full window at once.
+
+        Written into the work buffers that :meth:`insert` and :meth:`query_mean` read; returns ``|zx|^2``.
+        """
+        pair = self._pair_z
+        zz = float(_ddot(self.pair_zx, self.pair_zx))
+        pair[0, -1], pair[1, -1] = -0.5 * zz, -0.5 * float(_ddot(self.pair_zq, self.pair_zq))
+        rows = self._rows
+        _ddot(pair, self.ZC.T, out=rows)
+        np.minimum(rows, self.log_sf2, out=rows)  # squared distance >= 0 despite round-off
+        np.exp(rows, out=rows)
+        return zz
+
+    @property
+    def new_sample_row(self) -> np.ndarray:
+        """The new sample's kernel row written by :meth:`pair_kernel_rows` (a work buffer, at capacity)."""
+        return self._k
+
+    def query_mean(self) -> np.ndarray:
+        """Posterior mean (scaled units) at :attr:`pair_zq` after an :meth:`insert` of :attr:`pair_zx` at capacity.
+
+        The query's kernel row from :meth:`pair_kernel_rows` is exact except in the slot the new sample took.
+        """
+        i = self.head - 1 if self.head else self.capacity - 1  # the new sample's slot
+        dz = self._dz
+        np.subtract(self.pair_zq, self.Z[i], out=dz)
+        self._kq[i] = math.exp(self.log_sf2 - 0.5 * float(_ddot(dz, dz)))
+        return _ddot(self._kq, self.alpha)
 
     def kinv_dot(self, k: np.ndarray) -> np.ndarray:
         """``Kinv @ k`` for an ``(n,)`` vector; at capacity the result is a work buffer (valid until the next call)."""
@@ -239,6 +255,7 @@ class SlidingWindowInverse:
         self.X[i], self.Y[i], self.Z[i], self.Ys[i] = x, y, z, ys
         self.zz[i] = zz
         self.hzz[i] = 0.5 * zz
+        self.ZC[i, -2] = self.log_sf2 - 0.5 * zz
 
     def flush(self) -> None:
         """Add the deferred pairs to the base matrix (one ``dsyr2k``); ``Kinv`` itself is unchanged."""
@@ -251,16 +268,19 @@ class SlidingWindowInverse:
             self.pending = 0
 
     def insert(
-        self, x: np.ndarray, y: np.ndarray, z: np.ndarray, zz: float, ys: np.ndarray, k: np.ndarray, v: np.ndarray
+        self, x: np.ndarray, y: np.ndarray, z: np.ndarray, zz: float, ys: np.ndarray, k: np.ndarray,
+        v: np.ndarray | None = None,
     ) -> None:
         """Add one sample (evicting the oldest at capacity), then refactor if ``refactor_every`` is reached.
 
-        ``k = kernel_row(z, zz)`` and ``v = kinv_dot(k)`` must be the current work buffers (both are overwritten).
+        ``k = kernel_row(z, zz)`` (or the new sample's row of :meth:`pair_kernel_rows`) is overwritten; ``v`` =
+        ``kinv_dot(k)`` is needed while filling (computed if None) and not read at capacity (the slide forms
+        ``Kinv [e_i, k]`` itself).
         """
         if self.n < self.capacity:
-            self._insert_filling(x, y, z, zz, ys, k, v)
+            self._insert_filling(x, y, z, zz, ys, k, self.kinv_dot(k) if v is None else v)
         else:
-            self._insert_sliding(x, y, z, zz, ys, k, v)
+            self._insert_sliding(x, y, z, zz, ys, k)
         self.since_refactor += 1
         if self.since_refactor >= self.refactor_every:
             self.refactor()
@@ -286,22 +306,28 @@ class SlidingWindowInverse:
         alpha[:n] -= np.outer(v, r)
         alpha[n] = r
 
-    def _insert_sliding(self, x, y, z, zz, ys, k, v) -> None:
+    def _insert_sliding(self, x, y, z, zz, ys, k) -> None:
         i = self.head
         self.head = i + 1 if i + 1 < self.capacity else 0
-        B, alpha, U = self.kinv, self.alpha, self._U
-        if v is not self._v:
-            self._v[:] = v
-            v = self._v
-        b, braw = self._b, self._braw
-        braw[:i] = B[i, :i]  # column i of the symmetric base from its lower triangle
+        B, alpha, U, V = self.kinv, self.alpha, self._U, self._V
+        if k is not self._k:
+            self._k[:] = k
+            k = self._k
+        U[self._marked, 0] = 0.0
+        U[i, 0] = 1.0
+        self._marked = i
+        b, v, braw = self._b, self._v, self._braw
+        braw[:i] = B[i, :i]  # column i of the symmetric base from its lower triangle (B e_i)
         braw[i:] = B[i:, i]
         b[:] = braw
-        r2 = 2 * self.pending
-        if r2:  # b = Kinv[:, i] = braw + P[:, i]
-            C, t = self._C[:, :r2], self._t[:r2]
-            np.multiply(C[i], self._sign[:r2], out=t)
-            _dgemv(1.0, C, t, 1.0, b, overwrite_y=1)
+        _dsymv(1.0, B, k, 0.0, v, lower=1, overwrite_y=1)  # B k (OpenBLAS dsymm packs B: slower here)
+        pending = self.pending
+        r2 = 2 * pending
+        if pending:  # + P [e_i, k] with P = sum_j (c_j c_j' - a_j a_j')
+            C, T = self._Cr[pending], self._Tr[pending]
+            _ddot(C.T, self._U2, out=T)
+            T *= self._sign_column[:r2]
+            _dgemm(1.0, C, T, 1.0, V, overwrite_c=1)
         bii = float(b[i])
         ki = float(k[i])
         k[i] = 0.0  # the new point does not see the evicted one
@@ -320,7 +346,7 @@ class SlidingWindowInverse:
         r -= ys
         r -= kb * R[0]
         r *= -1.0 / s  # r = (ys - k @ alpha_downdated) / s
-        out = _dgemm(-1.0, U, R, 1.0, alpha, overwrite_c=1)  # alpha - b R[0] - v r, in place
+        out = _dgemm(-1.0, V, R, 1.0, alpha, overwrite_c=1)  # alpha - b R[0] - v r, in place
         if out is not alpha:  # pragma: no cover - only if the buffer lost Fortran order
             alpha[:] = out
         alpha[i] = r
@@ -384,6 +410,7 @@ class SlidingWindowInverse:
             buf[:] = 0.0
         self.X[:m], self.Y[:m], self.Z[:m], self.zz[:m], self.Ys[:m] = X, Y, Z, zz, Ys
         np.multiply(self.zz, 0.5, out=self.hzz)
+        np.subtract(self.log_sf2, self.hzz, out=self.ZC[:, -2])
         self.n, self.head, self.since_refactor, self.pending = m, head, since_refactor, 0
         if base is None:
             self.refactor()

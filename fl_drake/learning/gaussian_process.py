@@ -32,6 +32,7 @@ from fl_drake.learning._kernel_math import (
     positive_scale,
 )
 from fl_drake.learning._sliding_inverse import SlidingWindowInverse
+from fl_drake.learning._window_reads import cross_kernel, mean_and_gradient
 
 __all__ = ["GPConfig", "GPFileError", "OnlineGaussianProcess", "SquaredExponentialKernel"]
 
@@ -89,6 +90,7 @@ class OnlineGaussianProcess(GPFileMixin):
         """Set kernel and config, derived constants, and an empty dataset."""
         self._kernel, self._config = kernel, config
         self._zscale = 1.0 / (self._in_scale * np.asarray(kernel.lengthscales))
+        self._inv_out_scale = 1.0 / self._out_scale
         self._sf2 = kernel.signal_variance
         self._log_sf2 = math.log(self._sf2)
         self._decimation = config.decimation
@@ -123,17 +125,65 @@ class OnlineGaussianProcess(GPFileMixin):
         self._offered += 1
         if self._decimation > 1 and (self._offered - 1) % self._decimation:
             return False
-        z = x * self._zscale
-        zz = float(_ddot(z, z))
         core = self._core
+        z = core.zq  # work buffers of the core: no allocation on the hot path
+        np.multiply(x, self._zscale, out=z)
+        zz = float(_ddot(z, z))
         k = core.kernel_row(z, zz)
-        v = core.kinv_dot(k)
+        v = None
         if self._by_variance:
+            v = core.kinv_dot(k)
             var = self._sf2 - float(_ddot(k, v)) if core.n else self._sf2
             if math.sqrt(max(var, 0.0)) <= self._threshold:
                 return False
-        core.insert(x, y, z, zz, y / self._out_scale, k, v)
+        ys = core.ys
+        np.multiply(y, self._inv_out_scale, out=ys)
+        core.insert(x, y, z, zz, ys, k, v)
         return True
+
+    def add_and_predict(self, x: np.ndarray, y: np.ndarray, query: np.ndarray, *, validate: bool = True
+                        ) -> np.ndarray:
+        """Offer one sample, then the posterior mean at ``query``: ``add(x, y)`` then ``predict(query)``, faster.
+
+        With a full FIFO window (the sliding steady state) one matrix product gives the kernel rows of both
+        points against the window, and the query's row is then corrected in the one slot the sample took.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            ``(d,)`` input of the sample, original units; finite.
+        y : numpy.ndarray
+            ``(p,)`` its target, original units; finite.
+        query : numpy.ndarray
+            ``(d,)`` where to predict, original units; finite.
+        validate : bool
+            Check shapes and finiteness (``ValueError`` if wrong); ``False`` for hot paths (finite float arrays of
+            the right shapes).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(p,)`` posterior mean at ``query`` (original output units) after the sample was offered.
+        """
+        if validate:
+            owner = "OnlineGaussianProcess.add_and_predict"
+            x = as_vector(x, self._d, owner, "x")
+            y = as_vector(y, self._p, owner, "y")
+            query = as_vector(query, self._d, owner, "query")
+        core = self._core
+        if core.n < core.capacity or self._by_variance or self._decimation > 1:
+            self.add(x, y, validate=False)
+            return self.predict(query, validate=False)
+        self._offered += 1
+        np.multiply(x, self._zscale, out=core.pair_zx)
+        np.multiply(query, self._zscale, out=core.pair_zq)
+        zz = core.pair_kernel_rows()
+        ys = core.ys
+        np.multiply(y, self._inv_out_scale, out=ys)
+        core.insert(x, y, core.pair_zx, zz, ys, core.new_sample_row)
+        mean = core.query_mean()
+        mean *= self._out_scale
+        return mean
 
     def add_batch(self, X: np.ndarray, Y: np.ndarray) -> int:
         """Offer samples row by row (oldest first), each through :meth:`add`.
@@ -163,7 +213,8 @@ class OnlineGaussianProcess(GPFileMixin):
         self._core.refactor()
 
     # ------------------------------------------------------------------ prediction
-    def predict(self, X: np.ndarray, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def predict(self, X: np.ndarray, return_std: bool = False, *, validate: bool = True
+                ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Posterior mean (and latent-function std) at ``X``.
 
         Parameters
@@ -172,16 +223,26 @@ class OnlineGaussianProcess(GPFileMixin):
             ``(d,)`` single query or ``(m, d)`` queries, original input units; finite.
         return_std : bool
             Also return the latent (noise-free) posterior std per output, in original output units.
+        validate : bool
+            Check the shape and finiteness (``ValueError`` if wrong). ``False`` skips the checks for hot paths:
+            then ``X`` must already be a finite float array of shape ``(d,)`` (the mean is returned as a new array).
 
         Returns
         -------
         numpy.ndarray or tuple[numpy.ndarray, numpy.ndarray]
             Mean ``(p,)`` or ``(m, p)`` in original output units; with ``return_std`` also the std, same shape.
         """
+        core = self._core
+        if not validate and return_std is False and core.n:  # the hot path: one query, mean only
+            z = core.zq
+            np.multiply(X, self._zscale, out=z)
+            k = core.kernel_row(z, float(_ddot(z, z)))
+            mean = _ddot(k, core.alpha if core.n == core.capacity else core.alpha[:core.n])
+            mean *= self._out_scale
+            return mean
         Xq, single = as_points(X, self._d, "OnlineGaussianProcess.predict", "X")
         if return_std is not False:
             boolean("OnlineGaussianProcess.predict", "return_std", return_std)
-        core = self._core
         n = core.n
         if n == 0:
             mean = np.zeros((Xq.shape[0], self._p))
@@ -195,7 +256,7 @@ class OnlineGaussianProcess(GPFileMixin):
                 return mean
             var = self._sf2 - float(_ddot(k, core.kinv_dot(k)))
             return mean, math.sqrt(max(var, 0.0)) * self._out_scale
-        Kq = core.cross_kernel(Xq * self._zscale)
+        Kq = cross_kernel(core, Xq * self._zscale)
         mean = (Kq @ core.alpha[:n]) * self._out_scale
         if not return_std:
             return mean
@@ -239,7 +300,7 @@ class OnlineGaussianProcess(GPFileMixin):
 
     def _mean_and_gradient(self, Xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mean ``(m, p)`` and Jacobian ``(m, p, d)`` at ``(m, d)`` validated queries, original units."""
-        mean, grad = self._core.mean_and_gradient(Xq * self._zscale)
+        mean, grad = mean_and_gradient(self._core, Xq * self._zscale)
         return mean * self._out_scale, grad * (self._out_scale[:, None] * self._zscale)
 
     # ------------------------------------------------------------------ hyperparameters

@@ -5,7 +5,10 @@
 * ``estimated_state`` = ``(q_k, q̇_k)`` for the controller at step k, with the backward difference
   ``q̇_k = (q_k - q_{k-1}) / Tc`` (causal; ``q̇ = 0`` while only one sample exists). For a discrete
   MultibodyPlant with ``time_step = Tc`` (semi-implicit Euler, ``q_{k+1} = q_k + Tc·v_{k+1}`` for revolute
-  joints) this *is* the plant's velocity ``v_k``, exactly.
+  joints) this *is* the plant's velocity ``v_k``, exactly. Or a causal FIR ``q̇_k = Σ_i c_i q_{k−i}``
+  (``velocity_weights``, e.g. the least-squares slope of :func:`fl_drake.config.sensing.causal_slope_weights` that
+  :meth:`fl_drake.config.SensingConfig.controller_velocity_weights` picks for a coarse encoder) once w samples
+  exist.
 * ``sample`` = ``(q, q̇, q̈)`` of the earlier step ``k - lag``, formed a posteriori with ``q_k`` already known:
 
   - central differences (``smoothing_window=None``, ``lag = 1``):
@@ -55,8 +58,8 @@ from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.sensing import fir_weights
 from fl_drake.systems.step_records import step_index
 
-__all__ = ["FiniteDifferenceConfig", "FiniteDifferenceEstimator", "PositionWindow", "savgol_derivatives",
-           "shift_history"]
+__all__ = ["FiniteDifferenceConfig", "FiniteDifferenceEstimator", "PositionWindow", "check_velocity_weights",
+           "savgol_derivatives", "shift_history"]
 
 
 @dataclass(frozen=True)
@@ -159,12 +162,19 @@ class PositionWindow:
         Central differences or a Savitzky–Golay window.
     period_s : float
         Sampling period Tc [s].
+    velocity_weights : array_like, optional
+        Causal FIR weights [1/s] of the estimate's velocity, newest first (:func:`check_velocity_weights`); None =
+        the backward difference. The memory keeps ``H = max(history_length, w)`` positions.
     """
 
-    def __init__(self, num_positions: int, config: EstimatorConfig, period_s: float) -> None:
+    def __init__(self, num_positions: int, config: EstimatorConfig, period_s: float,
+                 velocity_weights: np.ndarray | None = None) -> None:
         self._n, self._config, self._period = num_positions, config, period_s
-        self._history = config.history_length
-        self._weights = fir_weights(config, period_s)
+        self._velocity = check_velocity_weights("PositionWindow", velocity_weights, period_s)
+        self._taps = self._velocity.size
+        self._history = max(config.history_length, self._taps)
+        weights = fir_weights(config, period_s)
+        self._weights = np.hstack([weights, np.zeros((3, self._history - weights.shape[1]))])
         n, s = num_positions, 2 + self._history * num_positions
         self.state_size = s  # length of the memory vector
         self.tick_size = s + 5 * n + 1  # length of the buffer tick() fills
@@ -175,6 +185,11 @@ class PositionWindow:
     def weights(self) -> np.ndarray:
         """(3, H) FIR weights of the sample (newest first), a copy."""
         return self._weights.copy()
+
+    @property
+    def velocity_weights(self) -> np.ndarray:
+        """(w,) FIR weights of the estimate's velocity [1/s] (newest first), a copy."""
+        return self._velocity.copy()
 
     def initial(self) -> np.ndarray:
         """The empty memory (no sample)."""
@@ -199,13 +214,15 @@ class PositionWindow:
         window = out[2:s]
         estimate = out[s: s + 2 * n]
         estimate[:n] = window[:n]
-        if count >= 2:
+        if count >= self._taps > 2:
+            np.dot(self._velocity, window[:self._taps * n].reshape(self._taps, n), out=estimate[n:])
+        elif count >= 2:
             np.subtract(window[:n], window[n: 2 * n], out=estimate[n:])
             estimate[n:] *= 1.0 / self._period
         else:
             estimate[n:] = 0.0
         sample = out[s + 2 * n: s + 5 * n]
-        if count < h:
+        if count < self._config.history_length:
             sample[:] = 0.0
             out[s + 5 * n] = 0.0
         else:
@@ -243,10 +260,15 @@ class FiniteDifferenceEstimator(LeafSystem):
         accepted for one release (its period is used).
     period_s : float, optional
         Sampling period Tc [s], > 0 (keyword; default 1e-3 s).
+    velocity_weights : array_like, optional
+        Causal FIR weights [1/s] of the estimate's velocity, newest first (keyword; :func:`check_velocity_weights`,
+        e.g. :meth:`fl_drake.config.SensingConfig.controller_velocity_weights`); None = the backward difference.
+        With w > 2 weights the memory keeps ``max(H, w)`` positions and the estimate uses the filter once w
+        samples exist (the backward difference before).
     """
 
     def __init__(self, num_positions: int, config: EstimatorConfig | FiniteDifferenceConfig | None = None, *,
-                 period_s: float | None = None):
+                 period_s: float | None = None, velocity_weights: np.ndarray | None = None):
         super().__init__()
         owner = "FiniteDifferenceEstimator"
         n = v.integer(owner, "num_positions", num_positions, 1)
@@ -258,7 +280,7 @@ class FiniteDifferenceEstimator(LeafSystem):
         self._period = v.positive(owner, "period_s", 1e-3 if period_s is None else period_s, unit="s")
         self._n = n
         self._config = config
-        self._window = PositionWindow(n, config, self._period)
+        self._window = PositionWindow(n, config, self._period, velocity_weights)
         self._state_index = self.DeclareDiscreteState(self._window.initial())
         self._measured_position_port = self.DeclareVectorInputPort("measured_position", n)
         # One cache entry per tick holds everything derived from the window: the state after this tick's shift,
@@ -299,6 +321,11 @@ class FiniteDifferenceEstimator(LeafSystem):
     def sample_weights(self) -> np.ndarray:
         """(3, H) FIR weights applied to the position window (newest first) to form the sample (a copy)."""
         return self._window.weights
+
+    @property
+    def velocity_weights(self) -> np.ndarray:
+        """(w,) FIR weights of the estimate's velocity [1/s], newest first (a copy)."""
+        return self._window.velocity_weights
 
     def get_measured_position_input_port(self):
         """Input port ``measured_position`` (n) [rad]."""
@@ -376,3 +403,29 @@ def savgol_derivatives(
     if not np.all(np.isfinite(q)):
         raise ValueError("savgol_derivatives: q: expected finite values, received non-finite entries")
     return tuple(savgol_filter(q, window, polyorder, deriv=d, delta=period_s, axis=0, mode="interp") for d in range(3))
+
+
+def check_velocity_weights(owner: str, weights: object, period_s: float) -> np.ndarray:
+    """Causal velocity FIR weights (newest first, w >= 2, exact on constants: Σc = 0 and on ramps: Σ −i c_i Tc = 1).
+
+    Parameters
+    ----------
+    owner : str
+        The caller's name (for the error message).
+    weights : array_like or None
+        The weights [1/s]; None = the backward difference ``(1/Tc, −1/Tc)``.
+    period_s : float
+        Sampling period Tc [s].
+    """
+    if weights is None:
+        return np.array([1.0, -1.0]) / period_s
+    try:
+        c = np.array(weights, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise v.fail(owner, "velocity_weights", "None or >= 2 finite weights", weights) from None
+    ages = np.arange(c.size)
+    if c.size < 2 or not np.isfinite(c).all() or abs(c.sum()) * period_s > 1e-9 or \
+            abs(-(ages * c).sum() * period_s - 1.0) > 1e-9:
+        raise v.fail(owner, "velocity_weights", "None or >= 2 finite weights, newest first, with Σc = 0 and "
+                     "−Σ i c_i Tc = 1 (exact on ramps)", weights)
+    return c

@@ -27,16 +27,22 @@ class ResidualLearnerConfig:
         ``False`` = prediction only from the given (pre-trained) GP; the dataset never changes.
     output_std : bool
         Declare the ``prediction_std`` output port.
+    packed_input : bool
+        One input port ``learning_sample`` ``(2d + p + 1,)`` = ``[x, y, valid, query]`` instead of the four
+        ``training_input``, ``training_target``, ``training_valid``, ``query`` (the layout of
+        :class:`~fl_drake.systems.residual_targets.TorqueResidualTargetBase`'s ``learning_sample``): one port
+        evaluation per tick instead of four.
     """
 
     period_s: float = 1e-3
     learn: bool = True
     output_std: bool = False
+    packed_input: bool = False
 
     def __post_init__(self) -> None:
         owner = "ResidualLearnerConfig"
         object.__setattr__(self, "period_s", positive(owner, "period_s", self.period_s, unit="s"))
-        for name in ("learn", "output_std"):
+        for name in ("learn", "output_std", "packed_input"):
             object.__setattr__(self, name, boolean(owner, name, getattr(self, name)))
 
 
@@ -89,10 +95,13 @@ class GaussianProcessResidualLearner(LeafSystem):
     - ``context.Clone()`` deep-copies the dataset (an O(n^2) copy, once), so clones are independent too;
     - :meth:`reset_dataset` puts a context back to a copy of the template.
 
-    Measured here (d = 21, p = 7, 1 kHz, ``benchmarks/bench_gp.py``): a Simulator tick with learning costs about
-    80 us at n = 200 and 170-250 us at n = 500 (the GP's own add + predict alone: about 50 and 125 us with warm
-    caches; between ticks the rest of the simulation evicts part of the ~1 MB inverse from the CPU cache); a
-    prediction-only tick about 20 us.
+    Measured here (d = 21, p = 7, 1 kHz, ``benchmarks/bench_gp.py --quick``): a Simulator tick with learning costs
+    about 70 us at n = 200 and 120 us at n = 500 (the GP's own add + predict alone: about 55 and 130 us); a
+    prediction-only tick about 20 us. In the iiwa loop (``benchmarks/bench_tracking.py``) the learner with a
+    200-point GP adds about 90 us per period: between ticks the rest of the simulation evicts the inverse and the
+    interpreter's working set from the CPU caches, so every Python operation there costs about twice its isolated
+    time. With ``packed_input`` and no std the event reads one port, checks finiteness once and calls
+    :meth:`~fl_drake.learning.OnlineGaussianProcess.add_and_predict`.
 
     Because the GP mutation is a side effect of the event, evaluating the discrete update by hand (for example
     ``CalcForcedDiscreteVariableUpdate``) also adds the current sample. Use the Simulator.
@@ -109,8 +118,9 @@ class GaussianProcessResidualLearner(LeafSystem):
     Notes
     -----
     Input ports: ``training_input`` ``(d,)``, ``training_target`` ``(p,)``, ``training_valid`` ``(1,)``,
-    ``query`` ``(d,)``. Output ports: ``prediction`` ``(p,)`` and, if ``config.output_std``, ``prediction_std``
-    ``(p,)``; units are those of the GP targets.
+    ``query`` ``(d,)``; with ``config.packed_input`` the one port ``learning_sample`` ``(2d + p + 1,)`` instead.
+    Output ports: ``prediction`` ``(p,)`` and, if ``config.output_std``, ``prediction_std`` ``(p,)``; units are
+    those of the GP targets.
     """
 
     def __init__(
@@ -131,10 +141,16 @@ class GaussianProcessResidualLearner(LeafSystem):
         self._template = gp.copy()
         self._d, self._p = d, p
 
-        self._training_input = self.DeclareVectorInputPort("training_input", d)
-        self._training_target = self.DeclareVectorInputPort("training_target", p)
-        self._training_valid = self.DeclareVectorInputPort("training_valid", 1)
-        self._query = self.DeclareVectorInputPort("query", d)
+        self._learn = config.learn
+        self._training_input = self._training_target = self._training_valid = self._query = None
+        self._learning_sample = None
+        if config.packed_input:
+            self._learning_sample = self.DeclareVectorInputPort("learning_sample", 2 * d + p + 1)
+        else:
+            self._training_input = self.DeclareVectorInputPort("training_input", d)
+            self._training_target = self.DeclareVectorInputPort("training_target", p)
+            self._training_valid = self.DeclareVectorInputPort("training_valid", 1)
+            self._query = self.DeclareVectorInputPort("query", d)
 
         self._gp_index = self.DeclareAbstractState(AbstractValue.Make(_GPHandle(self._template.copy())))
         self._mean_index = self.DeclareDiscreteState(np.zeros(p))
@@ -145,20 +161,43 @@ class GaussianProcessResidualLearner(LeafSystem):
         if config.output_std:
             self._std_index = self.DeclareDiscreteState(BasicVector(self._prior_std))
             self._prediction_std = self.DeclareStateOutputPort("prediction_std", self._std_index)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+        packed = config.packed_input and not config.output_std
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update_packed if packed else self._update)
 
     # ------------------------------------------------------------------ event
-    def _update(self, context: Context, discrete_state) -> EventStatus:
+    def _update_packed(self, context: Context, discrete_state) -> EventStatus:
+        """The event with ``packed_input`` and no std: one port evaluation, one finiteness check."""
+        handle = context.get_abstract_state(self._gp_index).get_value()
+        sample = self._learning_sample.Eval(context)
+        d, p = self._d, self._p
+        gp = handle.gp
+        if not math.isfinite(sample @ sample):
+            return self._update(context, discrete_state, sample)
+        if self._learn and sample[d + p] > 0.5:
+            mean = gp.add_and_predict(sample[:d], sample[d:d + p], sample[d + p + 1:], validate=False)
+        else:
+            mean = gp.predict(sample[d + p + 1:], validate=False)
+        discrete_state.get_mutable_value(self._mean_index)[:] = mean
+        return EventStatus.Succeeded()
+
+    def _inputs(self, context: Context, sample: np.ndarray | None = None) -> tuple:
+        """``(x, y, valid, query)`` from the four ports or the packed one (``sample`` if already evaluated)."""
+        if self._learning_sample is None:
+            return (self._training_input.Eval(context), self._training_target.Eval(context),
+                    self._training_valid.Eval(context)[0] > 0.5, self._query.Eval(context))
+        d, p = self._d, self._p
+        sample = self._learning_sample.Eval(context) if sample is None else sample
+        return sample[:d], sample[d:d + p], sample[d + p] > 0.5, sample[d + p + 1:]
+
+    def _update(self, context: Context, discrete_state, sample: np.ndarray | None = None) -> EventStatus:
         handle = context.get_abstract_state(self._gp_index).get_value()
         gp = handle.gp
-        if self._config.learn and self._training_valid.Eval(context)[0] > 0.5:
-            x = self._training_input.Eval(context)
-            y = self._training_target.Eval(context)
+        x, y, valid, query = self._inputs(context, sample)
+        if self._learn and valid:
             if _finite(x) and _finite(y):
                 gp.add(x, y, validate=False)  # port sizes fix the shapes and finiteness is checked here
             else:
                 handle.skipped += 1
-        query = self._query.Eval(context)
         if self._std_index is None:
             discrete_state.get_mutable_vector(self._mean_index).SetFromVector(gp.predict(query))
         else:
@@ -226,21 +265,31 @@ class GaussianProcessResidualLearner(LeafSystem):
         return self._config
 
     # ------------------------------------------------------------------ ports
+    def _port(self, port, name: str):
+        if port is None:
+            raise RuntimeError(f"{name} is not declared: the learner was built with ResidualLearnerConfig("
+                               f"packed_input={self._config.packed_input})")
+        return port
+
     def get_training_input_input_port(self):
-        """Input port ``training_input`` ``(d,)``: GP input of the training sample."""
-        return self._training_input
+        """Input port ``training_input`` ``(d,)``: GP input of the training sample (not with ``packed_input``)."""
+        return self._port(self._training_input, "training_input")
 
     def get_training_target_input_port(self):
-        """Input port ``training_target`` ``(p,)``: GP target of the training sample."""
-        return self._training_target
+        """Input port ``training_target`` ``(p,)``: GP target of the training sample (not with ``packed_input``)."""
+        return self._port(self._training_target, "training_target")
 
     def get_training_valid_input_port(self):
-        """Input port ``training_valid`` ``(1,)``: the sample is used when the value is > 0.5."""
-        return self._training_valid
+        """Input port ``training_valid`` ``(1,)``: the sample is used when > 0.5 (not with ``packed_input``)."""
+        return self._port(self._training_valid, "training_valid")
 
     def get_query_input_port(self):
-        """Input port ``query`` ``(d,)``: where the residual is predicted."""
-        return self._query
+        """Input port ``query`` ``(d,)``: where the residual is predicted (not with ``packed_input``)."""
+        return self._port(self._query, "query")
+
+    def get_learning_sample_input_port(self):
+        """Input port ``learning_sample`` ``(2d + p + 1,)`` = ``[x, y, valid, query]`` (``packed_input`` only)."""
+        return self._port(self._learning_sample, "learning_sample")
 
     def get_prediction_output_port(self):
         """Output port ``prediction`` ``(p,)``: posterior mean at the last tick's query (ZOH)."""

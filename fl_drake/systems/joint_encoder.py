@@ -32,7 +32,11 @@ If the stored index is not ``k`` (before the update at ``t_k``; or time moved wi
 fresh context at some time ``t``) the output is formed fresh: ``m_k`` followed by whatever history is stored.
 
 Quantisation and noise are deterministic functions of ``(seed, k)`` (a counter-based Philox generator keyed by the
-seed with counter ``k``), so the output is reproducible and identical whenever it is evaluated within a step.
+seed, with ``k`` in the *second* 64-bit word of its counter), so the output is reproducible and identical whenever it
+is evaluated within a step. Why the second word: Philox advances its counter by one per four 64-bit outputs, so
+counters ``k`` and ``k + 1`` in the first word would give overlapping streams once more than four normals are drawn
+per step (with seven joints, joint 1's noise of step k + 1 was joint 5's of step k); ``k << 64`` leaves 2**64 blocks
+to each step (:mod:`fl_drake.systems.noise_source` does the same).
 
 Realistic preset and what finite-difference noise means for learning
 --------------------------------------------------------------------
@@ -164,9 +168,10 @@ class JointEncoder(LeafSystem):
     no noise) copies ``q`` without calling :meth:`measure`.
 
     Without ``hold`` (and without delay) the encoder has no state: the output is ``measure(q(t), k)`` of the
-    current input, a direct-feedthrough function. Use it only where every reader samples at ``t_k`` before the
-    plant's update (an estimator that holds its own samples, as in :func:`fl_drake.diagrams.build_tracking_diagram`):
-    after a discrete plant's update at ``t_k`` the input is already ``q_{k+1}``.
+    current input, a direct-feedthrough function. Use it only where its one reader holds its own samples and reads
+    once per tick: before the plant's update at ``t_k`` (the unrestricted-phase estimators) it measures ``q_k``;
+    after it (:class:`~fl_drake.systems.TorqueResidualSampler`, in the discrete phase) already ``q_{k+1}``, whose
+    noise is then drawn with index k -- a relabelling that keeps one independent draw per sample.
 
     Parameters
     ----------
@@ -205,6 +210,7 @@ class JointEncoder(LeafSystem):
         self._seed = v.integer(o, "seed", seed, 0)
         self._hold = v.boolean(o, "hold", hold) or self._delay > 0
         self._ideal = self._delta == 0.0 and self._noise == 0.0
+        self._bits = None  # scratch generator of the noise (state reset before every draw, see _normals)
         self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
         if not self._hold:
             self._state_size = 0
@@ -273,15 +279,24 @@ class JointEncoder(LeafSystem):
         Returns
         -------
         (nq,) array
-            ``Δ·round(q/Δ) + σ·w_k`` [rad] with ``w_k ~ N(0, I)`` drawn from Philox(key=seed, counter=k).
+            ``Δ·round(q/Δ) + σ·w_k`` [rad] with ``w_k ~ N(0, I)`` drawn from Philox(key=seed, counter=k << 64).
         """
         m = np.array(q, dtype=float)
         if self._delta > 0.0:
             m = self._delta * np.round(m / self._delta)
         if self._noise > 0.0:
-            rng = np.random.Generator(np.random.Philox(key=self._seed, counter=max(int(step), 0)))
-            m = m + self._noise * rng.standard_normal(self._nq)
+            m += self._noise * self._normals(max(int(step), 0))
         return m
+
+    def _normals(self, step: int) -> np.ndarray:
+        """``(nq,)`` standard normals of step ``step``: Philox(key=seed, counter=step << 64), reset for every draw."""
+        if self._bits is None:
+            self._bits = np.random.Philox(key=self._seed, counter=0)
+            self._rng, self._fresh = np.random.Generator(self._bits), self._bits.state
+        fresh = self._fresh
+        self._bits.state = {**fresh, "state": {"counter": np.array([0, step, 0, 0], dtype=np.uint64),
+                                               "key": fresh["state"]["key"]}}
+        return self._rng.standard_normal(self._nq)
 
     def _calc_unheld(self, context: Context, output: BasicVector) -> None:
         q = self._plant_state_port.Eval(context)[: self._nq]

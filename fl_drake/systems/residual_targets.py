@@ -22,14 +22,22 @@ The input's acceleration block stays the command ``u`` of the sample's own step 
 "commanded"``): the queries are at the commands of single steps, and data at the window average ``ū`` instead
 measured 2-4× worse. With central differences the averaged and the one-step pair coincide.
 
-**Record scheme** (:class:`~fl_drake.systems.step_records.StepRecords`): a periodic *unrestricted* update at every
-tick ``t_k = k Tc`` stores the record of step k -- the controller's state estimate ``(q̂, q̂̇)``, its ``u``, the ``ε``
-it adds, and whether the requested torque exceeded the effort limits -- read from the same context as a discrete
+**Record scheme** (:class:`~fl_drake.systems.step_records.StepRecords`, a ring): a periodic update at every tick
+``t_k = k Tc`` stores the record of step k -- the controller's state estimate ``(q̂, q̂̇)``, its ``u``, the ``ε`` it
+adds, and whether the requested torque exceeded the effort limits -- and forms the pair of the sample's step (records
+looked up by their step index: a missing record -- the first ticks, a time jump -- is simply not found). It holds
+``[X, Y, valid]`` in one discrete group (the state output port ``training_pair``, no Python on the read path, and its
+pieces ``training_input``, ``training_target``, ``training_valid``) and the query ``(q̂_k, q̂̇_k, u_k)`` in another
+(``query``). :class:`TorqueResidualTarget` updates in the *unrestricted* phase, from the same context as a discrete
 plant's own update at ``t_k`` (Drake applies every unrestricted update of a tick together, before the discrete
-updates). In the same update it forms the pair of the sample of step ``k − lag`` (records looked up by their step
-index: a missing record -- the first ticks, a time jump -- is simply not found) and the query ``(q̂_k, q̂̇_k, u_k)``,
-and holds them in discrete state. The outputs are *state* output ports (no Python on the read path): a learner
-updating in the discrete phase of ``t_k`` reads the pair of step ``k − lag`` and the query of step k.
+updates), and pairs the sample of step ``k − lag``; a learner updating in the discrete phase of ``t_k`` reads that
+pair and the query of step k. (:class:`~fl_drake.systems.TorqueResidualSampler` updates in the discrete phase
+instead, after the plant's step: see its module.)
+
+*Cost per tick* (one O(1) record write, one product): the window averages ``(ū, ε̄)``, the window's saturation
+count and -- for :class:`~fl_drake.systems.TorqueResidualSampler`, whose records also hold the measured positions --
+the FIR sample ``(q, q̇, q̈)`` come from one ``(r, depth) @ (depth, record)`` product of a per-phase weight table with
+the ring (:meth:`StepRecords.phase_table`); then ``M̂(q)`` and :func:`~fl_drake.residuals.torque_residual`.
 
 ``lag`` includes a stated measurement delay (the sample of tick k is then of the physical step ``k − lag``).
 """
@@ -139,17 +147,23 @@ class TorqueResidualTargetBase(LeafSystem):
     """What every torque-residual target shares: the records, the pair formula, the pair and query ports.
 
     Subclasses add where the a-posteriori sample comes from (:class:`TorqueResidualTarget`: input ports;
-    :class:`~fl_drake.systems.TorqueResidualSampler`: its own estimator) and declare the periodic unrestricted update
-    that calls :meth:`record_and_pair`. The records are a :class:`~fl_drake.systems.step_records.StepRecords` of
-    fields ``state`` 2n, ``u`` n, ``eps`` n, ``saturated`` 1, depth ``lag + m + 1`` (the window
-    ``k − lag − m … k − lag + m``); then one discrete group per held output.
+    :class:`~fl_drake.systems.TorqueResidualSampler`: FIR weights on measured positions kept in the records) and
+    declare the periodic update that calls :meth:`record_and_pair`. The records are a
+    :class:`~fl_drake.systems.step_records.StepRecords` ring of fields (``position`` n, with ``sample_weights``),
+    ``state`` 2n, ``u`` n, ``eps`` n, ``saturated`` 1, deep enough for the window ``j − m … j + m`` of the sample's
+    step j (and the FIR stencil); one more discrete group holds the pair ``[X, Y, valid]`` and one the query.
 
     Ports (declared here)
     ---------------------
     input ``applied_state`` (2n), ``applied_acceleration`` (n), ``applied_correction`` (n), ``requested_force`` (n)
-        What the controller used, commanded, added and requested (before clipping) at this step.
-    output ``training_input`` (3n), ``training_target`` (n), ``training_valid`` (1), ``query`` (3n)
-        The held pair of step ``k − lag`` and the query ``(q̂_k, q̂̇_k, u_k)`` (state output ports).
+        What the controller used, commanded, added and requested (before clipping) at this step; or, with
+        ``packed_applied``, the one input ``applied`` (5n) of the four stacked.
+    output ``training_pair`` (4n + 1)
+        The held ``[X (3n), Y (n), valid (1)]`` (a state output port).
+    output ``training_input`` (3n), ``training_target`` (n), ``training_valid`` (1)
+        Its pieces (evaluated in Python: for loggers and tests).
+    output ``query`` (3n)
+        The held query ``(q̂_k, q̂̇_k, u_k)`` of the stored step (a state output port; with ``hold_query``).
 
     Parameters
     ----------
@@ -159,45 +173,95 @@ class TorqueResidualTargetBase(LeafSystem):
         Context holding the nominal parameters (cloned, never mutated); None = the plant's default context.
     config : ResidualTargetConfig
         Period, lag, pairing and input choices.
+    sample_weights : numpy.ndarray, optional
+        ``(3, H)`` FIR weights (newest first) of the sample ``(q, q̇, q̈)`` on the positions of the last H records
+        (:func:`fl_drake.config.sensing.fir_weights`); the records then hold a ``position`` field that the subclass
+        fills.
+    packed_applied : bool
+        One input port ``applied`` (5n) = ``[applied_state, applied_acceleration, applied_correction,
+        requested_force]`` (e.g. a ``Multiplexer`` of the four signals) instead of the four ports: one port
+        evaluation per tick.
+    sample_age : int
+        Steps between the stored step k and the sample's step at a tick: ``lag`` (the sample of step ``k − lag``;
+        :class:`TorqueResidualTarget`) or ``lag − 1`` (:class:`~fl_drake.systems.TorqueResidualSampler`, whose
+        record of step k holds the position measured at the end of that step).
+    hold_query : bool
+        Declare and hold the ``query`` port.
 
     Notes
     -----
-    Performance cache: the cloned nominal context is scratch space (positions set per pair).
+    Performance cache: the cloned nominal context is scratch space (positions set per pair), and so are the work
+    buffers (overwritten before every read).
     """
 
-    def __init__(self, plant: MultibodyPlant, plant_context: Context | None, config: ResidualTargetConfig) -> None:
+    def __init__(self, plant: MultibodyPlant, plant_context: Context | None, config: ResidualTargetConfig,
+                 sample_weights: np.ndarray | None = None, packed_applied: bool = False,
+                 sample_age: int | None = None, hold_query: bool = True) -> None:
         super().__init__()
         n = v.check_plant(plant)
+        o = type(self).__name__
         self._config, self._n, self._plant = config, n, plant
         if plant_context is None:
             self._plant_context = plant.CreateDefaultContext()
         else:
             plant.ValidateContext(plant_context)
             self._plant_context = plant_context.Clone()
+        self._age = config.lag if sample_age is None else v.integer(o, "sample_age", sample_age, config.lag - 1,
+                                                                    config.lag)
         weights = (1.0,) if config.acceleration_weights is None else config.acceleration_weights
-        self._weights = np.asarray(weights)[::-1].copy()  # newest first: slots lag − m … lag + m
         half = len(weights) // 2
-        self._first_slot, self._last_slot = config.lag - half, config.lag + half
-        self._records = StepRecords({"state": 2 * n, "u": n, "eps": n, "saturated": 1}, self._last_slot + 1)
+        self._first_slot, self._last_slot = self._age - half, self._age + half
+        fields = {"state": 2 * n, "u": n, "eps": n, "saturated": 1}
+        rows, history = [], 0
+        if sample_weights is not None:
+            fields = {"position": n, **fields}
+            history = sample_weights.shape[1]
+        self._records = StepRecords(fields, max(self._last_slot + 1, history))
+        records = self._records
+        if sample_weights is not None:
+            rows.append(records.phase_table(sample_weights))
+        average = np.vstack([np.asarray(weights)[::-1], np.ones(len(weights))])  # newest first
+        rows.append(records.phase_table(average, self._first_slot))
+        self._table = np.ascontiguousarray(np.concatenate(rows, axis=1))  # (depth, r, depth)
+        self._combined = np.zeros((self._table.shape[1], records.record_size))
+        r = 3 if sample_weights is not None else 0
+        self._average_row, self._mask_row = r, r + 1
+        self._state_cols, self._u_cols = records.columns("state"), records.columns("u")
+        self._eps_cols, self._sat_col = records.columns("eps"), records.columns("saturated").start
+        self._query_cols = slice(self._state_cols.start, self._u_cols.stop)  # state then u: one copy
+        self._position_cols = records.columns("position") if sample_weights is not None else None
         self._limits = _generalized_effort_limits(plant)
         self._limited = bool(np.isfinite(self._limits).any())
-        self._ones = np.ones(len(weights))
-        self._lag_row = config.lag - self._first_slot  # row of the sample's own step in the window
-        self._applied = config.state_source == StateSource.APPLIED
+        self._from_applied = config.state_source == StateSource.APPLIED
         self._measured = config.acceleration_input == AccelerationInput.MEASURED
-        self._records_index = self.DeclareDiscreteState(self._records.initial())
-        self._x_index = self.DeclareDiscreteState(np.zeros(3 * n))
-        self._y_index = self.DeclareDiscreteState(np.zeros(n))
-        self._valid_index = self.DeclareDiscreteState(np.zeros(1))
-        self._query_index = self.DeclareDiscreteState(np.zeros(3 * n))
-        self._applied_state = self.DeclareVectorInputPort("applied_state", 2 * n)
-        self._applied_acceleration = self.DeclareVectorInputPort("applied_acceleration", n)
-        self._applied_correction = self.DeclareVectorInputPort("applied_correction", n)
-        self._requested_force = self.DeclareVectorInputPort("requested_force", n)
-        self._training_input = self.DeclareStateOutputPort("training_input", self._x_index)
-        self._training_target = self.DeclareStateOutputPort("training_target", self._y_index)
-        self._training_valid = self.DeclareStateOutputPort("training_valid", self._valid_index)
-        self._query = self.DeclareStateOutputPort("query", self._query_index)
+        self._skip = config.skip_saturated
+        self._period, self._depth, self._record_size = config.period_s, records.depth, records.record_size
+        self._records_index = self.DeclareDiscreteState(records.initial())
+        self._pair_index = self.DeclareDiscreteState(np.zeros(4 * n + 1))
+        self._packed = v.boolean(o, "packed_applied", packed_applied)
+        self._applied = self._applied_state = self._applied_acceleration = None
+        self._applied_correction = self._requested_force = None
+        if self._packed:
+            self._applied = self.DeclareVectorInputPort("applied", 5 * n)
+        else:
+            self._applied_state = self.DeclareVectorInputPort("applied_state", 2 * n)
+            self._applied_acceleration = self.DeclareVectorInputPort("applied_acceleration", n)
+            self._applied_correction = self.DeclareVectorInputPort("applied_correction", n)
+            self._requested_force = self.DeclareVectorInputPort("requested_force", n)
+        self._training_pair = self.DeclareStateOutputPort("training_pair", self._pair_index)
+        ticket = {self.discrete_state_ticket(self._pair_index)}
+        pieces = {"training_input": slice(0, 3 * n), "training_target": slice(3 * n, 4 * n),
+                  "training_valid": slice(4 * n, 4 * n + 1)}
+        ports = {name: self.DeclareVectorOutputPort(
+            name, piece.stop - piece.start, lambda context, output, piece=piece: output.SetFromVector(
+                context.get_discrete_state(self._pair_index).get_value()[piece]), prerequisites_of_calc=ticket)
+            for name, piece in pieces.items()}
+        self._training_input, self._training_target = ports["training_input"], ports["training_target"]
+        self._training_valid = ports["training_valid"]
+        self._query_index = self._query = None
+        if v.boolean(o, "hold_query", hold_query):
+            self._query_index = self.DeclareDiscreteState(np.zeros(3 * n))
+            self._query = self.DeclareStateOutputPort("query", self._query_index)
 
     @property
     def config(self) -> ResidualTargetConfig:
@@ -209,21 +273,35 @@ class TorqueResidualTargetBase(LeafSystem):
         """The record layout (the records' discrete-state group)."""
         return self._records
 
+    def _port(self, port, name: str):
+        if port is None:
+            raise RuntimeError(f"{name} is not declared by this {type(self).__name__} (packed_applied="
+                               f"{self._packed}, hold_query={self._query is not None})")
+        return port
+
     def get_applied_state_input_port(self):
-        """Input port ``applied_state`` (2n)."""
-        return self._applied_state
+        """Input port ``applied_state`` (2n) (not with ``packed_applied``)."""
+        return self._port(self._applied_state, "applied_state")
 
     def get_applied_acceleration_input_port(self):
-        """Input port ``applied_acceleration`` (n)."""
-        return self._applied_acceleration
+        """Input port ``applied_acceleration`` (n) (not with ``packed_applied``)."""
+        return self._port(self._applied_acceleration, "applied_acceleration")
 
     def get_applied_correction_input_port(self):
-        """Input port ``applied_correction`` (n)."""
-        return self._applied_correction
+        """Input port ``applied_correction`` (n) (not with ``packed_applied``)."""
+        return self._port(self._applied_correction, "applied_correction")
 
     def get_requested_force_input_port(self):
-        """Input port ``requested_force`` (n)."""
-        return self._requested_force
+        """Input port ``requested_force`` (n) (not with ``packed_applied``)."""
+        return self._port(self._requested_force, "requested_force")
+
+    def get_applied_input_port(self):
+        """Input port ``applied`` (5n): the four inputs stacked (``packed_applied`` only)."""
+        return self._port(self._applied, "applied")
+
+    def get_training_pair_output_port(self):
+        """Output port ``training_pair`` (4n + 1): ``[X, Y, valid]``, held state."""
+        return self._training_pair
 
     def get_training_input_output_port(self):
         """Output port ``training_input`` (3n): X."""
@@ -238,70 +316,87 @@ class TorqueResidualTargetBase(LeafSystem):
         return self._training_valid
 
     def get_query_output_port(self):
-        """Output port ``query`` (3n): ``(q̂_k, q̂̇_k, u_k)``."""
-        return self._query
+        """Output port ``query`` (3n): ``(q̂_k, q̂̇_k, u_k)`` (with ``hold_query``)."""
+        return self._port(self._query, "query")
 
-    def record_and_pair(self, context: Context, discrete: object, k: int, sample: Callable[[], np.ndarray],
-                        sample_valid: bool) -> bool:
-        """Store the record of step ``k``, hold the query and the pair of step ``k − lag`` (the update's body).
+    def record_and_pair(self, context: Context, discrete: object, k: int,
+                        sample: Callable[[], np.ndarray] | None, sample_valid: bool,
+                        position: np.ndarray | None = None) -> int:
+        """Store the record of step ``k`` and hold the pair of the sample's step (and the query): the update's body.
 
         Parameters
         ----------
         context : Context
             This system's context at ``t_k`` (the inputs of step k).
         discrete : DiscreteValues
-            The update's mutable discrete state.
+            The update's mutable discrete state: Drake initialises an update's state with the current one, so only
+            the header and one record row are written.
         k : int
             Step index.
-        sample : callable
-            Returns the ``(3n,)`` a-posteriori sample ``(q, q̇, q̈)`` of step ``k − lag`` (called only if needed).
+        sample : callable or None
+            Returns the ``(3n,)`` a-posteriori sample ``(q, q̇, q̈)`` of the sample's step (called only if needed);
+            None with ``sample_weights``: the FIR of the recorded positions.
         sample_valid : bool
-            Whether that sample is valid.
+            Whether that sample is valid (with ``sample_weights``: the records' count decides).
+        position : numpy.ndarray, optional
+            ``(n,)`` position stored in the record (with ``sample_weights``).
 
         Returns
         -------
-        bool
-            False if step k was already stored (nothing changed).
+        int
+            The number of consecutive records held (0 if step k was already stored: nothing changed).
         """
-        records, n = self._records, self._n
-        old = context.get_discrete_state(self._records_index).get_value()
-        if records.newest_step(old) == k:  # already stored at this step (time did not advance)
-            return False
-        applied_state = self._applied_state.Eval(context)
-        u = self._applied_acceleration.Eval(context)
-        saturated = 0.0
-        if self._limited:
-            saturated = float((np.abs(self._requested_force.Eval(context)) > self._limits).any())
-        new = discrete.get_mutable_value(self._records_index)
-        records.push(old, new, k, {"state": applied_state, "u": u, "eps": self._applied_correction.Eval(context),
-                                   "saturated": saturated})
-        query = discrete.get_mutable_value(self._query_index)
-        query[:2 * n] = applied_state
-        query[2 * n:] = u
-        x = discrete.get_mutable_value(self._x_index)
-        y = discrete.get_mutable_value(self._y_index)
-        valid = discrete.get_mutable_value(self._valid_index)
-        if sample_valid and k >= self._last_slot and records.count(new) > self._last_slot and self._pair(
-                new, sample, x, y):
-            valid[0] = 1.0
+        records = discrete.get_mutable_value(self._records_index)  # Drake's copy of the current records
+        if records[1] > 0.5 and records[0] == k:  # already stored at this step (time did not advance)
+            return 0
+        n, depth = self._n, self._depth
+        # StepRecords.advance, inlined: the hot path of every tick
+        count = min(int(records[1] + 0.5) + 1, depth) if records[1] > 0.5 and records[0] == k - 1 else 1
+        records[0], records[1] = k, count
+        offset = 2 + (k % depth) * self._record_size
+        row = records[offset: offset + self._record_size]
+        if self._packed:  # [state 2n, u n, eps n, requested n]: the record's state, u, eps are contiguous
+            applied = self._applied.Eval(context)
+            row[self._state_cols.start: self._eps_cols.stop] = applied[:4 * n]
+            requested = applied[4 * n:]
         else:
-            x[:], y[:], valid[0] = 0.0, 0.0, 0.0
-        return True
+            row[self._state_cols] = self._applied_state.Eval(context)
+            row[self._u_cols] = self._applied_acceleration.Eval(context)
+            row[self._eps_cols] = self._applied_correction.Eval(context)
+            requested = self._requested_force.Eval(context) if self._limited else None
+        if position is not None:
+            row[self._position_cols] = position
+        if self._limited:
+            row[self._sat_col] = (np.abs(requested) > self._limits).any()
+        if self._query_index is not None:
+            discrete.get_mutable_value(self._query_index)[:] = row[self._query_cols]
+        pair = discrete.get_mutable_value(self._pair_index)
+        if count < depth or not sample_valid or not self._pair(records, k, sample, pair):
+            pair[:] = 0.0
+        return count
 
-    def _pair(self, records_state: np.ndarray, sample: Callable[[], np.ndarray], x: np.ndarray,
-              y: np.ndarray) -> bool:
-        n, records = self._n, self._records
-        # Records are consecutive rows of named fields (the StepRecords layout): state 2n | u n | eps n | saturated.
-        window = records_state[2:].reshape(records.depth, records.record_size)[self._first_slot:self._last_slot + 1]
-        if self._config.skip_saturated and window[:, 4 * n].dot(self._ones) > 0.5:
+    def _pair(self, records: np.ndarray, k: int, sample: Callable[[], np.ndarray] | None, pair: np.ndarray) -> bool:
+        n, combined, depth = self._n, self._combined, self._depth
+        np.dot(self._table[k % depth], records[2:].reshape(depth, self._record_size), out=combined)
+        if self._skip and combined[self._mask_row, self._sat_col] > 0.5:
             return False
-        values = sample()
-        averages = self._weights.dot(window[:, 2 * n:4 * n])  # (ū, ε̄)
-        x[:2 * n] = window[self._lag_row, :2 * n] if self._applied else values[:2 * n]
-        qddot = values[2 * n:]
-        x[2 * n:] = qddot if self._measured else window[self._lag_row, 2 * n:3 * n]
-        self._plant.SetPositions(self._plant_context, x[:n])
-        torque_residual(self._plant.CalcMassMatrix(self._plant_context), averages[:n], qddot, averages[n:], out=y)
+        values = combined[:3, self._position_cols] if sample is None else sample().reshape(3, n)  # q, q̇, q̈
+        qddot = values[2]
+        offset = 2 + ((k - self._age) % depth) * self._record_size  # the record of the sample's own step
+        own = records[offset: offset + self._record_size]
+        if self._from_applied and not self._measured:  # the default: (q̂, q̂̇, u) of the step, one copy
+            pair[:3 * n] = own[self._query_cols]
+        else:
+            if self._from_applied:
+                pair[:2 * n] = own[self._state_cols]
+            else:
+                pair[:n], pair[n:2 * n] = values[0], values[1]
+            pair[2 * n:3 * n] = qddot if self._measured else own[self._u_cols]
+        self._plant.SetPositions(self._plant_context, pair[:n])
+        average = combined[self._average_row]
+        torque_residual(self._plant.CalcMassMatrix(self._plant_context), average[self._u_cols], qddot,
+                        average[self._eps_cols], out=pair[3 * n:4 * n])
+        pair[4 * n] = 1.0
         return True
 
 
@@ -317,7 +412,8 @@ class TorqueResidualTarget(TorqueResidualTargetBase):
     inputs ``applied_state``, ``applied_acceleration``, ``applied_correction``, ``requested_force``
         See :class:`TorqueResidualTargetBase`; the step counts as saturated when some joint of ``requested_force``
         exceeds the nominal plant's effort limit.
-    outputs ``training_input`` (3n), ``training_target`` (n), ``training_valid`` (1), ``query`` (3n)
+    outputs ``training_pair`` (4n + 1); ``training_input`` (3n), ``training_target`` (n), ``training_valid`` (1);
+    ``query`` (3n)
         X, Y [N·m], 1.0 if the sample and every record it needs are valid (and, with ``skip_saturated``,
         unclipped), and ``(q̂_k, q̂̇_k, u_k)``: held, see the module docstring.
 
@@ -331,13 +427,15 @@ class TorqueResidualTarget(TorqueResidualTargetBase):
         Context holding the nominal parameters (cloned, never mutated); default: the plant's default context.
     config : ResidualTargetConfig, optional
         Period, lag, pairing and input choices; ``ResidualTargetConfig()`` by default.
+    packed_applied : bool
+        One input ``applied`` (5n) instead of the four ``applied_*`` / ``requested_force`` ports (keyword).
     """
 
     def __init__(self, plant: MultibodyPlant, plant_context: Context | None = None,
-                 config: ResidualTargetConfig | None = None) -> None:
+                 config: ResidualTargetConfig | None = None, *, packed_applied: bool = False) -> None:
         config = ResidualTargetConfig() if config is None else v.instance("TorqueResidualTarget", "config", config,
                                                                           ResidualTargetConfig)
-        super().__init__(plant, plant_context, config)
+        super().__init__(plant, plant_context, config, packed_applied=packed_applied)
         self._sample = self.DeclareVectorInputPort("sample", 3 * self._n)
         self._sample_valid = self.DeclareVectorInputPort("sample_valid", 1)
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._update)
