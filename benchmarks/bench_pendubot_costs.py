@@ -11,7 +11,6 @@ cost and writes JSON::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
@@ -20,6 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import add_out_argument, write_json  # noqa: E402
 from bench_swingup import config_for  # noqa: E402
 
 from fl_drake.choices import (  # noqa: E402
@@ -45,8 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--costs", nargs="+", choices=values(PlannerCost), default=list(values(PlannerCost)))
     parser.add_argument("--mismatch", type=float, default=0.3)
     parser.add_argument("--max-iterations", type=int, default=5)
-    parser.add_argument("--out", type=Path,
-                        default=Path(__file__).resolve().parent / "results" / "bench_pendubot_costs.json")
+    add_out_argument(parser, "bench_pendubot_costs.json")
     args = parser.parse_args(argv)
     rows = []
     for robot in args.robots:
@@ -59,9 +58,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"score={runs[-1]['score_v2']}", file=sys.stderr, flush=True)
             rows.append({"cost": cost, "robot": robot, "runs": runs})
     print(cost_comparison_table(rows))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(rows, indent=2))
-    print(f"wrote {args.out}", file=sys.stderr)
+    write_json(args.out, rows)
     return 0
 
 

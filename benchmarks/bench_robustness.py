@@ -14,14 +14,14 @@ speed-up directories are emptied first, so their timings are always fresh).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import sys
 import time
-from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from _common import add_out_argument, write_json  # noqa: E402
 
 from fl_drake.experiments.robustness_runs import run_iiwa_robustness, run_pendubot_robustness  # noqa: E402
 from fl_drake.reporting.iiwa import robustness_table as iiwa_table  # noqa: E402
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", nargs="+", choices=("pendubot", "iiwa"), default=["pendubot", "iiwa"])
     parser.add_argument("--quick", action="store_true", help="reduced grids (a check, not the figures)")
     parser.add_argument("--no-speedup", action="store_true", help="skip the 1-worker re-runs")
-    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "robustness")
+    add_out_argument(parser, "robustness")
     args = parser.parse_args(argv)
     report: dict[str, object] = {"quick": args.quick, "cpus": os.cpu_count()}
     if "pendubot" in args.robots:
@@ -80,10 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             s = report[key]
             print(f"{key}: {s['runs']} runs, 1 worker {s['wall_1_worker_s']:.0f} s, 2 workers "
                   f"{s['wall_2_workers_s']:.0f} s, speed-up {s['speedup']:.2f}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "bench_robustness.json"
-    path.write_text(json.dumps(report, indent=2, default=str))
-    _say(f"wrote {path}")
+    write_json(args.out / "bench_robustness.json", report, default=str, say=_say)
     return 0
 
 

@@ -10,15 +10,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 import time
-from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from _common import add_out_argument, write_json  # noqa: E402
 
 from fl_drake.choices import (  # noqa: E402
     PendubotModel,  # noqa: E402
@@ -132,15 +131,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cost", choices=values(PlannerCost), default=None)
     parser.add_argument("--baseline", action="store_true", help="also run the no-learning baseline")
     parser.add_argument("--paper", action="store_true", help="the paper's loop (GPs only, no model refit)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "bench_swingup.json")
+    add_out_argument(parser, "bench_swingup.json")
     args = parser.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = run_benchmark(seeds, args.robot, args.mismatch, args.max_iterations, args.encoder_bits, args.cost,
                            args.baseline, args.paper)
     print(swingup_seeds_table(report))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2))
-    print(f"wrote {args.out}", file=sys.stderr)
+    write_json(args.out, report)
     return 0
 
 

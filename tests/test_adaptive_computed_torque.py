@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from _helpers import (
+    iiwa_plant,
+    pendubot_plant,
+    polarised_torque,
+    regressor_by_parameter_steps,
+    signs_perturbed_context,
+    two_link_plant,
+    two_link_urdf,
+)
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from fl_drake.models import add_iiwa7, add_pendubot
 from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.systems.adaptive_computed_torque import AdaptiveComputedTorqueController, AdaptiveGains
 from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
@@ -19,9 +24,7 @@ from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalT
 N, P, TC = 7, 70, 1e-3
 URDF_MASSES = (2.7025, 2.7258, 3.175, 2.73, 1.69, 1.8, 0.4)  # models/iiwa7/iiwa7.urdf
 # Two links in space (joint axes y then x), actuators declared in reverse joint order.
-REVERSED_TWO_LINK = """<?xml version="1.0"?>
-<robot name="two_link">
-  <link name="base"/>
+REVERSED_TWO_LINK = two_link_urdf("""\
   <link name="l1"><inertial><origin xyz="0.02 0 -0.2"/><mass value="1.3"/>
     <inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
   <link name="l2"><inertial><origin xyz="0.05 0.01 -0.15"/><mass value="0.7"/>
@@ -30,61 +33,17 @@ REVERSED_TWO_LINK = """<?xml version="1.0"?>
     <limit lower="-3" upper="3" effort="30" velocity="10"/></joint>
   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 -0.4"/>
     <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="12" velocity="10"/></joint>
-  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type>
-    <joint name="j2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
-    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-</robot>
-"""
+""", actuator_order=(2, 1))
 
 
 @pytest.fixture(scope="module")
 def iiwa():
-    plant = MultibodyPlant(0.0)
-    add_iiwa7(plant)
-    plant.Finalize()
-    return plant
-
-
-def _reference_torque(plant, context, q, v, v_r, a_r):
-    """M(q) a_r + C(q, v) v_r + g(q): M from CalcMassMatrix, C v_r by polarisation of CalcBiasTerm, g = −τ_g."""
-    plant.SetPositionsAndVelocities(context, np.concatenate((q, v + v_r)))
-    bias_plus = plant.CalcBiasTerm(context)
-    plant.SetVelocities(context, v - v_r)
-    bias_minus = plant.CalcBiasTerm(context)
-    return (plant.CalcMassMatrix(context) @ a_r + 0.25 * (bias_plus - bias_minus)
-            - plant.CalcGravityGeneralizedForces(context))
+    return iiwa_plant()
 
 
 def _independent_regressor(plant, q, v, v_r, a_r):
     """Columns of Y by linearity: τ(θ + e_k) − τ(θ) on double contexts (bodies link 1..7, θ as the controller's)."""
-    context = plant.CreateDefaultContext()
-    base = _reference_torque(plant, context, q, v, v_r, a_r)
-    columns = []
-    for name in (f"iiwa_link_{i}" for i in range(1, 8)):
-        body = plant.GetBodyByName(name)
-        spatial = body.default_spatial_inertia()
-        m = spatial.get_mass()
-        h = m * np.asarray(spatial.get_com())
-        inertia = spatial.CalcRotationalInertia().CopyToFullMatrix3()
-        for k in range(10):
-            m_k, h_k, i_k = m, h.copy(), inertia.copy()
-            if k == 0:
-                m_k += 1.0
-            elif k < 4:
-                h_k[k - 1] += 1.0
-            else:
-                a, b = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))[k - 4]
-                i_k[a, b] += 1.0
-                i_k[b, a] = i_k[a, b]
-            unit = UnitInertia(i_k[0, 0] / m_k, i_k[1, 1] / m_k, i_k[2, 2] / m_k, i_k[0, 1] / m_k, i_k[0, 2] / m_k,
-                               i_k[1, 2] / m_k)
-            trial = plant.CreateDefaultContext()
-            body.SetSpatialInertiaInBodyFrame(trial, SpatialInertia(m_k, h_k / m_k, unit, True))
-            columns.append(_reference_torque(plant, trial, q, v, v_r, a_r) - base)
-    return np.column_stack(columns)
+    return regressor_by_parameter_steps(plant, [f"iiwa_link_{i}" for i in range(1, 8)], q, v, v_r, a_r)
 
 
 def _fixed(controller, x, desired):
@@ -120,7 +79,7 @@ def test_actuation_equals_the_slotine_li_law_with_true_parameters(iiwa):
         x, desired = _random_inputs(seed)
         context = _fixed(controller, x, desired)
         q, v, v_r, a_r, s = _references(x, desired, sliding)
-        expected = _reference_torque(iiwa, reference, q, v, v_r, a_r) - kd * s
+        expected = polarised_torque(iiwa, reference, q, v, v_r, a_r) - kd * s
         assert np.max(np.abs(expected)) > 1.0
         np.testing.assert_allclose(controller.get_actuation_output_port().Eval(context), expected, rtol=0, atol=1e-9)
         np.testing.assert_allclose(controller.get_generalized_force_output_port().Eval(context), expected, rtol=0,
@@ -131,25 +90,21 @@ def test_actuation_equals_the_slotine_li_law_with_true_parameters(iiwa):
 
 
 def test_actuator_order_differs_from_joint_order():
-    plant = MultibodyPlant(0.0)
-    Parser(plant).AddModelsFromString(REVERSED_TWO_LINK, "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
-    plant.Finalize()
+    plant = two_link_plant(REVERSED_TWO_LINK)
     controller = AdaptiveComputedTorqueController(plant, gains=AdaptiveGains(sliding_gain=5.0, kd=(2.0, 3.0)),
                                                   period_s=TC)
     x, desired = np.array([0.3, -0.5, 1.0, -2.0]), np.array([0.25, -0.45, 0.5, -1.0, 2.0, 3.0])
     context = _fixed(controller, x, desired)
     e, e_dot = x[:2] - desired[:2], x[2:] - desired[2:4]
     v_r, a_r = desired[2:4] - 5.0 * e, desired[4:] - 5.0 * e_dot
-    tau = _reference_torque(plant, plant.CreateDefaultContext(), x[:2], x[2:], v_r, a_r) - np.array([2.0, 3.0]) * (
+    tau = polarised_torque(plant, plant.CreateDefaultContext(), x[:2], x[2:], v_r, a_r) - np.array([2.0, 3.0]) * (
         x[2:] - v_r)
     np.testing.assert_allclose(controller.get_generalized_force_output_port().Eval(context), tau, rtol=0, atol=1e-12)
     np.testing.assert_allclose(controller.get_actuation_output_port().Eval(context), tau[::-1], rtol=0, atol=1e-12)
 
 
 def test_default_kd_is_sliding_gain_times_nominal_mass_diagonal_and_saturation(iiwa):
-    context = iiwa.CreateDefaultContext()
-    perturb_inertial_parameters(iiwa, context, 0.2, 4, distribution="signs")
+    context = signs_perturbed_context(iiwa, 4)
     q0 = np.array([0.0, 0.7, 0.0, -1.2, 0.0, 0.6, 0.0])
     iiwa.SetPositions(context, q0)
     controller = AdaptiveComputedTorqueController(iiwa, context, period_s=TC)
@@ -193,9 +148,7 @@ def test_one_adaptation_step_is_minus_tc_gamma_y_transpose_s(iiwa):
 def _loop(nominal, nominal_context, gains, duration, offset=0.0):
     config = SinusoidalTrajectoryConfig.iiwa_default()
     builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(TC))
-    add_iiwa7(plant)
-    plant.Finalize()
+    plant = builder.AddSystem(iiwa_plant(TC))
     trajectory = builder.AddSystem(SinusoidalTrajectory(config))
     controller = builder.AddSystem(AdaptiveComputedTorqueController(nominal, nominal_context, gains, period_s=TC))
     builder.Connect(plant.get_state_output_port(), controller.get_estimated_state_input_port())
@@ -215,8 +168,7 @@ def _loop(nominal, nominal_context, gains, duration, offset=0.0):
 
 
 def _perturbed(iiwa, seed=0):
-    context = iiwa.CreateDefaultContext()
-    perturb_inertial_parameters(iiwa, context, 0.2, seed, distribution="signs")
+    context = signs_perturbed_context(iiwa, seed)
     iiwa.SetPositions(context, np.array([0.0, 0.7, 0.0, -1.2, 0.0, 0.6, 0.0]))
     return context
 
@@ -277,9 +229,7 @@ def test_bad_controller_inputs(iiwa):
         AdaptiveComputedTorqueController(iiwa, gains=AdaptiveGains(theta_lower=(5.0,) * P), period_s=TC)
     with pytest.raises(ValueError, match=r"AdaptiveComputedTorqueController\.saturate: expected a bool"):
         AdaptiveComputedTorqueController(iiwa, period_s=TC, saturate=1)
-    pendubot = MultibodyPlant(0.0)
-    add_pendubot(pendubot)
-    pendubot.Finalize()
+    pendubot = pendubot_plant()
     with pytest.raises(ValueError, match="plant: expected a fully actuated plant"):
         AdaptiveComputedTorqueController(pendubot, period_s=TC)
     with pytest.raises(ValueError, match="plant_context: expected a Context of plant"):

@@ -11,7 +11,8 @@ import pytest
 
 from fl_drake.choices import AccelerationInput, Controller, SampleVelocity, values
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
-from fl_drake.config._aliases import into, keyword_aliases, rename
+from fl_drake.config.aliases import into, keyword_aliases, rename
+from fl_drake.config.sensing import FRICTION_NOISE_VARIANCE_FLOOR, NOISE_VARIANCE_FLOOR, RELATIVE_ACCELERATION_NOISE
 from fl_drake.learning import GPConfig
 
 
@@ -74,19 +75,23 @@ def test_the_rule_central_differences_for_ideal_sensors_and_the_shortest_quiet_w
     scale = 10.0
     ideal = SensingConfig()
     assert ideal.recommended_estimator(1e-3, scale) == EstimatorConfig()
-    assert ideal.recommended_gp(EstimatorConfig(), 1e-3, scale).noise_variance == pytest.approx(1e-4)
+    assert ideal.recommended_gp(EstimatorConfig(), 1e-3, scale).noise_variance == pytest.approx(NOISE_VARIANCE_FLOOR)
+    assert ideal.recommended_gp(EstimatorConfig(), 1e-3, scale, friction=True).noise_variance == pytest.approx(
+        FRICTION_NOISE_VARIANCE_FLOOR)
     windows = []
     for bits in (24, 20, 16, 12):
         sensing = SensingConfig(encoder_bits=bits)
         estimator = sensing.recommended_estimator(1e-3, scale)
-        w = estimator.smoothing_window
+        w = estimator.smoothing_window or 1  # None: central differences
         windows.append(w)
-        target = 0.02 * scale
+        target = RELATIVE_ACCELERATION_NOISE * scale
         assert sensing.acceleration_noise_std(estimator, 1e-3) <= target
         if w > 5:  # the next shorter window would be too noisy
             assert sensing.acceleration_noise_std(replace(estimator, smoothing_window=w - 2), 1e-3) > target
         gp = sensing.recommended_gp(estimator, 1e-3, scale, base=GPConfig(capacity=300))
-        assert gp.capacity == 300 and gp.noise_variance >= 1e-3
+        assert gp.capacity == 300 and gp.noise_variance >= NOISE_VARIANCE_FLOOR
+        relative = sensing.acceleration_noise_std(estimator, 1e-3) / scale
+        assert gp.noise_variance == pytest.approx(max(NOISE_VARIANCE_FLOOR, (relative / 2) ** 2))
     assert windows == sorted(windows)  # coarser encoders need longer windows
 
 

@@ -84,7 +84,12 @@ def test_public_object_is_documented(qualname, obj):
         missing = [p for p in params if p not in documented]
         if missing:
             problems.append(f"constructor parameters not documented: {missing}")
-        for name, member in vars(obj).items():
+        # The class's own members and those it inherits from fl_drake's own bases (mixins), not Drake's or Python's.
+        members = {}
+        for base in reversed(obj.__mro__):
+            if base is obj or base.__module__.startswith("fl_drake"):
+                members.update(vars(base))
+        for name, member in members.items():
             if name.startswith("_"):
                 continue
             func = member.__func__ if isinstance(member, classmethod | staticmethod) else member

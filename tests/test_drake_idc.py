@@ -4,49 +4,26 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.multibody.parsing import Parser
+from _helpers import damped_two_link_urdf, iiwa_plant, pendubot_plant, signs_perturbed_context, two_link_plant
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from fl_drake.models import add_iiwa7, add_pendubot
-from fl_drake.perturbation import perturb_inertial_parameters
+from fl_drake.models import add_iiwa7
 from fl_drake.systems.drake_idc import make_drake_idc
 from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
 from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 
 N = 7
 VARIANTS = (True, False)
-# Two revolute joints with viscous damping (a force element of the nominal model n̂), actuators in reverse order.
-DAMPED_TWO_LINK = """<?xml version="1.0"?>
-<robot name="two_link">
-  <link name="base"/>
-  <link name="l1"><inertial><origin xyz="0 0 -0.2"/><mass value="1.3"/>
-    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
-  <link name="l2"><inertial><origin xyz="0.05 0 -0.15"/><mass value="0.7"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.012" iyz="0" izz="0.004"/></inertial></link>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="30" velocity="10"/><dynamics damping="0.4"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 -0.4"/>
-    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="12" velocity="10"/><dynamics damping="0.15"/></joint>
-  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type>
-    <joint name="j2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
-    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-</robot>
-"""
+# The damped two-link arm (damping: a force element of the nominal model n̂), actuators in reverse order.
+DAMPED_TWO_LINK = damped_two_link_urdf(actuator_order=(2, 1))
 
 
 def _nominal(seed: int = 5):
-    plant = MultibodyPlant(0.0)
-    add_iiwa7(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    perturb_inertial_parameters(plant, context, 0.2, seed, distribution="signs")
-    return plant, context
+    plant = iiwa_plant()
+    return plant, signs_perturbed_context(plant, seed)
 
 
 def _eval_idc(idc, x, desired):
@@ -98,10 +75,7 @@ def test_actuation_equals_our_fl_controller_on_fixed_inputs(with_pid_integrator)
 
 @pytest.mark.parametrize("with_pid_integrator", VARIANTS)
 def test_damping_and_actuator_order_as_our_fl_controller(with_pid_integrator):
-    plant = MultibodyPlant(0.0)
-    Parser(plant).AddModelsFromString(DAMPED_TWO_LINK, "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
-    plant.Finalize()
+    plant = two_link_plant(DAMPED_TWO_LINK)
     assert not np.array_equal(plant.MakeActuationMatrix(), np.eye(2))  # actuator order ≠ joint order
     context = plant.CreateDefaultContext()
     idc = make_drake_idc(plant, context, FLGains(kp=50.0, kd=(9.0, 11.0)), with_pid_integrator=with_pid_integrator)
@@ -157,12 +131,8 @@ def _closed_loop(controller_kind: str, duration: float = 1.0):
     tc = 1e-3
     config = SinusoidalTrajectoryConfig.iiwa_default()
     builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(tc))
-    add_iiwa7(plant)
-    plant.Finalize()
-    nominal = MultibodyPlant(0.0)
-    add_iiwa7(nominal)
-    nominal.Finalize()
+    plant = builder.AddSystem(iiwa_plant(tc))
+    nominal = iiwa_plant()
     nominal_context = nominal.CreateDefaultContext()  # the true model
     trajectory = builder.AddSystem(SinusoidalTrajectory(config))
     if controller_kind == "fl":
@@ -202,9 +172,7 @@ def test_bad_inputs():
     add_iiwa7(unfinalized)
     with pytest.raises(ValueError, match="plant: expected a finalized MultibodyPlant"):
         make_drake_idc(unfinalized)
-    pendubot = MultibodyPlant(0.0)
-    add_pendubot(pendubot)
-    pendubot.Finalize()
+    pendubot = pendubot_plant()
     with pytest.raises(ValueError, match="plant: expected a fully actuated plant"):
         make_drake_idc(pendubot)
     with pytest.raises(ValueError, match="nominal_context: expected a Context of nominal_plant"):

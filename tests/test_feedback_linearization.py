@@ -4,54 +4,26 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.multibody.parsing import Parser
+from _helpers import damped_two_link_urdf, iiwa_plant, pendubot_plant, signs_perturbed_context, two_link_plant
 from pydrake.multibody.plant import MultibodyPlant
 
-from fl_drake.models import add_iiwa7, add_pendubot
-from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
 from fl_drake.systems.fl_law import FeedbackLinearizationLaw
 
 LAWS = pytest.mark.parametrize("law", [FeedbackLinearizationController, FeedbackLinearizationLaw],
                                ids=["python", "cpp"])
 
-# Two revolute joints about y, both actuated, with joint damping (part of the nominal model n̂).
-TWO_LINK_DAMPED = """<?xml version="1.0"?>
-<robot name="two_link">
-  <link name="base"/>
-  <link name="l1"><inertial><origin xyz="0 0 -0.2"/><mass value="1.3"/>
-    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
-  <link name="l2"><inertial><origin xyz="0.05 0 -0.15"/><mass value="0.7"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.012" iyz="0" izz="0.004"/></inertial></link>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="30" velocity="10"/><dynamics damping="0.4"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 -0.4"/>
-    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="12" velocity="10"/><dynamics damping="0.15"/></joint>
-  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
-    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type>
-    <joint name="j2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-</robot>
-"""
+# The damped two-link arm (damping: part of the nominal model n̂), both joints actuated in joint order.
+TWO_LINK_DAMPED = damped_two_link_urdf()
 
 
 def _two_link() -> MultibodyPlant:
-    plant = MultibodyPlant(0.0)
-    Parser(plant).AddModelsFromString(TWO_LINK_DAMPED, "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
-    plant.Finalize()
-    return plant
+    return two_link_plant(TWO_LINK_DAMPED)
 
 
 def _nominal_iiwa(seed: int = 3):
-    plant = MultibodyPlant(0.0)
-    add_iiwa7(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    perturb_inertial_parameters(plant, context, 0.2, seed, distribution="signs")
-    return plant, context
+    plant = iiwa_plant()
+    return plant, signs_perturbed_context(plant, seed)
 
 
 def _evaluate(controller, x, desired, eps):
@@ -198,9 +170,7 @@ def test_bad_plants_and_modes_raise():
     unfinalized = MultibodyPlant(0.0)
     with pytest.raises(ValueError, match="plant: expected a finalized"):
         FeedbackLinearizationController(unfinalized)
-    pendubot = MultibodyPlant(0.0)
-    add_pendubot(pendubot)
-    pendubot.Finalize()
+    pendubot = pendubot_plant()
     with pytest.raises(ValueError, match="plant: expected a fully actuated"):
         FeedbackLinearizationController(pendubot)
     with pytest.raises(ValueError, match="FeedbackLinearizationController.mode: expected one of"):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import pickle
+import re
 import zipfile
 
 import numpy as np
@@ -411,6 +412,8 @@ BAD_FILES = {
                     r"\['meta'\]\['head'\]: expected an int in \[0, 9\], received 99", True),
     "other_capacity": (lambda good, bad: _rewrite(good, bad, _patched_meta(n_samples=11)),
                        r"\['n_samples'\]: expected an int in \[0, 10\], received 11", True),
+    "state_meta_not_object": (lambda good, bad: _rewrite(good, bad, lambda m: m.update(state_meta=np.array("[1]"))),
+                              "member 'state_meta' is not a JSON object", True),
 }
 
 
@@ -430,6 +433,17 @@ def test_bad_files_raise_gp_file_error_naming_path_and_problem(tmp_path, case):
         assert str(info.value).startswith(f"{bad}: ")
     if metadata_readable:
         assert OnlineGaussianProcess.read_metadata(bad) == {"robot": "pendubot"}
+
+
+def test_metadata_that_is_not_a_json_object_is_refused_by_read_metadata_only(tmp_path):
+    good, bad = tmp_path / "good.npz", tmp_path / "bad.npz"
+    gp = make_gp(capacity=10)
+    _fill(gp, np.random.default_rng(18), 14)
+    gp.save(good, metadata={"robot": "pendubot"})
+    _rewrite(good, bad, lambda m: m.update(metadata=np.array('["pendubot"]')))
+    with pytest.raises(GPFileError, match=f"^{re.escape(str(bad))}: member 'metadata' is not a JSON object$"):
+        OnlineGaussianProcess.read_metadata(bad)
+    np.testing.assert_array_equal(OnlineGaussianProcess.load(bad).predict(gp.X), gp.predict(gp.X))
 
 
 def test_from_state_names_the_wrong_entry():

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import iiwa_plant, pendubot_plant, regressor_by_parameter_steps
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, MultibodyForces, SpatialInertia, UnitInertia
 
 from fl_drake.inertial_regressor import InertialRegressor
-from fl_drake.models import add_iiwa7, add_pendubot
+from fl_drake.models import add_iiwa7
 from fl_drake.perturbation import perturb_inertial_parameters
 
 N = 7
@@ -21,9 +22,7 @@ LINK1_CENTRAL = np.diag([0.0171, 0.0163, 0.006])
 
 @pytest.fixture(scope="module")
 def iiwa():
-    plant = MultibodyPlant(0.0)
-    add_iiwa7(plant)
-    plant.Finalize()
+    plant = iiwa_plant()
     return plant, InertialRegressor(plant)
 
 
@@ -111,43 +110,12 @@ def test_mass_matrix_gravity_and_bias_terms_separately(iiwa):
     np.testing.assert_allclose(bias, plant.CalcBiasTerm(context), rtol=0, atol=1e-10)
 
 
-def _polarised_torque(plant, context, q, v, v_r, a_r):
-    """M a_r + ¼ [c(v + v_r) − c(v − v_r)] + g from CalcMassMatrix, CalcBiasTerm and the gravity forces."""
-    plant.SetPositionsAndVelocities(context, np.concatenate((q, v + v_r)))
-    bias_plus = plant.CalcBiasTerm(context)
-    plant.SetVelocities(context, v - v_r)
-    return (plant.CalcMassMatrix(context) @ a_r + 0.25 * (bias_plus - plant.CalcBiasTerm(context))
-            - plant.CalcGravityGeneralizedForces(context))
-
-
 def test_every_column_matches_finite_parameter_changes_of_drake_dynamics(iiwa):
     """Y[:, k] = τ(θ + e_k) − τ(θ), exact by linearity; τ from double-precision Drake on changed spatial inertias."""
     plant, regressor = iiwa
     rng = np.random.default_rng(4)
     q, v, v_r, a_r = rng.uniform(-2, 2, N), rng.uniform(-2, 2, N), rng.uniform(-2, 2, N), rng.uniform(-5, 5, N)
-    base = _polarised_torque(plant, plant.CreateDefaultContext(), q, v, v_r, a_r)
-    columns = []
-    for name in regressor.body_names:
-        body = plant.GetBodyByName(name)
-        spatial = body.default_spatial_inertia()
-        m, com = spatial.get_mass(), np.asarray(spatial.get_com())
-        inertia = spatial.CalcRotationalInertia().CopyToFullMatrix3()
-        for k in range(10):
-            m_k, h_k, i_k = m, m * com, inertia.copy()
-            if k == 0:
-                m_k += 1.0
-            elif k < 4:
-                h_k[k - 1] += 1.0
-            else:
-                a, b = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))[k - 4]
-                i_k[a, b] += 1.0
-                i_k[b, a] = i_k[a, b]
-            unit = UnitInertia(i_k[0, 0] / m_k, i_k[1, 1] / m_k, i_k[2, 2] / m_k, i_k[0, 1] / m_k, i_k[0, 2] / m_k,
-                               i_k[1, 2] / m_k)
-            context = plant.CreateDefaultContext()
-            body.SetSpatialInertiaInBodyFrame(context, SpatialInertia(m_k, h_k / m_k, unit, True))
-            columns.append(_polarised_torque(plant, context, q, v, v_r, a_r) - base)
-    expected = np.column_stack(columns)
+    expected = regressor_by_parameter_steps(plant, regressor.body_names, q, v, v_r, a_r)
     assert np.count_nonzero(np.abs(expected) > 1e-6) > 200
     np.testing.assert_allclose(regressor.regressor(q, v, v_r, a_r), expected, rtol=0, atol=1e-11)
 
@@ -195,10 +163,7 @@ def test_bad_inputs(iiwa):
 
 
 def _foreign_context():
-    plant = MultibodyPlant(0.0)
-    add_pendubot(plant)
-    plant.Finalize()
-    return plant.CreateDefaultContext()
+    return pendubot_plant().CreateDefaultContext()
 
 
 def test_bad_plants():
@@ -206,9 +171,7 @@ def test_bad_plants():
     add_iiwa7(unfinalized)
     with pytest.raises(ValueError, match="plant: expected a finalized MultibodyPlant"):
         InertialRegressor(unfinalized)
-    pendubot = MultibodyPlant(0.0)
-    add_pendubot(pendubot)
-    pendubot.Finalize()
+    pendubot = pendubot_plant()
     with pytest.raises(ValueError, match="plant: expected a fully actuated plant"):
         InertialRegressor(pendubot)
     rotor = MultibodyPlant(0.0)

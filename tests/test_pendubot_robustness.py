@@ -61,7 +61,7 @@ def test_summary_counts_fractions_and_errors():
     assert summary["fractions"] == {"m2": 0.5, "delay": 1.0}
     assert summary["score"] == pytest.approx(0.75) and summary["trials"] == {"delay": [2]}
     table = robustness_table({"online": summary})
-    assert "| m2 | 0.5 |" in table and "| **mean** | 0.75 |" in table
+    assert "| m2 | 0.500 (1/2) |" in table and "| **mean (score)** | 0.75 |" in table
 
 
 def test_bad_input_is_rejected():

@@ -29,3 +29,20 @@ def test_readme_python_example_runs(monkeypatch, tmp_path):
     (example,) = [b for b in _blocks("python") if "# README example" in b]
     namespace: dict[str, object] = {}
     exec(compile(example, "README-example", "exec"), namespace)  # noqa: S102 - the point is to run the README
+
+
+def test_readme_tables_are_the_rendering_of_the_committed_results():
+    from fl_drake.reporting.readme import RESULTS_DIR, readme_blocks, readme_drift, readme_renderers
+
+    path = Path(__file__).resolve().parents[1] / "README.md"
+    blocks = readme_blocks(README)
+    assert {"iiwa-ideal", "pendubot-default", "robustness", "planner", "tracking-speed"} <= set(blocks)
+    drift = readme_drift(path, readme_renderers(RESULTS_DIR))
+    assert drift == {}, f"README tables differ from docs/results (run update_readme): {sorted(drift)}"
+
+
+def test_readme_states_no_hand_typed_timings():
+    # Times and speed figures come from the results files (tables), never from prose.
+    prose = re.sub(r"<!-- fl_drake:table .*?<!-- /fl_drake:table -->", "", README, flags=re.DOTALL)
+    assert not re.search(r"\b\d+(\.\d+)?\s*(minutes|min|µs|us)\b", prose)
+    assert not re.search(r"\b\d+(\.\d+)?\s*×\s*real time", prose)

@@ -29,7 +29,9 @@ def test_reproduce_quick_writes_report_json_and_figures(tmp_path, capsys):
     assert min(ideal["nominal_over_learned"][:6]) > 5
     run = metrics["pendubot"]["default"]
     assert run["iterations"], "the Pendubot loop ran no iteration"
-    assert all(it["record_duration_s"] >= 10.0 - 1e-9 for it in run["iterations"] if it["plan_duration_s"])
+    # A successful trial's record covers the benchmark's 10-s window (a diverging trial stops early).
+    assert all(it["record_duration_s"] >= 10.0 - 1e-9 for it in run["iterations"] if it["success"])
+    assert any(it["success"] for it in run["iterations"])
     for name in ("fig2_iiwa.png", "rms_bars_iiwa.png", "fig4_pendubot_default.png", "fig5_pendubot.png"):
         assert (out / name).stat().st_size > 10_000
         assert f"]({name})" in report

@@ -264,3 +264,12 @@ def test_bad_plant_and_config_raise():
     plant.Finalize()
     with pytest.raises(ValueError, match="TorqueResidualTarget.config"):
         TorqueResidualTarget(plant, None, {"lag": 1})
+
+
+def test_the_base_and_its_config_keep_their_residual_targets_import_path():
+    from fl_drake.systems import residual_targets, torque_residual_target_base
+
+    assert residual_targets.TorqueResidualTargetBase is torque_residual_target_base.TorqueResidualTargetBase
+    assert residual_targets.ResidualTargetConfig is torque_residual_target_base.ResidualTargetConfig
+    assert issubclass(TorqueResidualTarget, residual_targets.TorqueResidualTargetBase)
+    assert issubclass(TorqueResidualSampler, residual_targets.TorqueResidualTargetBase)

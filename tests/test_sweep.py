@@ -92,7 +92,7 @@ def _check_iiwa(records, configs, expected):
         assert record.wall_time_s > 0
         for name in ("rms_error", "max_error", "final_period_rms_error"):
             assert record.result[name] == pytest.approx(metrics[name], rel=1e-9, abs=1e-15)
-        assert record.result["seed"] == config.seed
+        assert record.result["config"]["seed"] == config.seed
         assert record.result["controller"] == "nominal"
     assert records[0].key != records[1].key
     assert records[0].result["rms_error"] != records[1].result["rms_error"]  # different seeds, different runs

@@ -43,6 +43,7 @@ from types import MappingProxyType
 import numpy as np
 
 from fl_drake._validation import boolean, choice, is_real, positive, real
+from fl_drake.analysis._arrays import fail_array, float_array
 from fl_drake.choices import ScoreVersion
 
 __all__ = [
@@ -141,40 +142,20 @@ class LeaderboardScores:
         return out
 
 
-def _fail_array(owner: str, name: str, expected: str, received: str) -> ValueError:
-    return ValueError(f"{owner}.{name}: expected {expected}, received {received}")
-
-
-def _float_array(owner: str, name: str, value: object, ndim: int, what: str) -> np.ndarray:
-    """``value`` as a finite float array of ``ndim`` dimensions, else a ValueError naming ``name``."""
-    try:
-        raw = np.asarray(value)
-        if raw.dtype.kind not in "iuf":
-            raise TypeError
-        array = raw.astype(float)
-    except (TypeError, ValueError):
-        raise _fail_array(owner, name, what, repr(value)) from None
-    if array.ndim != ndim:
-        raise _fail_array(owner, name, what, f"an array of shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise _fail_array(owner, name, what, "an array with non-finite values")
-    return array
-
-
 def _check_record(owner: str, times: object, states: object, torques: object) -> tuple[np.ndarray, ...]:
-    t = _float_array(owner, "times", times, 1, "a finite (N,) array [s], N >= 2")
+    t = float_array(owner, "times", times, "a finite (N,) array [s], N >= 2", ndim=1)
     n = t.shape[0]
     if n < 2 or np.any(np.diff(t) <= 0.0):
-        raise _fail_array(owner, "times", "a strictly increasing (N,) array [s], N >= 2",
-                          f"an array of {n} samples" if n < 2 else "an array that does not increase strictly")
+        raise fail_array(owner, "times", "a strictly increasing (N,) array [s], N >= 2",
+                         f"an array of {n} samples" if n < 2 else "an array that does not increase strictly")
     if abs(t[0]) > 1e-9:
-        raise _fail_array(owner, "times", "a record starting at t = 0 s", f"times[0] = {t[0]!r}")
-    x = _float_array(owner, "states", states, 2, f"a finite ({n}, 4) array (q1, q2, q̇1, q̇2)")
+        raise fail_array(owner, "times", "a record starting at t = 0 s", f"times[0] = {t[0]!r}")
+    x = float_array(owner, "states", states, f"a finite ({n}, 4) array (q1, q2, q̇1, q̇2)", ndim=2)
     if x.shape != (n, 4):
-        raise _fail_array(owner, "states", f"a finite ({n}, 4) array (q1, q2, q̇1, q̇2)", f"shape {x.shape}")
-    u = _float_array(owner, "torques", torques, 1, f"a finite ({n},) array of shoulder torques [N·m]")
+        raise fail_array(owner, "states", f"a finite ({n}, 4) array (q1, q2, q̇1, q̇2)", f"shape {x.shape}")
+    u = float_array(owner, "torques", torques, f"a finite ({n},) array of shoulder torques [N·m]", ndim=1)
     if u.shape != (n,):
-        raise _fail_array(owner, "torques", f"a finite ({n},) array of shoulder torques [N·m]", f"shape {u.shape}")
+        raise fail_array(owner, "torques", f"a finite ({n},) array of shoulder torques [N·m]", f"shape {u.shape}")
     return t, x, u
 
 
@@ -362,15 +343,15 @@ def benchmark_final_state_success(final_state: object, goal: tuple[float, ...] =
         ``(4,)`` strict per-entry tolerances, > 0 (default v2, ``(0.35, 0.35, 1, 1)``).
     """
     owner = "benchmark_final_state_success"
-    x = _float_array(owner, "final_state", final_state, 1, "a finite (4,) state (q1, q2, q̇1, q̇2)")
+    x = float_array(owner, "final_state", final_state, "a finite (4,) state (q1, q2, q̇1, q̇2)", ndim=1)
     if x.shape != (4,):
-        raise _fail_array(owner, "final_state", "a finite (4,) state (q1, q2, q̇1, q̇2)", f"shape {x.shape}")
-    g = _float_array(owner, "goal", goal, 1, "a finite (4,) goal state")
+        raise fail_array(owner, "final_state", "a finite (4,) state (q1, q2, q̇1, q̇2)", f"shape {x.shape}")
+    g = float_array(owner, "goal", goal, "a finite (4,) goal state", ndim=1)
     if g.shape != (4,):
-        raise _fail_array(owner, "goal", "a finite (4,) goal state", f"shape {g.shape}")
-    tol = _float_array(owner, "tolerance", tolerance, 1, "4 finite tolerances > 0")
+        raise fail_array(owner, "goal", "a finite (4,) goal state", f"shape {g.shape}")
+    tol = float_array(owner, "tolerance", tolerance, "4 finite tolerances > 0", ndim=1)
     if tol.shape != (4,) or np.any(tol <= 0.0):
-        raise _fail_array(owner, "tolerance", "4 finite tolerances > 0", repr(tolerance))
+        raise fail_array(owner, "tolerance", "4 finite tolerances > 0", repr(tolerance))
     wrapped = x.copy()
     wrapped[0] = np.mod(x[0], 2.0 * math.pi)
     wrapped[1] = np.mod(x[1] + math.pi, 2.0 * math.pi) - math.pi

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from fl_drake._validation import boolean, positive, real
+from fl_drake.analysis._arrays import fail_array, float_array
 
 __all__ = ["moving_rms", "peak_after", "recovery_time"]
 
@@ -23,35 +24,18 @@ _TOL = 1e-9
 """Tolerance on sample times [s]."""
 
 
-def _fail(owner: str, name: str, expected: str, received: str) -> ValueError:
-    return ValueError(f"{owner}.{name}: expected {expected}, received {received}")
-
-
-def _float_array(owner: str, name: str, value: object, what: str) -> np.ndarray:
-    try:
-        raw = np.asarray(value)
-        if raw.dtype.kind not in "iuf":
-            raise TypeError
-        array = raw.astype(float)
-    except (TypeError, ValueError):
-        raise _fail(owner, name, what, repr(value)) from None
-    if not np.all(np.isfinite(array)):
-        raise _fail(owner, name, what, "an array with non-finite values")
-    return array
-
-
 def _record(owner: str, times: object, error: object) -> tuple[np.ndarray, np.ndarray]:
     """Validated times ``(N,)`` and error norm ``(N,)``."""
-    t = _float_array(owner, "times", times, "a finite, strictly increasing (N,) array [s], N >= 2")
+    t = float_array(owner, "times", times, "a finite, strictly increasing (N,) array [s], N >= 2")
     if t.ndim != 1 or t.shape[0] < 2 or np.any(np.diff(t) <= 0.0):
         received = f"an array of shape {t.shape}" if t.ndim != 1 or t.shape[0] < 2 else "a non-increasing array"
-        raise _fail(owner, "times", "a finite, strictly increasing (N,) array [s], N >= 2", received)
+        raise fail_array(owner, "times", "a finite, strictly increasing (N,) array [s], N >= 2", received)
     n = t.shape[0]
-    e = _float_array(owner, "error", error, f"a finite ({n}, n_joints) or ({n},) array")
+    e = float_array(owner, "error", error, f"a finite ({n}, n_joints) or ({n},) array")
     if e.ndim == 1:
         e = e[:, None]
     if e.ndim != 2 or e.shape[0] != n or e.shape[1] == 0:
-        raise _fail(owner, "error", f"a finite ({n}, n_joints) or ({n},) array", f"an array of shape {e.shape}")
+        raise fail_array(owner, "error", f"a finite ({n}, n_joints) or ({n},) array", f"an array of shape {e.shape}")
     return t, np.linalg.norm(e, axis=1)
 
 

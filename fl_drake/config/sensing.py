@@ -12,6 +12,7 @@ import numpy as np
 from scipy.signal import savgol_coeffs
 
 from fl_drake import _validation as v
+from fl_drake.config._periods import whole_periods
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.learning import GPConfig
 
@@ -183,12 +184,7 @@ class SensingConfig:
         ValueError
             If ``delay_s`` is not a whole number of periods (within 1e-9 of one).
         """
-        period = v.positive("SensingConfig", "period_s", period_s, unit="s")
-        steps = round(self.delay_s / period)
-        if abs(steps * period - self.delay_s) > 1e-9:
-            raise v.fail("SensingConfig", "delay_s", f"a whole number of control periods ({period:g} s)",
-                         self.delay_s)
-        return int(steps)
+        return whole_periods("SensingConfig", self.delay_s, period_s, 1e-9)
 
     # ------------------------------------------------------------------ the rule
     def controller_velocity_weights(self, period_s: float, velocity_scale: float,

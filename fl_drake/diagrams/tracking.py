@@ -35,35 +35,28 @@ updates in the unrestricted phase, before the plant's step, and outputs ``(q_k, 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
-from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, Multiplexer, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, VectorLogSink
 
 from fl_drake import _validation as v
-from fl_drake.choices import Controller, ControlMode
-from fl_drake.diagrams.disturbances import (
-    add_actuation_disturbances,
-    add_generalized_force_disturbances,
-    add_measurement_disturbances,
-    add_velocity_noise,
-)
+from fl_drake.choices import Controller
+from fl_drake.diagrams._tracking_stages import FL_LAWS, add_controller, add_logger, add_sensing
+from fl_drake.diagrams.disturbances import add_actuation_disturbances, add_generalized_force_disturbances
 from fl_drake.diagrams.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
 from fl_drake.plant_disturbances import add_rotor_actuators, apply_body_scaling, apply_rotor_inertia
-from fl_drake.systems.adaptive_computed_torque import AdaptiveComputedTorqueController
-from fl_drake.systems.drake_idc import make_drake_idc
 from fl_drake.systems.finite_difference import FiniteDifferenceEstimator
-from fl_drake.systems.fl_law import FeedbackLinearizationLaw
 from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
-from fl_drake.systems.joint_encoder import JointEncoder
 from fl_drake.systems.joint_friction import JointFriction
 from fl_drake.systems.model_change_correction import ModelChangeCorrection
 from fl_drake.systems.residual_targets import ResidualTargetConfig
@@ -74,7 +67,29 @@ __all__ = ["CONTROLLERS", "TrackingDiagram", "TrackingDiagramConfig", "build_tra
 
 CONTROLLERS = tuple(m.value for m in Controller)
 """Deprecated (one release): use :class:`fl_drake.choices.Controller`."""
-_FL_LAWS = (Controller.NOMINAL, Controller.LEARNED, Controller.ORACLE, Controller.PD)
+
+
+class _LegacyLogger:
+    """``FindLog`` of one signal's rows of the multiplexed logger (:attr:`TrackingDiagram.loggers`)."""
+
+    def __init__(self, logger: VectorLogSink, rows: slice) -> None:
+        self._logger, self._rows = logger, rows
+
+    def FindLog(self, context: Context) -> _LegacyLog:  # noqa: N802 - the VectorLogSink name
+        log = self._logger.FindLog(context)
+        return _LegacyLog(log.sample_times().copy(), log.data()[self._rows].copy())
+
+
+@dataclass(frozen=True)
+class _LegacyLog:
+    times: np.ndarray
+    rows: np.ndarray
+
+    def sample_times(self) -> np.ndarray:
+        return self.times
+
+    def data(self) -> np.ndarray:
+        return self.rows
 
 
 @dataclass(frozen=True)
@@ -192,6 +207,14 @@ class TrackingDiagram:
             out["training_valid"] = training[:, 4 * n]
         return out
 
+    @property
+    def loggers(self) -> dict[str, _LegacyLogger]:
+        """Deprecated (use :meth:`logs`): one logger-like view per signal, ``FindLog(context)`` → ``sample_times()``,
+        ``data()`` (rows = the signal, columns = ticks), as the per-signal loggers of earlier releases gave."""
+        warnings.warn("TrackingDiagram.loggers is deprecated: use TrackingDiagram.logs(context)", DeprecationWarning,
+                      stacklevel=2)
+        return {name: _LegacyLogger(self.logger, rows) for name, rows in self.log_layout.items()}
+
     def gp(self, context: Context) -> OnlineGaussianProcess | None:
         """The learner's live GP in a root context (None without a learner); ``.copy()`` it to keep a snapshot.
 
@@ -203,58 +226,6 @@ class TrackingDiagram:
         if self.learner is None:
             return None
         return self.learner.gp_in(self.learner.GetMyContextFromRoot(context))
-
-
-def _add_controller(builder: DiagramBuilder, config: TrackingDiagramConfig, nominal: MultibodyPlant,
-                    nominal_context: Context) -> System:
-    kind = config.controller
-    if kind in _FL_LAWS:
-        mode = ControlMode.PD if kind == Controller.PD else ControlMode.COMPUTED_TORQUE
-        system = FeedbackLinearizationLaw(nominal, nominal_context, config.gains, mode)
-    elif kind == Controller.ADAPTIVE:
-        system = AdaptiveComputedTorqueController(nominal, nominal_context, config.adaptive_gains,
-                                                  period_s=config.period_s)
-    else:
-        system = make_drake_idc(nominal, nominal_context, config.gains)
-    return builder.AddNamedSystem("controller", system)
-
-
-def _after_step_path(config: TrackingDiagramConfig) -> tuple:
-    """Sensing, disturbances and encoder hold of a measurement path read *after* the plant's step.
-
-    A reader in the discrete phase of ``t_k`` (the :class:`TorqueResidualSampler`) sees the plant's ``q_{k+1}``
-    directly, but a sample held before the step (any delay stage) one period late: with a delay of d >= 1 periods
-    the path is built with d − 1 (taken off the stated delay first) and an encoder that holds its samples.
-    """
-    tc, sensing, disturbances = config.period_s, config.sensing, config.disturbances
-    if sensing.delay_steps(tc) > 0:
-        return replace(sensing, delay_s=sensing.delay_s - tc), disturbances, True
-    if disturbances.delay_steps(tc) > 0:
-        return sensing, replace(disturbances, delay_s=disturbances.delay_s - tc), True
-    return sensing, disturbances, False
-
-
-def _add_sensing(builder: DiagramBuilder, config: TrackingDiagramConfig, plant: MultibodyPlant,
-                 estimator: System) -> tuple:
-    n, tc = plant.num_positions(), config.period_s
-    sensing, disturbances, hold = config.sensing, config.disturbances, False
-    if isinstance(estimator, TorqueResidualSampler):
-        sensing, disturbances, hold = _after_step_path(config)
-    if sensing.is_ideal and sensing.delay_s == 0.0 and not hold:
-        encoder = builder.AddNamedSystem("encoder", MatrixGain(np.hstack([np.eye(n), np.zeros((n, n))])))
-        builder.Connect(plant.get_state_output_port(), encoder.get_input_port())
-        measured = encoder.get_output_port()
-    else:
-        encoder = builder.AddNamedSystem("encoder", JointEncoder(n, sensing, period_s=tc, seed=config.seed,
-                                                                 hold=hold))
-        builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
-        measured = encoder.get_measured_position_output_port()
-    measured = add_measurement_disturbances(builder, measured, disturbances, tc)
-    name = "estimator_and_residual_target" if isinstance(estimator, TorqueResidualSampler) else "estimator"
-    estimator = builder.AddNamedSystem(name, estimator)
-    builder.Connect(measured, estimator.get_measured_position_input_port())
-    estimate = add_velocity_noise(builder, estimator.get_estimated_state_output_port(), config.disturbances, tc)
-    return encoder, estimator, estimate
 
 
 def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | None = None) -> TrackingDiagram:
@@ -329,8 +300,8 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
                                                  velocity, packed_applied=True)
     else:
         estimator_system = FiniteDifferenceEstimator(n, config.estimator, period_s=tc, velocity_weights=velocity)
-    encoder, estimator, estimate = _add_sensing(builder, config, plant, estimator_system)
-    controller = _add_controller(builder, config, nominal, nominal_context)
+    encoder, estimator, estimate = add_sensing(builder, config, plant, estimator_system)
+    controller = add_controller(builder, config, nominal, nominal_context)
     builder.Connect(estimate, controller.GetInputPort("estimated_state"))
     builder.Connect(trajectory.get_desired_state_output_port(), controller.GetInputPort("desired_state"))
     actuation = add_actuation_disturbances(builder, controller.GetOutputPort("actuation"), plant, d, tc)
@@ -352,7 +323,7 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
     u_port = zeros.get_output_port()
     correction = zeros.get_output_port()
     target = learner = None
-    if config.controller in _FL_LAWS:
+    if config.controller in FL_LAWS:
         u_port = controller.GetOutputPort("commanded_acceleration")
     if gp is not None:
         target = estimator
@@ -376,17 +347,17 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
         builder.Connect(estimate, oracle.get_estimated_state_input_port())
         builder.Connect(u_port, oracle.get_commanded_acceleration_input_port())
         correction = oracle.get_correction_output_port()
-    if config.controller in _FL_LAWS:
+    if config.controller in FL_LAWS:
         builder.Connect(correction, controller.GetInputPort("correction"))
 
     period = tc if config.log_period_s is None else config.log_period_s
     signals = {"state": plant.get_state_output_port(), "desired": trajectory.get_desired_state_output_port(),
                "torque": controller.GetOutputPort("generalized_force"), "correction": correction,
                "commanded_acceleration": u_port}
-    logger, layout = _add_logger(builder, "log", signals, period)
+    logger, layout = add_logger(builder, "log", signals, period)
     training_logger = None
     if config.log_training and target is not None:
-        training_logger, _ = _add_logger(builder, "log_training", {
+        training_logger, _ = add_logger(builder, "log_training", {
             name: target.GetOutputPort(name) for name in ("training_input", "training_target", "training_valid")},
             period)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
@@ -405,18 +376,3 @@ def build_tracking_diagram(config: TrackingDiagramConfig, meshcat: Meshcat | Non
         end_effector_frame=config.end_effector(plant, instance), gp_metadata=metadata, scene_graph=scene_graph,
         config=config,
     )
-
-
-def _add_logger(builder: DiagramBuilder, name: str, signals: Mapping, period: float
-                ) -> tuple[VectorLogSink, dict[str, slice]]:
-    """One ``VectorLogSink`` of the multiplexed ``signals`` (name → output port) and the rows of each."""
-    sizes = [port.size() for port in signals.values()]
-    stack = builder.AddNamedSystem(f"{name}_stack", Multiplexer(sizes))
-    layout, start = {}, 0
-    for i, (signal, port) in enumerate(signals.items()):
-        builder.Connect(port, stack.get_input_port(i))
-        layout[signal] = slice(start, start + sizes[i])
-        start += sizes[i]
-    sink = builder.AddNamedSystem(name, VectorLogSink(start, period))
-    builder.Connect(stack.get_output_port(0), sink.get_input_port())
-    return sink, layout

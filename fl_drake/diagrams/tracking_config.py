@@ -30,7 +30,7 @@ from pathlib import Path
 from fl_drake import _validation as v
 from fl_drake.choices import Controller, Distribution
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
-from fl_drake.config._aliases import Keyword, into, keyword_aliases, rename
+from fl_drake.config.aliases import Keyword, into, keyword_aliases, rename
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.payload import Payload
 from fl_drake.learning import GPConfig
@@ -69,7 +69,7 @@ TRACKING_ALIASES = {
     "smoothing_window": into("estimator", "smoothing_window", EstimatorConfig, deprecated=True),
     "encoder": Keyword("sensing", _sensing_from_encoder, lambda c: c.sensing, deprecated=True),
 }
-"""The extra keywords of the tracking configs (:func:`fl_drake.config._aliases.keyword_aliases`)."""
+"""The extra keywords of the tracking configs (:func:`fl_drake.config.aliases.keyword_aliases`)."""
 
 
 @keyword_aliases(**TRACKING_ALIASES)

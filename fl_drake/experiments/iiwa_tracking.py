@@ -27,7 +27,7 @@ from pydrake.systems.analysis import Simulator
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, AccelerationScale, Controller
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig
-from fl_drake.config._aliases import keyword_aliases
+from fl_drake.config.aliases import keyword_aliases
 from fl_drake.diagrams.tracking import TrackingDiagram, build_tracking_diagram
 from fl_drake.diagrams.tracking_config import TRACKING_ALIASES, TrackingDiagramConfig
 from fl_drake.experiments.iiwa_results import IiwaComparison, TrackingResult, payload_metrics

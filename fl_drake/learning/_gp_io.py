@@ -110,6 +110,13 @@ def _json_member(p: str, data: np.lib.npyio.NpzFile, name: str) -> object:
         raise GPFileError(f"{p}: member {name!r} is not valid JSON ({err})") from None
 
 
+def _json_object_member(p: str, data: np.lib.npyio.NpzFile, name: str) -> dict:
+    value = _json_member(p, data, name)
+    if not isinstance(value, dict):
+        raise GPFileError(f"{p}: member {name!r} is not a JSON object")
+    return value
+
+
 def _check_format(p: str, data: np.lib.npyio.NpzFile) -> None:
     if "format" not in data.files:
         raise GPFileError(f"{p}: no 'format' member: not a file written by OnlineGaussianProcess.save")
@@ -128,10 +135,7 @@ def read_metadata_file(path: str | PathLike) -> dict:
     p, data = _open(path)
     with data:
         _check_format(p, data)
-        metadata = _json_member(p, data, "metadata")
-    if not isinstance(metadata, dict):
-        raise GPFileError(f"{p}: member 'metadata' is not a JSON object")
-    return metadata
+        return _json_object_member(p, data, "metadata")
 
 
 def read_state(path: str | PathLike) -> tuple[str, dict]:
@@ -139,9 +143,7 @@ def read_state(path: str | PathLike) -> tuple[str, dict]:
     p, data = _open(path)
     with data:
         _check_format(p, data)
-        meta = _json_member(p, data, "state_meta")
-        if not isinstance(meta, dict):
-            raise GPFileError(f"{p}: member 'state_meta' is not a JSON object")
+        meta = _json_object_member(p, data, "state_meta")
         arrays = {name: _member(p, data, name) for name in data.files if name not in _JSON_MEMBERS}
     return p, {"meta": meta, "arrays": arrays}
 

@@ -21,6 +21,9 @@ per step (``dsymv``).
 
 Storage invariant: while ``n < capacity`` there are no pending pairs and ``kinv[:n, :n]`` is exactly symmetric; once
 ``n == capacity`` only the lower triangle of ``kinv`` (= ``B``) is meaningful.
+
+Pickling, copies, the export of ``B`` and the pairs, and :meth:`~SlidingWindowInverse.restore` are inherited from
+:class:`~fl_drake.learning._window_state.WindowStateMixin`.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import numpy as np
 from scipy.linalg import blas
 
 from fl_drake.learning._kernel_math import se_kernel_lower, spd_inverse_lower
+from fl_drake.learning._window_state import WindowStateMixin
 
 PENDING = 4  # deferred rank-2 pairs per dsyr2k flush (in the 1 kHz iiwa loop at n = 200: 4 beat 8 by ~10 us/step)
 _dsymv = blas.dsymv
@@ -42,7 +46,7 @@ _daxpy = blas.daxpy
 _ddot = np.dot
 
 
-class SlidingWindowInverse:
+class SlidingWindowInverse(WindowStateMixin):
     """Ring buffer of samples with the inverse regularised kernel matrix over them (SE kernel in scaled units).
 
     Parameters
@@ -134,29 +138,6 @@ class SlidingWindowInverse:
         self._R = np.zeros((2, p))
         self._w = np.zeros(cap)
 
-    _STATE = ("X", "Y", "Z", "zz", "hzz", "Ys", "kinv", "alpha", "_C")
-
-    def __getstate__(self) -> dict:
-        """Pickle/copy state: parameters, the data buffers and counters (the work buffers and their views are
-        rebuilt by :meth:`__setstate__`, so that they stay views of each other)."""
-        params = (self.capacity, self.X.shape[1], self.Y.shape[1], self.sf2, self.noise_variance, self.jitter,
-                  self.refactor_every)
-        counters = (self.n, self.head, self.since_refactor, self.pending)
-        return {"params": params, "counters": counters, **{name: getattr(self, name) for name in self._STATE}}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__init__(*state["params"])
-        for name in self._STATE:
-            getattr(self, name)[:] = state[name]
-        np.subtract(self.log_sf2, self.hzz, out=self.ZC[:, -2])
-        self.n, self.head, self.since_refactor, self.pending = state["counters"]
-
-    def __deepcopy__(self, memo: dict) -> SlidingWindowInverse:
-        """Independent copy of the samples, ``Kinv``, ``alpha`` and counters (fresh work buffers)."""
-        new = SlidingWindowInverse.__new__(SlidingWindowInverse)
-        new.__setstate__(self.__getstate__())
-        return new
-
     # ------------------------------------------------------------------ reads
     def kernel_row(self, z: np.ndarray, zz: float) -> np.ndarray:
         """``k(z, Z[:n])`` written into a work buffer; returns that ``(n,)`` view (valid until the next call).
@@ -235,16 +216,6 @@ class SlidingWindowInverse:
             C = self._C[:, : 2 * self.pending]
             out += ((M @ C) * self._sign[: C.shape[1]]) @ C.T
         return out
-
-    def base_matrix(self) -> np.ndarray:
-        """The ``(n, n)`` symmetric base ``B`` in slot order (a new array, lower triangle mirrored)."""
-        n = self.n
-        low = np.tril(self.kinv[:n, :n])
-        return low + np.tril(low, -1).T
-
-    def pending_pairs(self) -> np.ndarray:
-        """``(n, 2 * pending)`` columns ``a_1, c_1, a_2, c_2, ...`` of the deferred pairs (a copy)."""
-        return self._C[: self.n, : 2 * self.pending].copy()
 
     def order(self) -> np.ndarray:
         """Slot indices of the samples, oldest first, ``(n,)``."""
@@ -386,42 +357,3 @@ class SlidingWindowInverse:
             self.kinv[:n, :n] = low + np.tril(low, -1).T
         self.alpha[n:] = 0.0
         self.alpha[:n] = _dsymm(1.0, inv, self.Ys[:n], lower=1)
-
-    def restore(
-        self,
-        X: np.ndarray,
-        Y: np.ndarray,
-        Z: np.ndarray,
-        zz: np.ndarray,
-        Ys: np.ndarray,
-        base: np.ndarray | None,
-        pairs: np.ndarray | None,
-        alpha: np.ndarray | None,
-        head: int = 0,
-        since_refactor: int = 0,
-    ) -> None:
-        """Replace the contents by ``m <= capacity`` samples in slot order; refactor if ``base`` is None.
-
-        ``base`` ``(m, m)`` symmetric, ``pairs`` ``(m, 2 r)`` (``r > 0`` only if ``m == capacity``) and ``alpha``
-        ``(m, p)`` are copied as given (bit-identical restore); ``r >= PENDING`` pairs are flushed at once.
-        """
-        m = X.shape[0]
-        for buf in (self.X, self.Y, self.Z, self.zz, self.Ys, self.alpha, self.kinv, self._C):
-            buf[:] = 0.0
-        self.X[:m], self.Y[:m], self.Z[:m], self.zz[:m], self.Ys[:m] = X, Y, Z, zz, Ys
-        np.multiply(self.zz, 0.5, out=self.hzz)
-        np.subtract(self.log_sf2, self.hzz, out=self.ZC[:, -2])
-        self.n, self.head, self.since_refactor, self.pending = m, head, since_refactor, 0
-        if base is None:
-            self.refactor()
-            return
-        self.kinv[:m, :m] = base
-        self.alpha[:m] = alpha
-        r2 = 0 if pairs is None else pairs.shape[1]
-        while r2:
-            step = min(r2, 2 * PENDING)
-            self._C[:m, :step] = pairs[:, :step]
-            self.pending = step // 2
-            if self.pending == PENDING:
-                self.flush()
-            pairs, r2 = pairs[:, step:], r2 - step

@@ -3,36 +3,32 @@
 The inverse ``Kinv = (K + (noise_variance + jitter) I)^{-1}`` of the kernel matrix and ``alpha = Kinv @ Y`` are kept in
 capacity-sized ring buffers. A new sample replaces the oldest one in its slot by a Schur-complement downdate
 (removal) followed by a block-inversion bordering update (insertion), fused into one symmetric rank-2 update of the
-lower triangle of ``Kinv``; these updates are collected and added eight at a time by one BLAS-3 ``dsyr2k``
+lower triangle of ``Kinv``; these updates are collected and added four at a time by one BLAS-3 ``dsyr2k``
 (see :mod:`fl_drake.learning._sliding_inverse`): ``O(n^2)`` per sample, no per-step factorisation. A full Cholesky
 refactorisation every ``GPConfig.refactor_every`` updates bounds round-off drift.
+
+:class:`OnlineGaussianProcess` defines the dataset, prediction, state and property methods here; it inherits the
+mean gradients from :mod:`fl_drake.learning._gp_gradient`, the hyperparameter fit from
+:mod:`fl_drake.learning._gp_fit` and the ``.npz`` files from :mod:`fl_drake.learning._gp_io` (private mixins).
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from dataclasses import replace
 
 import numpy as np
 
 from fl_drake._validation import boolean, fail, instance, integer
 from fl_drake.choices import Selection
+from fl_drake.learning._gp_fit import GPHyperparameterMixin
+from fl_drake.learning._gp_gradient import GPGradientMixin
 from fl_drake.learning._gp_io import GPFileError, GPFileMixin
 from fl_drake.learning._gp_state import build_state, parse_state
 from fl_drake.learning._gp_types import GPConfig, SquaredExponentialKernel
-from fl_drake.learning._kernel_math import (
-    array_error,
-    as_matrix,
-    as_points,
-    as_vector,
-    check_bounds,
-    maximise_log_marginal_likelihood,
-    neg_log_marginal_likelihood,
-    positive_scale,
-)
+from fl_drake.learning._kernel_math import as_matrix, as_points, as_vector, positive_scale
 from fl_drake.learning._sliding_inverse import SlidingWindowInverse
-from fl_drake.learning._window_reads import cross_kernel, mean_and_gradient
+from fl_drake.learning._window_reads import cross_kernel
 
 __all__ = ["GPConfig", "GPFileError", "OnlineGaussianProcess", "SquaredExponentialKernel"]
 
@@ -40,7 +36,7 @@ _OWNER = "OnlineGaussianProcess"
 _ddot = np.dot
 
 
-class OnlineGaussianProcess(GPFileMixin):
+class OnlineGaussianProcess(GPGradientMixin, GPHyperparameterMixin, GPFileMixin):
     """Multi-output exact GP (zero prior mean, shared kernel) over a sliding window of at most ``capacity`` samples.
 
     Parameters
@@ -262,128 +258,6 @@ class OnlineGaussianProcess(GPFileMixin):
             return mean
         var = self._sf2 - np.einsum("ij,ij->i", core.kinv_right(Kq), Kq)
         return mean, np.sqrt(np.maximum(var, 0.0))[:, None] * self._out_scale
-
-    def predict_with_gradient(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and its analytic Jacobian, vectorised over query points (one kernel evaluation).
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(d,)`` single query or ``(m, d)`` queries, original input units; finite.
-
-        Returns
-        -------
-        tuple[numpy.ndarray, numpy.ndarray]
-            Mean ``(p,)`` / ``(m, p)`` in original output units and ``d mean / d x`` ``(p, d)`` / ``(m, p, d)`` in
-            original output units per original input unit.
-        """
-        Xq, single = as_points(X, self._d, "OnlineGaussianProcess.predict_with_gradient", "X")
-        mean, grad = self._mean_and_gradient(Xq)
-        return (mean[0], grad[0]) if single else (mean, grad)
-
-    def mean_gradient(self, x: np.ndarray) -> np.ndarray:
-        """Analytic Jacobian of the posterior mean, vectorised over query points.
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            ``(d,)`` input or ``(m, d)`` inputs, original units; finite.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(p, d)`` (or ``(m, p, d)``) ``d mean / d x`` in original output units per original input unit.
-        """
-        Xq, single = as_points(x, self._d, "OnlineGaussianProcess.mean_gradient", "x")
-        grad = self._mean_and_gradient(Xq)[1]
-        return grad[0] if single else grad
-
-    def _mean_and_gradient(self, Xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Mean ``(m, p)`` and Jacobian ``(m, p, d)`` at ``(m, d)`` validated queries, original units."""
-        mean, grad = mean_and_gradient(self._core, Xq * self._zscale)
-        return mean * self._out_scale, grad * (self._out_scale[:, None] * self._zscale)
-
-    # ------------------------------------------------------------------ hyperparameters
-    def _theta(self) -> np.ndarray:
-        k = self._kernel
-        noise = max(self._config.noise_variance, 1e-300)
-        return np.log(np.r_[np.asarray(k.lengthscales), k.signal_variance, noise])
-
-    def log_marginal_likelihood(self) -> float:
-        """Log marginal likelihood of the current dataset (summed over outputs, scaled output units); O(n^3)."""
-        core = self._core
-        if core.n == 0:
-            return 0.0
-        idx = core.order()
-        Zs = core.X[idx] / self._in_scale
-        nll, _ = neg_log_marginal_likelihood(self._theta(), Zs, core.Ys[idx], self._config.jitter)
-        return -nll
-
-    def fit_hyperparameters(
-        self,
-        X: np.ndarray,
-        Y: np.ndarray,
-        *,
-        lengthscale_bounds: tuple[float, float] = (1e-2, 1e3),
-        signal_variance_bounds: tuple[float, float] = (1e-4, 1e4),
-        noise_variance_bounds: tuple[float, float] = (1e-8, 1e1),
-        n_restarts: int = 0,
-        seed: int | np.random.Generator | None = 0,
-        maxiter: int = 200,
-    ) -> OnlineGaussianProcess:
-        """Maximise the log marginal likelihood (L-BFGS-B over log-parameters, bounded), then refit the dataset.
-
-        Lengthscales, signal variance and noise variance are optimised on the last ``capacity`` rows of
-        ``(X, Y)``; the kernel and ``config.noise_variance`` are replaced, and the dataset becomes those rows
-        (bypassing decimation/selection; the decimation counter restarts). Bounds are in scaled units
-        (lengthscales: scaled input units; variances: scaled output units squared).
-
-        Parameters
-        ----------
-        X : numpy.ndarray
-            ``(m, d)`` inputs, original units; ``m >= 2``.
-        Y : numpy.ndarray
-            ``(m, p)`` targets, original units.
-        lengthscale_bounds, signal_variance_bounds, noise_variance_bounds : tuple[float, float]
-            Positive ``(low, high)`` bounds.
-        n_restarts : int
-            Extra random starts (log-uniform within bounds) besides the current hyperparameters (>= 0).
-        seed : int or numpy.random.Generator or None
-            Randomness for the restarts.
-        maxiter : int
-            Iteration limit per L-BFGS-B run (>= 1).
-
-        Returns
-        -------
-        OnlineGaussianProcess
-            ``self``.
-        """
-        owner = "OnlineGaussianProcess.fit_hyperparameters"
-        X = as_matrix(X, self._d, owner, "X")
-        Y = as_matrix(Y, self._p, owner, "Y", rows=X.shape[0])
-        if X.shape[0] < 2:
-            raise array_error(owner, "X", "at least 2 rows", f"an array of shape {X.shape}")
-        bounds = tuple(check_bounds(owner, name, value) for name, value in (
-            ("lengthscale_bounds", lengthscale_bounds),
-            ("signal_variance_bounds", signal_variance_bounds),
-            ("noise_variance_bounds", noise_variance_bounds),
-        ))
-        n_restarts = integer(owner, "n_restarts", n_restarts, 0)
-        maxiter = integer(owner, "maxiter", maxiter, 1)
-        if seed is not None and not isinstance(seed, np.random.Generator):
-            seed = integer(owner, "seed", seed, 0)
-        cap = self._config.capacity
-        log_theta = maximise_log_marginal_likelihood(
-            self._theta(), X[-cap:] / self._in_scale, Y[-cap:] / self._out_scale, self._config.jitter,
-            bounds, n_restarts, seed, maxiter,
-        )
-        theta = np.exp(log_theta)
-        kernel = SquaredExponentialKernel(tuple(theta[: self._d]), float(theta[self._d]))
-        self._set_hyper(kernel, replace(self._config, noise_variance=float(theta[self._d + 1])))
-        X, Y = X[-cap:], Y[-cap:]
-        Z = X * self._zscale
-        self._core.restore(X, Y, Z, np.einsum("ij,ij->i", Z, Z), Y / self._out_scale, None, None, None)
-        return self
 
     # ------------------------------------------------------------------ state, copies and files
     def to_state(self) -> dict:

@@ -105,18 +105,44 @@ class _Terms:
         self.dn_bar = dn_a - (dm_au * self.n_u[:, None] + self.m_au[:, None] * dn_u) / j2
 
 
+def _plus_residual(gp: OnlineGaussianProcess | None, X: np.ndarray, A: np.ndarray, value: np.ndarray,
+                   d_x: np.ndarray, d_a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """value + ε(x, a) and its partials ∂/∂x (m, 4), ∂/∂a (m,), ε the posterior mean of ``gp`` (none if None)."""
+    if gp is None:
+        return value, d_x, d_a
+    mean, jac = gp_mean_and_jacobian(gp, np.column_stack([X, A]))
+    return value + mean, d_x + jac[:, :4], d_a + jac[:, 4]
+
+
 def _passive(dynamics: PendubotDynamics, terms: _Terms, X: np.ndarray, A: np.ndarray):
     """q̈_u = −(n_u + M_au a)/M_uu + ε_u(x, a) and its partials (m,), (m, 4), (m,) for actuated accelerations a."""
     j2 = terms.j2
     qdd_u = -(terms.n_u + terms.m_au * A) / j2
     d_x = -(terms.dn_u + terms.dm_au * A[:, None]) / j2
     d_a = -terms.m_au / j2
-    if dynamics.residual is not None:
-        mean, jac = gp_mean_and_jacobian(dynamics.residual, np.column_stack([X, A]))
-        qdd_u = qdd_u + mean
-        d_x = d_x + jac[:, :4]
-        d_a = d_a + jac[:, 4]
-    return qdd_u, d_x, d_a
+    return _plus_residual(dynamics.residual, X, A, qdd_u, d_x, d_a)
+
+
+def _state_derivative(
+    X: np.ndarray, qdd_a: np.ndarray, qdd_u: np.ndarray, da_x: np.ndarray | None, du_x: np.ndarray,
+    da_u: np.ndarray | float, du_u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ẋ = (q̇1, q̇2, q̈_a, q̈_u) (m, 4) and its Jacobians (m, 4, 4), (m, 4) from the accelerations' partials.
+
+    ``da_x`` None: q̈_a does not depend on x; ``da_u`` may be a scalar.
+    """
+    m = X.shape[0]
+    F = np.column_stack([X[:, 2], X[:, 3], qdd_a, qdd_u])
+    Fx = np.zeros((m, 4, 4))
+    Fx[:, 0, 2] = 1.0
+    Fx[:, 1, 3] = 1.0
+    if da_x is not None:
+        Fx[:, 2, :] = da_x
+    Fx[:, 3, :] = du_x
+    Fu = np.zeros((m, 4))
+    Fu[:, 2] = da_u
+    Fu[:, 3] = du_u
+    return F, Fx, Fu
 
 
 def _as_points(X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -149,16 +175,7 @@ def pfl_dynamics_and_jacobians(
     X, U = _as_points(X, U)
     terms = _Terms(dynamics, X)
     qdd_u, d_x, d_u = _passive(dynamics, terms, X, U)
-    m = X.shape[0]
-    F = np.column_stack([X[:, 2], X[:, 3], U, qdd_u])
-    Fx = np.zeros((m, 4, 4))
-    Fx[:, 0, 2] = 1.0
-    Fx[:, 1, 3] = 1.0
-    Fx[:, 3, :] = d_x
-    Fu = np.zeros((m, 4))
-    Fu[:, 2] = 1.0
-    Fu[:, 3] = d_u
-    return F, Fx, Fu
+    return _state_derivative(X, U, qdd_u, None, d_x, 1.0, d_u)
 
 
 def torque_dynamics_and_jacobians(
@@ -186,17 +203,7 @@ def torque_dynamics_and_jacobians(
     da_x = -(terms.dn_bar + terms.dm_bar * qdd_a[:, None]) / terms.m_bar[:, None]
     da_u = 1.0 / terms.m_bar
     qdd_u, du_x, du_a = _passive(dynamics, terms, X, qdd_a)
-    m = X.shape[0]
-    F = np.column_stack([X[:, 2], X[:, 3], qdd_a, qdd_u])
-    Fx = np.zeros((m, 4, 4))
-    Fx[:, 0, 2] = 1.0
-    Fx[:, 1, 3] = 1.0
-    Fx[:, 2, :] = da_x
-    Fx[:, 3, :] = du_x + du_a[:, None] * da_x
-    Fu = np.zeros((m, 4))
-    Fu[:, 2] = da_u
-    Fu[:, 3] = du_a * da_u
-    return F, Fx, Fu
+    return _state_derivative(X, qdd_a, qdd_u, da_x, du_x + du_a[:, None] * da_x, da_u, du_a * da_u)
 
 
 def pfl_torque_and_jacobians(
@@ -223,12 +230,7 @@ def pfl_torque_and_jacobians(
     tau = terms.m_bar * U + terms.n_bar
     d_x = terms.dm_bar * U[:, None] + terms.dn_bar
     d_u = terms.m_bar.copy()
-    if dynamics.actuated_residual is not None:
-        mean, jac = gp_mean_and_jacobian(dynamics.actuated_residual, np.column_stack([X, U]))
-        tau = tau + mean
-        d_x = d_x + jac[:, :4]
-        d_u = d_u + jac[:, 4]
-    return tau, d_x, d_u
+    return _plus_residual(dynamics.actuated_residual, X, U, tau, d_x, d_u)
 
 
 def pfl_torque_values(dynamics: PendubotDynamics, X: np.ndarray, U: np.ndarray) -> np.ndarray:

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
 from fl_drake._validation import boolean, broadcast, check_plant, fail, instance, is_real, per_joint, positive
 from fl_drake.inertial_regressor import InertialRegressor
+from fl_drake.systems.feedback_linearization import _saturate_into, actuation_permutation, effort_limits
 
 __all__ = ["AdaptiveComputedTorqueController", "AdaptiveGains"]
 
@@ -178,9 +178,7 @@ class AdaptiveComputedTorqueController(LeafSystem):
                  gains: AdaptiveGains | None = None, *, period_s: float, saturate: bool = True) -> None:
         super().__init__()
         n = check_plant(plant, fully_actuated=True)
-        B = plant.MakeActuationMatrix()
-        if not (np.all((B == 0.0) | (B == 1.0)) and np.all(B.sum(0) == 1.0) and np.all(B.sum(1) == 1.0)):
-            raise ValueError("plant: expected an actuation matrix that is a permutation (one unit actuator per joint)")
+        B = actuation_permutation(plant).T  # τ = B @ actuation
         gains = AdaptiveGains() if gains is None else instance("AdaptiveComputedTorqueController", "gains", gains,
                                                                 AdaptiveGains)
         self._period = positive("AdaptiveComputedTorqueController", "period_s", period_s, unit="s")
@@ -209,9 +207,7 @@ class AdaptiveComputedTorqueController(LeafSystem):
         self._gains, self._n, self._p, self._saturate = gains, n, p, bool(saturate)
         self._dof_of_actuator = np.argmax(B, axis=0)  # actuation[a] = tau[dof_of_actuator[a]]
         self._actuator_of_dof = np.argmax(B, axis=1)  # tau[j] = actuation[actuator_of_dof[j]]
-        limits = np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
-                           for i in range(plant.num_actuators())])
-        self._limit = np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)  # actuator order
+        self._limit = effort_limits(plant)  # actuator order
 
         self._theta_index = self.DeclareDiscreteState(theta0)
         self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
@@ -300,18 +296,10 @@ class AdaptiveComputedTorqueController(LeafSystem):
         out[:, self._p] = v - v_r
 
     def _calc_tau(self, context: Context, value: AbstractValue) -> None:
-        n = self._n
         ys = self._regressor_cache.Eval(context)
         theta = context.get_discrete_state(self._theta_index).get_value()
         tau = ys[:, :self._p] @ theta - self._kd * ys[:, self._p]
-        actuation = tau[self._dof_of_actuator]
-        out = value.get_mutable_value()
-        if self._saturate and not (np.abs(actuation) <= self._limit).all():  # NaN counts as clipped, as np.clip
-            np.clip(actuation, -self._limit, self._limit, out=out[:n])
-            out[n] = 1.0
-        else:
-            out[:n] = actuation
-            out[n] = 0.0
+        _saturate_into(value.get_mutable_value(), tau[self._dof_of_actuator], self._limit, self._saturate)
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tau_cache.Eval(context)[: self._n])

@@ -58,6 +58,17 @@ def effort_limits(plant: MultibodyPlant) -> np.ndarray:
     return np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
 
 
+def _saturate_into(out: np.ndarray, actuation: np.ndarray, limit: np.ndarray, saturate: bool) -> None:
+    """``out[:n]`` = ``actuation`` clipped at ``±limit`` if ``saturate``, ``out[n]`` = 1.0 if it clipped, else 0.0."""
+    n = actuation.shape[0]
+    if saturate and not (np.abs(actuation) <= limit).all():  # NaN counts as clipped, as np.clip
+        np.clip(actuation, -limit, limit, out=out[:n])
+        out[n] = 1.0
+    else:
+        out[:n] = actuation
+        out[n] = 0.0
+
+
 def _gain_tuple(name: str, value: object) -> float | tuple[float, ...]:
     if isinstance(value, bool):
         raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, received {value!r}")
@@ -323,12 +334,7 @@ class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
         out = value.get_mutable_value()
         out[n + 1:] = tau
         actuation = tau if self._identity else tau[self._dof_of_actuator]
-        if self._saturate and not (np.abs(actuation) <= self._limit).all():  # NaN counts as clipped, as np.clip
-            out[:n] = np.clip(actuation, -self._limit, self._limit)
-            out[n] = 1.0
-        else:
-            out[:n] = actuation
-            out[n] = 0.0
+        _saturate_into(out, actuation, self._limit, self._saturate)
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tau_cache.Eval(context)[: self._n])

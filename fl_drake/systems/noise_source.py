@@ -18,16 +18,13 @@ Cost: constructing a Philox generator takes about 12 µs; the source keeps one a
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from fl_drake import _validation as v
+from fl_drake.systems import step_records
 
 __all__ = ["GaussianNoiseSource"]
-
-_STEP_TOLERANCE = 1e-6  # fraction of a period: t within this of a sample instant counts as that instant
 
 
 class GaussianNoiseSource(LeafSystem):
@@ -97,7 +94,7 @@ class GaussianNoiseSource(LeafSystem):
         time : float
             Time [s].
         """
-        return max(math.floor(time / self._period + _STEP_TOLERANCE), 0)
+        return max(step_records.step_index(time, self._period), 0)
 
     def sample(self, step: int) -> np.ndarray:
         """The noise of step ``step``: ``σ ⊙ z_step``, ``(size,)``.

@@ -177,9 +177,7 @@ class StepRecords:
         name : str
             A field name.
         """
-        piece = self._slices[name]
-        offset = 2 + ((int(round(state[0])) - slot) % self._depth) * self._record_size
-        return state[offset + piece.start: offset + piece.stop]
+        return self.row(state, int(round(state[0])) - slot)[self._slices[name]]
 
     def advance(self, state: np.ndarray, step: int) -> int:
         """Make ``step`` the newest record of ``state`` in place and return the number of valid records.

@@ -29,10 +29,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
 from fl_drake import _validation as v
+from fl_drake.systems.step_records import step_index
 
 __all__ = ["TorqueResponse"]
-
-_STEP_TOLERANCE = 1e-6  # fraction of a period: t within this of a sample instant counts as that instant
 
 
 class TorqueResponse(LeafSystem):
@@ -118,7 +117,7 @@ class TorqueResponse(LeafSystem):
 
     def _calc_tick(self, context: Context, value: AbstractValue) -> None:
         out = value.get_mutable_value()
-        k = max(math.floor(context.get_time() / self._period + _STEP_TOLERANCE), 0)
+        k = max(step_index(context.get_time(), self._period), 0)
         x = context.get_discrete_state(self._state_index).get_value()
         out[0] = float(k)
         if x[0] == k:
