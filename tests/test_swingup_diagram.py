@@ -74,6 +74,13 @@ def test_systems_are_named_ports_exported_and_loggers_returned():
     assert "zero_residual" in {s.get_name() for s in plain.diagram.GetSystems()}
 
 
+@pytest.mark.parametrize("delay_steps", [0, 2])
+def test_a_stated_delay_shifts_the_pairing_by_its_periods(delay_steps):
+    trial = build_swingup_diagram(_config(sensing=SensingConfig(delay_s=delay_steps * 1e-3)))
+    assert trial.encoder.delay_steps == delay_steps
+    assert trial.target.config.lag == trial.estimator.lag + delay_steps
+
+
 def test_trial_config_pickles():
     config = _config(sensing=SensingConfig(encoder_bits=16), disturbances=Disturbances(torque_noise_std=0.1))
     again = pickle.loads(pickle.dumps(config))

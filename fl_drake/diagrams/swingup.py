@@ -258,7 +258,8 @@ def build_swingup_diagram(config: SwingUpTrialConfig, meshcat: Meshcat | None = 
     else:
         a = config.actuated
         target = _named(builder, ActuatedResidualTarget(nominal, nominal_context, ActuatedResidualTargetConfig(
-            tc, estimator.lag, a.acceleration_input, a.state_source, a.skip_saturated)), "residual_target")
+            tc, estimator.lag + config.sensing.delay_steps(tc), a.acceleration_input, a.state_source,
+            a.skip_saturated)), "residual_target")  # a stated delay shifts the sample's step back by its periods
         learner = _named(builder, GaussianProcessResidualLearner(config.actuated_gp, ResidualLearnerConfig(
             period_s=tc, learn=config.learn_online)), "learner")
         query = _named(builder, Multiplexer([4, 1]), "query")
