@@ -5,7 +5,8 @@ condition and 50 pulse runs: about 1,000 runs) and :func:`~fl_drake.experiments.
 on a local pool of 2 workers, then re-runs one sweep per robot with 1 worker (Pendubot: the *online* variant; iiwa:
 the whole grid) into a fresh directory for the speed-up. Prints the tables and writes ``bench_robustness.json``::
 
-    python benchmarks/bench_robustness.py [--robots pendubot iiwa] [--quick] [--no-speedup] [--out DIR]
+    python benchmarks/bench_robustness.py [--robots pendubot iiwa] [--quick] [--no-speedup] [--speedup-points N]
+        [--out DIR]
 
 Every sweep streams to a JSON-lines file under ``--out``: re-running an interrupted benchmark resumes (the
 speed-up directories are emptied first, so their timings are always fresh).
@@ -18,6 +19,7 @@ import os
 import shutil
 import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -32,6 +34,25 @@ def _say(message: str) -> None:
     print(f"[bench_robustness {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
 
 
+def _subset_speedup(out: Path, policy: str, points: int) -> dict[str, object]:
+    """Wall time of the first ``points`` points of a frozen-policy sweep on 2 workers and on 1 (fresh files)."""
+    from fl_drake.experiments.pendubot_robustness import dfki_learning_config, robustness_points
+    from fl_drake.robustness import run_sweep
+
+    subset = robustness_points("frozen", policy_path=policy, learning=dfki_learning_config(0), num_values=2,
+                               num_pulse_runs=1)[:points]
+    walls = {}
+    for workers in (2, 1):
+        folder = out / f"pendubot_speedup_{workers}"
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        start = time.perf_counter()
+        run_sweep(subset, results=folder / "frozen.jsonl", max_workers=workers, progress=False)
+        walls[workers] = time.perf_counter() - start
+    return {"variant": f"frozen ({len(subset)}-point subset)", "runs": len(subset), "wall_1_worker_s": walls[1],
+            "wall_2_workers_s": walls[2], "speedup": walls[1] / walls[2]}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point (see the module docstring).
 
@@ -44,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", nargs="+", choices=("pendubot", "iiwa"), default=["pendubot", "iiwa"])
     parser.add_argument("--quick", action="store_true", help="reduced grids (a check, not the figures)")
     parser.add_argument("--no-speedup", action="store_true", help="skip the 1-worker re-runs")
+    parser.add_argument("--speedup-points", type=int, default=None,
+                        help="measure the speed-up on the first N points of a frozen Pendubot sweep (on 2 workers, "
+                             "then 1) instead of re-running the whole online sweep and the iiwa grid on 1 worker")
     add_out_argument(parser, "robustness")
     args = parser.parse_args(argv)
     report: dict[str, object] = {"quick": args.quick, "cpus": os.cpu_count()}
@@ -53,7 +77,9 @@ def main(argv: list[str] | None = None) -> int:
         total = sum(full["wall_time_s"].values())
         _say(f"pendubot: {sum(full['runs'].values())} runs on 2 workers in {total:.0f} s")
         print(pendubot_table(full["summaries"]))
-        if not args.no_speedup:
+        if not args.no_speedup and args.speedup_points:
+            report["pendubot_speedup"] = _subset_speedup(args.out, full["policy"], args.speedup_points)
+        elif not args.no_speedup:
             single = args.out / "pendubot_1worker"
             shutil.rmtree(single, ignore_errors=True)
             one = run_pendubot_robustness(single, variants=["online"], quick=args.quick, max_workers=1,
@@ -68,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         grid = run_iiwa_robustness(two, quick=args.quick, max_workers=2, progress=_say)
         report["iiwa"] = grid
         print(iiwa_table(grid["rows"]))
-        if not args.no_speedup:
+        if not args.no_speedup and not args.speedup_points:
             single = args.out / "iiwa_1worker"
             shutil.rmtree(single, ignore_errors=True)
             one = run_iiwa_robustness(single, quick=args.quick, max_workers=1, progress=_say)
