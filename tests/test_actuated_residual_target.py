@@ -120,3 +120,13 @@ def test_bad_config_is_rejected():
         ActuatedResidualTargetConfig(period_s="1e-3")
     with pytest.raises(ValueError, match="config"):
         ActuatedResidualTarget(nominal_pendubot_plant(NOMINAL)[0], None, config="fast")
+
+
+def test_config_for_an_estimator_adds_the_stated_delay_to_its_lag():
+    estimator = EstimatorConfig(smoothing_window=7, polyorder=2)
+    learning = ResidualLearningConfig(acceleration_input="commanded")
+    config = ActuatedResidualTargetConfig.for_estimator(estimator, 1e-3, learning, delay_steps=3)
+    assert config.lag == estimator.lag + 3
+    assert config.acceleration_input == "commanded" and config.skip_saturated == learning.skip_saturated
+    with pytest.raises(ValueError, match="delay_steps"):
+        ActuatedResidualTargetConfig.for_estimator(estimator, 1e-3, learning, delay_steps=-1)

@@ -257,9 +257,10 @@ def build_swingup_diagram(config: SwingUpTrialConfig, meshcat: Meshcat | None = 
         residual = _named(builder, ConstantVectorSource(np.zeros(1)), "zero_residual").get_output_port()
     else:
         a = config.actuated
-        target = _named(builder, ActuatedResidualTarget(nominal, nominal_context, ActuatedResidualTargetConfig(
-            tc, estimator.lag + config.sensing.delay_steps(tc), a.acceleration_input, a.state_source,
-            a.skip_saturated)), "residual_target")  # a stated delay shifts the sample's step back by its periods
+        target = _named(builder, ActuatedResidualTarget(nominal, nominal_context, ActuatedResidualTargetConfig
+                                                        .for_estimator(config.estimator, tc, a,
+                                                                       config.sensing.delay_steps(tc))),
+                        "residual_target")
         learner = _named(builder, GaussianProcessResidualLearner(config.actuated_gp, ResidualLearnerConfig(
             period_s=tc, learn=config.learn_online)), "learner")
         query = _named(builder, Multiplexer([4, 1]), "query")

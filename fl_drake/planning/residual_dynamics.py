@@ -336,7 +336,7 @@ def PendubotResidualDynamics_(T):
             self._state_port = self.DeclareStateOutputPort("state", state_index)
 
         def _construct_copy(self, other, converter=None) -> None:
-            Impl._construct(self, other._dynamics, other._input_kind, converter=converter)
+            Impl._construct(self, other.dynamics, other.input_kind, converter=converter)
 
         def DoCalcTimeDerivatives(self, context, derivatives) -> None:
             """ẋ of :class:`PendubotDynamics` at the context's state and input.
@@ -368,6 +368,11 @@ def PendubotResidualDynamics_(T):
         def get_state_output_port(self):
             """Output ``state`` (4,)."""
             return self._state_port
+
+        @property
+        def input_kind(self) -> str:
+            """``"torque"`` or ``"acceleration"``: what the input port carries."""
+            return self._input_kind
 
         @property
         def dynamics(self) -> PendubotDynamics:

@@ -33,6 +33,8 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, V
 
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
+from fl_drake.config.estimation import EstimatorConfig
+from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.residuals import actuated_residual
 from fl_drake.systems.partial_feedback_linearization import ReducedActuatedModel
 from fl_drake.systems.step_records import StepRecords, step_index
@@ -73,6 +75,30 @@ class ActuatedResidualTargetConfig:
                            v.choice(o, "acceleration_input", self.acceleration_input, AccelerationInput))
         object.__setattr__(self, "state_source", v.choice(o, "state_source", self.state_source, StateSource))
         object.__setattr__(self, "skip_saturated", v.boolean(o, "skip_saturated", self.skip_saturated))
+
+    @classmethod
+    def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
+                      delay_steps: int = 0) -> ActuatedResidualTargetConfig:
+        """The target that pairs the samples of ``estimator`` (as
+        :meth:`~fl_drake.systems.residual_targets.ResidualTargetConfig.for_estimator` for the fully actuated one).
+
+        Parameters
+        ----------
+        estimator : EstimatorConfig
+            The estimator whose samples the target reads.
+        period_s : float
+            Control period Tc [s].
+        learning : ResidualLearningConfig
+            ``acceleration_input``, ``state_source``, ``skip_saturated``.
+        delay_steps : int
+            Stated measurement delay in periods, >= 0 (added to the lag).
+        """
+        o = "ActuatedResidualTargetConfig.for_estimator"
+        v.instance(o, "estimator", estimator, EstimatorConfig)
+        v.instance(o, "learning", learning, ResidualLearningConfig)
+        return cls(period_s=period_s, lag=estimator.lag + v.integer(o, "delay_steps", delay_steps, 0),
+                   acceleration_input=learning.acceleration_input, state_source=learning.state_source,
+                   skip_saturated=learning.skip_saturated)
 
 
 class ActuatedResidualTarget(LeafSystem):

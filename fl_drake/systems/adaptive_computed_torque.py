@@ -28,7 +28,7 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, V
 
 from fl_drake._validation import boolean, broadcast, check_plant, fail, instance, is_real, per_joint, positive
 from fl_drake.inertial_regressor import InertialRegressor
-from fl_drake.systems.feedback_linearization import _saturate_into, actuation_permutation, effort_limits
+from fl_drake.systems.feedback_linearization import actuation_permutation, effort_limits, saturate_into
 
 __all__ = ["AdaptiveComputedTorqueController", "AdaptiveGains"]
 
@@ -299,7 +299,7 @@ class AdaptiveComputedTorqueController(LeafSystem):
         ys = self._regressor_cache.Eval(context)
         theta = context.get_discrete_state(self._theta_index).get_value()
         tau = ys[:, :self._p] @ theta - self._kd * ys[:, self._p]
-        _saturate_into(value.get_mutable_value(), tau[self._dof_of_actuator], self._limit, self._saturate)
+        saturate_into(value.get_mutable_value(), tau[self._dof_of_actuator], self._limit, self._saturate)
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tau_cache.Eval(context)[: self._n])

@@ -58,7 +58,7 @@ def effort_limits(plant: MultibodyPlant) -> np.ndarray:
     return np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
 
 
-def _saturate_into(out: np.ndarray, actuation: np.ndarray, limit: np.ndarray, saturate: bool) -> None:
+def saturate_into(out: np.ndarray, actuation: np.ndarray, limit: np.ndarray, saturate: bool) -> None:
     """``out[:n]`` = ``actuation`` clipped at ``±limit`` if ``saturate``, ``out[n]`` = 1.0 if it clipped, else 0.0."""
     n = actuation.shape[0]
     if saturate and not (np.abs(actuation) <= limit).all():  # NaN counts as clipped, as np.clip
@@ -334,7 +334,7 @@ class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
         out = value.get_mutable_value()
         out[n + 1:] = tau
         actuation = tau if self._identity else tau[self._dof_of_actuator]
-        _saturate_into(out, actuation, self._limit, self._saturate)
+        saturate_into(out, actuation, self._limit, self._saturate)
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tau_cache.Eval(context)[: self._n])
