@@ -174,7 +174,7 @@ def bench_system(n: int, steps: int, rng: np.random.Generator) -> dict:
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource, Sine
 
-    from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+    from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
 
     gp = OnlineGaussianProcess(
         D, P, SquaredExponentialKernel((LENGTHSCALE,) * D), GPConfig(capacity=n, noise_variance=NOISE)

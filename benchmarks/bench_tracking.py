@@ -2,11 +2,11 @@
 
 * learned: :func:`fl_drake.diagrams.build_tracking_diagram` with the learned controller (C++ FL law, trajectory and
   logger; Python encoder if quantised; the discrete-phase estimator + residual target
-  :class:`~fl_drake.systems.TorqueResidualSampler` and the GP learner with a 200-point moving window updated every
+  :class:`~fl_drake.residual.TorqueResidualSampler` and the GP learner with a 200-point moving window updated every
   period: two Python update events per period, no Python output port) on the discrete true plant at 1 kHz;
 * nominal: the same loop without learning (ε = 0; the unrestricted-phase Python estimator);
 * peer: a loop without any Python system -- the same discrete true plant, Drake's C++ ``InverseDynamicsController``
-  on the same perturbed nominal model (:func:`fl_drake.systems.drake_idc.make_drake_idc`, as Drake ships it: its
+  on the same perturbed nominal model (:func:`fl_drake.controller.drake_idc.make_drake_idc`, as Drake ships it: its
   ``PidController`` carries inert integral states) fed by the plant state directly, the C++ trajectory source and
   one logger of the plant state.
 
@@ -48,18 +48,18 @@ from pydrake.systems.analysis import Simulator  # noqa: E402
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, MatrixGain, Multiplexer  # noqa: E402
 
+from fl_drake.controller.drake_idc import make_drake_idc  # noqa: E402
+from fl_drake.controller.fl_law import FeedbackLinearizationLaw  # noqa: E402
+from fl_drake.controller.trajectory_source import SinusoidalTrajectorySource  # noqa: E402
 from fl_drake.diagrams.tracking import build_tracking_diagram  # noqa: E402
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig  # noqa: E402
 from fl_drake.learning import OnlineGaussianProcess  # noqa: E402
 from fl_drake.models import add_iiwa7  # noqa: E402
 from fl_drake.reporting.tables import markdown_table  # noqa: E402
-from fl_drake.systems.drake_idc import make_drake_idc  # noqa: E402
-from fl_drake.systems.finite_difference import FiniteDifferenceEstimator  # noqa: E402
-from fl_drake.systems.fl_law import FeedbackLinearizationLaw  # noqa: E402
-from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig  # noqa: E402
-from fl_drake.systems.residual_targets import ResidualTargetConfig  # noqa: E402
-from fl_drake.systems.torque_residual_sampler import TorqueResidualSampler  # noqa: E402
-from fl_drake.systems.trajectory_source import SinusoidalTrajectorySource  # noqa: E402
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator  # noqa: E402
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig  # noqa: E402
+from fl_drake.residual.residual_targets import ResidualTargetConfig  # noqa: E402
+from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler  # noqa: E402
 
 _WARM_UP_S = 0.5  # the GP fills its 200-point window in the first 0.2 s
 _BLOCK_S = 0.5

@@ -1,11 +1,13 @@
 """fl_drake: learning feedback-linearization control without torque measurements, on Drake.
 
 The public names below are imported lazily (on first attribute access), so that ``fl-drake`` can set
-``OPENBLAS_NUM_THREADS`` before numpy loads. Subpackages: :mod:`fl_drake.learning` (GP, numpy/scipy only),
-:mod:`fl_drake.systems` (LeafSystems), :mod:`fl_drake.planning`, :mod:`fl_drake.diagrams` (builders),
-:mod:`fl_drake.experiments`, :mod:`fl_drake.analysis` (metrics), :mod:`fl_drake.robustness` (sweeps),
-:mod:`fl_drake.plotting`, :mod:`fl_drake.reporting`, :mod:`fl_drake.config` and :mod:`fl_drake.choices` (every
-configuration and choice), :mod:`fl_drake.cli`.
+``OPENBLAS_NUM_THREADS`` before numpy loads. Subpackages, world → measurement → controller → torque → world:
+:mod:`fl_drake.world` (the true robot's side), :mod:`fl_drake.controller` (the plant-free controller),
+:mod:`fl_drake.residual` (the learned residual's systems), :mod:`fl_drake.learning` (GP, numpy/scipy only),
+:mod:`fl_drake.planning`, :mod:`fl_drake.diagrams` (simulation builders), :mod:`fl_drake.experiments`,
+:mod:`fl_drake.analysis` (metrics), :mod:`fl_drake.robustness` (sweeps), :mod:`fl_drake.plotting`,
+:mod:`fl_drake.reporting`, :mod:`fl_drake.config` and :mod:`fl_drake.choices` (every configuration and choice),
+:mod:`fl_drake.cli`.
 """
 
 from __future__ import annotations
@@ -38,34 +40,31 @@ _EXPORTS = {
     "OnlineGaussianProcess": "fl_drake.learning",
     "SquaredExponentialKernel": "fl_drake.learning",
     # systems
-    "EncoderConfig": "fl_drake.systems",
-    "JointEncoder": "fl_drake.systems",
-    "FiniteDifferenceConfig": "fl_drake.systems",
-    "FiniteDifferenceEstimator": "fl_drake.systems",
-    "FrictionParameters": "fl_drake.systems",
-    "JointFriction": "fl_drake.systems",
-    "FLGains": "fl_drake.systems",
-    "FeedbackLinearizationController": "fl_drake.systems",
-    "CollocatedPFLController": "fl_drake.systems",
-    "TorqueResidualTarget": "fl_drake.systems",
-    "ActuatedResidualTarget": "fl_drake.systems",
-    "GaussianProcessResidualLearner": "fl_drake.systems",
-    "ResidualLearnerConfig": "fl_drake.systems",
-    "SinusoidalTrajectory": "fl_drake.systems",
-    "SinusoidalTrajectoryConfig": "fl_drake.systems",
-    "TrajectoryStabilizer": "fl_drake.systems",
-    "AdaptiveComputedTorqueController": "fl_drake.systems",
-    "AdaptiveGains": "fl_drake.systems",
-    "FeedbackLinearizationLaw": "fl_drake.systems",
-    "TorqueResidualSampler": "fl_drake.systems",
-    "make_drake_idc": "fl_drake.systems",
+    "JointEncoder": "fl_drake.world",
+    "FiniteDifferenceEstimator": "fl_drake.residual",
+    "FrictionParameters": "fl_drake.world",
+    "JointFriction": "fl_drake.world",
+    "FLGains": "fl_drake.controller",
+    "FeedbackLinearizationController": "fl_drake.controller",
+    "CollocatedPFLController": "fl_drake.controller",
+    "TorqueResidualTarget": "fl_drake.residual",
+    "ActuatedResidualTarget": "fl_drake.residual",
+    "GaussianProcessResidualLearner": "fl_drake.residual",
+    "ResidualLearnerConfig": "fl_drake.residual",
+    "SinusoidalTrajectory": "fl_drake.controller",
+    "SinusoidalTrajectoryConfig": "fl_drake.controller",
+    "TrajectoryStabilizer": "fl_drake.controller",
+    "AdaptiveComputedTorqueController": "fl_drake.controller",
+    "AdaptiveGains": "fl_drake.controller",
+    "FeedbackLinearizationLaw": "fl_drake.controller",
+    "TorqueResidualSampler": "fl_drake.residual",
+    "make_drake_idc": "fl_drake.controller",
     "InertialRegressor": "fl_drake.inertial_regressor",
     # planning
     "PlanningError": "fl_drake.planning",
     "SwingUpConfig": "fl_drake.planning",
     "SwingUpPlanner": "fl_drake.planning",
     # diagrams
-    "LearnerOptions": "fl_drake.diagrams",
     "TrackingDiagramConfig": "fl_drake.diagrams",
     "build_tracking_diagram": "fl_drake.diagrams",
     "build_swingup_diagram": "fl_drake.diagrams",

@@ -152,21 +152,3 @@ def check_plant(plant: object, fully_actuated: bool = False) -> int:
         raise ValueError(f"plant: expected a fully actuated plant ({n} actuators), received "
                          f"{plant.num_actuated_dofs()} actuators")
     return n
-
-
-# Names of the first release, used by modules not yet moved to the checks above.
-def _positive(owner: str, name: str, value: object, allow_zero: bool = False) -> float:
-    return positive(owner, name, value, allow_zero)
-
-
-def _positive_int(owner: str, name: str, value: object) -> int:
-    return integer(owner, name, value, 1)
-
-
-def _check_plant(plant: object, fully_actuated: bool = False) -> int:
-    return check_plant(plant, fully_actuated)
-
-
-def _check_choice(owner: str, name: str, value: object, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise ValueError(f"{owner}.{name}: expected one of {choices}, received {value!r}")

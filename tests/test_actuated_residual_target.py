@@ -12,7 +12,7 @@ from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentia
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.planning.stabilization import FeedbackSchedule
-from fl_drake.systems.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
 
 TC = 1e-3
 NOMINAL = PendubotParameters(m2=0.65, I2=0.9 * PendubotParameters().I2, b1=0.01)

@@ -17,9 +17,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from fl_drake.controller.adaptive_computed_torque import AdaptiveComputedTorqueController, AdaptiveGains
+from fl_drake.controller.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 from fl_drake.perturbation import perturb_inertial_parameters
-from fl_drake.systems.adaptive_computed_torque import AdaptiveComputedTorqueController, AdaptiveGains
-from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 
 N, P, TC = 7, 70, 1e-3
 URDF_MASSES = (2.7025, 2.7258, 3.175, 2.73, 1.69, 1.8, 0.4)  # models/iiwa7/iiwa7.urdf

@@ -11,9 +11,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from fl_drake.config.disturbances import TorquePulse
-from fl_drake.systems.noise_source import GaussianNoiseSource
-from fl_drake.systems.torque_pulses import TorquePulses
-from fl_drake.systems.torque_response import TorqueResponse
+from fl_drake.world.noise_source import GaussianNoiseSource
+from fl_drake.world.torque_pulses import TorquePulses
+from fl_drake.world.torque_response import TorqueResponse
 
 TC = 1e-3
 

@@ -24,10 +24,10 @@ from fl_drake.diagrams.disturbances import (
     add_velocity_noise,
 )
 from fl_drake.models import PendubotParameters, add_iiwa7, add_pendubot
-from fl_drake.plant_disturbances import add_rotor_actuators, apply_rotor_inertia
-from fl_drake.systems.finite_difference import FiniteDifferenceEstimator
-from fl_drake.systems.joint_encoder import JointEncoder
-from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+from fl_drake.world.joint_encoder import JointEncoder
+from fl_drake.world.joint_friction import FrictionParameters, JointFriction
+from fl_drake.world.plant_disturbances import add_rotor_actuators, apply_rotor_inertia
 
 TC = 1e-3
 STEPS = 40

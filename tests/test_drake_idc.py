@@ -10,10 +10,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from fl_drake.controller.drake_idc import make_drake_idc
+from fl_drake.controller.feedback_linearization import FeedbackLinearizationController, FLGains
+from fl_drake.controller.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 from fl_drake.models import add_iiwa7
-from fl_drake.systems.drake_idc import make_drake_idc
-from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
-from fl_drake.systems.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 
 N = 7
 VARIANTS = (True, False)

@@ -7,8 +7,8 @@ import pytest
 from _helpers import damped_two_link_urdf, iiwa_plant, pendubot_plant, signs_perturbed_context, two_link_plant
 from pydrake.multibody.plant import MultibodyPlant
 
-from fl_drake.systems.feedback_linearization import FeedbackLinearizationController, FLGains
-from fl_drake.systems.fl_law import FeedbackLinearizationLaw
+from fl_drake.controller.feedback_linearization import FeedbackLinearizationController, FLGains
+from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 
 LAWS = pytest.mark.parametrize("law", [FeedbackLinearizationController, FeedbackLinearizationLaw],
                                ids=["python", "cpp"])

@@ -1,4 +1,4 @@
-"""Tests of fl_drake.systems.finite_difference: formulas, exactness on quadratics, timing against a discrete plant."""
+"""Tests of fl_drake.residual.finite_difference: formulas, exactness on quadratics, timing against a discrete plant."""
 
 from __future__ import annotations
 
@@ -13,13 +13,13 @@ from scipy.signal import savgol_filter
 from fl_drake.config import EstimatorConfig
 from fl_drake.config.sensing import acceleration_average_weights, causal_slope_weights, fir_weights
 from fl_drake.models import PendubotParameters, add_pendubot
-from fl_drake.systems.finite_difference import (
+from fl_drake.residual.finite_difference import (
     FiniteDifferenceConfig,
     FiniteDifferenceEstimator,
     check_velocity_weights,
     savgol_derivatives,
 )
-from fl_drake.systems.joint_encoder import JointEncoder
+from fl_drake.world.joint_encoder import JointEncoder
 
 _A = np.array([0.3, -1.2, 2.0])
 _B = np.array([1.5, 0.25, -0.7])

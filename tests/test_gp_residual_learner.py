@@ -1,4 +1,4 @@
-"""Tests of fl_drake.systems.gp_residual_learner: learning in a Diagram, per-context datasets, ports."""
+"""Tests of fl_drake.residual.gp_residual_learner: learning in a Diagram, per-context datasets, ports."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
-from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
 
 PERIOD = 0.01
 

@@ -10,11 +10,11 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from fl_drake.config.payload import Payload
+from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
 from fl_drake.experiments.iiwa_payload import run_iiwa_payload
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_tracking
 from fl_drake.models import add_iiwa7
-from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
 
 TC = 1e-3
 # A faster task (2-s period, no torque saturation) so that a period before and after the change fits a short run.

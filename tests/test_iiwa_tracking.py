@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
+from fl_drake.controller.feedback_linearization import FLGains
+from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_comparison, run_iiwa_tracking
 from fl_drake.learning import GPConfig
-from fl_drake.systems.feedback_linearization import FLGains
-from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
 
 MOVING = slice(0, 6)  # joints 1-6 move, joint 7 rests
 

@@ -1,4 +1,4 @@
-"""Tests of fl_drake.systems.joint_encoder: quantisation, noise, delay, sample-and-hold, FD noise figures."""
+"""Tests of fl_drake.world.joint_encoder: quantisation, noise, delay, sample-and-hold, FD noise figures."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from scipy.stats import chi2
 
 from fl_drake.config import EstimatorConfig, SensingConfig
 from fl_drake.models import add_pendubot
-from fl_drake.systems.finite_difference import FiniteDifferenceEstimator
-from fl_drake.systems.joint_encoder import EncoderConfig, JointEncoder
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+from fl_drake.world.joint_encoder import EncoderConfig, JointEncoder
 
 
 class _SineStateSource(LeafSystem):

@@ -1,4 +1,4 @@
-"""Tests of fl_drake.systems.joint_friction: the friction law, its effect on a discrete plant, bad inputs."""
+"""Tests of fl_drake.world.joint_friction: the friction law, its effect on a discrete plant, bad inputs."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from fl_drake.choices import CoulombProfile
 from fl_drake.models import PendubotParameters, add_pendubot
-from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
+from fl_drake.world.joint_friction import FrictionParameters, JointFriction
 
 
 def test_friction_law_one_system():

@@ -15,7 +15,7 @@ from fl_drake.experiments.pendubot_identification import (
 )
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
-from fl_drake.systems.finite_difference import savgol_derivatives
+from fl_drake.residual.finite_difference import savgol_derivatives
 
 ROBOTS = [PendubotParameters(b1=0.01, b2=0.02), PendubotParameters.dfki_c0()]
 

@@ -10,6 +10,7 @@ import pytest
 
 from fl_drake.choices import Distribution
 from fl_drake.config import EstimatorConfig, SensingConfig
+from fl_drake.controller.partial_feedback_linearization import ReducedActuatedModel
 from fl_drake.diagrams.swingup import nominal_pendubot_plant
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig, TrialDataConfig
 from fl_drake.experiments.pendubot_learning import IterationProgress, run_pendubot_swingup
@@ -22,7 +23,6 @@ from fl_drake.experiments.pendubot_samples import (
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.reporting.pendubot import swingup_iterations_table
-from fl_drake.systems.partial_feedback_linearization import ReducedActuatedModel
 
 TC = 1e-3
 

@@ -1,4 +1,4 @@
-"""Tests of fl_drake.plant_disturbances: reflected rotor inertia, DFKI Pendubot scaling, body scaling of any plant."""
+"""Tests of fl_drake.world.plant_disturbances: reflected rotor inertia, DFKI Pendubot scaling, body scaling."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.models import PendubotParameters, add_iiwa7, add_pendubot
-from fl_drake.plant_disturbances import (
+from fl_drake.world.plant_disturbances import (
     ROTOR_ACTUATOR_SUFFIX,
     add_rotor_actuators,
     apply_body_scaling,

@@ -16,8 +16,8 @@ from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.config.sensing import causal_slope_weights, fir_weights
 from fl_drake.models import add_iiwa7
 from fl_drake.perturbation import perturb_inertial_parameters
-from fl_drake.systems.residual_targets import ResidualTargetConfig, TorqueResidualTarget
-from fl_drake.systems.torque_residual_sampler import TorqueResidualSampler
+from fl_drake.residual.residual_targets import ResidualTargetConfig, TorqueResidualTarget
+from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler
 
 N = 7
 TC = 1e-3
@@ -267,7 +267,7 @@ def test_bad_plant_and_config_raise():
 
 
 def test_the_base_and_its_config_keep_their_residual_targets_import_path():
-    from fl_drake.systems import residual_targets, torque_residual_target_base
+    from fl_drake.residual import residual_targets, torque_residual_target_base
 
     assert residual_targets.TorqueResidualTargetBase is torque_residual_target_base.TorqueResidualTargetBase
     assert residual_targets.ResidualTargetConfig is torque_residual_target_base.ResidualTargetConfig

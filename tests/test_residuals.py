@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fl_drake.residuals import (
+from fl_drake.residual.formulas import (
     actuated_residual,
     collocated_terms,
     passive_prediction,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fl_drake.systems.step_records import StepRecords, step_index
+from fl_drake.residual.step_records import StepRecords, step_index
 
 
 def _filled(records: StepRecords, steps) -> np.ndarray:

@@ -15,14 +15,14 @@ from pydrake.systems.analysis import Simulator
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.sensing import acceleration_average_weights, causal_slope_weights
-from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
-from fl_drake.learning import GPConfig
-from fl_drake.models import IIWA7_URDF, add_iiwa7
-from fl_drake.systems.trajectory_source import (
+from fl_drake.controller.trajectory_source import (
     SinusoidalTrajectory,
     SinusoidalTrajectoryConfig,
     SinusoidalTrajectorySource,
 )
+from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
+from fl_drake.learning import GPConfig
+from fl_drake.models import IIWA7_URDF, add_iiwa7
 
 TC = 1e-3
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fl_drake.systems.trajectory_stabilizer import TrajectoryStabilizer, wrap_angle
+from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer, wrap_angle
 
 
 def _system():

@@ -1,8 +1,8 @@
 """What a real robot adds to the simulation: one frozen :class:`Disturbances`, shared by the iiwa and the Pendubot.
 
 Every condition of the DFKI ``double_pendulum`` robustness benchmark (``leaderboard/pendubot/robustness_v2``) has a
-field here; the systems that realise them live in :mod:`fl_drake.systems` (noise source, torque response, torque
-pulses, joint friction), the true-plant changes in :mod:`fl_drake.plant_disturbances`, the wiring in
+field here; the systems that realise them live in :mod:`fl_drake.world` (noise source, torque response, torque
+pulses, joint friction), the true-plant changes in :mod:`fl_drake.world.plant_disturbances`, the wiring in
 :mod:`fl_drake.diagrams.disturbances`. ``Disturbances()`` is "no disturbance": the builders add nothing.
 
 Definitions, and where they differ from DFKI's simulator (``double_pendulum.simulation.simulation.Simulator``)
@@ -131,12 +131,12 @@ class ParameterScaling(Mapping):
 
     @property
     def pendubot(self) -> ParameterScaling:
-        """The entries with DFKI Pendubot names (for :func:`fl_drake.plant_disturbances.scaled_pendubot_parameters`)."""
+        """The entries with DFKI Pendubot names (for :func:`~fl_drake.world.scaled_pendubot_parameters`)."""
         return ParameterScaling({k: f for k, f in self._items if k in PENDUBOT_SCALING_NAMES})
 
     @property
     def bodies(self) -> ParameterScaling:
-        """The ``"<body>.<attribute>"`` entries (for :func:`fl_drake.plant_disturbances.apply_body_scaling`)."""
+        """The ``"<body>.<attribute>"`` entries (for :func:`fl_drake.world.plant_disturbances.apply_body_scaling`)."""
         return ParameterScaling({k: f for k, f in self._items if k not in PENDUBOT_SCALING_NAMES})
 
 

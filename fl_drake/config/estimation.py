@@ -16,7 +16,7 @@ class EstimatorConfig:
 
     The controller's own state estimate is always the causal backward difference ``q̇_k = (q_k − q_{k−1}) / Tc``;
     this config shapes the *a-posteriori* training samples of step ``k − lag``
-    (:class:`~fl_drake.systems.FiniteDifferenceEstimator`).
+    (:class:`~fl_drake.residual.FiniteDifferenceEstimator`).
 
     Parameters
     ----------

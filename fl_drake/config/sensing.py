@@ -76,7 +76,7 @@ class SensingConfig:
     52.4 (the unfiltered noise, 0.0025 rad/s, is below the target anyway).
 
     The smoothed q̈ is paired with the same window average of the u and ε that acted
-    (:mod:`fl_drake.systems.residual_targets`). Pairing it with the centre step's u and ε instead fails with small
+    (:mod:`fl_drake.residual.residual_targets`). Pairing it with the centre step's u and ε instead fails with small
     noise variances (20 bit + friction, window 21, noise 1e-4: nominal/learned ≈ 1 on seed 0).
 
     **How the constants were chosen** (``python benchmarks/bench_sensing.py --scenarios <s> --candidates W/NV ...``;

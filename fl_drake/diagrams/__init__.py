@@ -7,22 +7,13 @@ from fl_drake.diagrams.disturbances import (
     add_velocity_noise,
 )
 from fl_drake.diagrams.iiwa_replay import IiwaReplay, build_iiwa_replay, write_meshcat_html
-from fl_drake.diagrams.residual_gp import (
-    ACCELERATION_SCALES,
-    LearnerOptions,
-    load_residual_gp,
-    residual_gp_for_task,
-    residual_gp_metadata,
-)
+from fl_drake.diagrams.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.diagrams.swingup import SwingUpDiagram, SwingUpTrialConfig, build_swingup_diagram, nominal_pendubot_plant
 from fl_drake.diagrams.swingup_replay import ReplayDiagram, build_replay_diagram, write_replay_html, write_swingup_html
-from fl_drake.diagrams.tracking import CONTROLLERS, TrackingDiagram, TrackingDiagramConfig, build_tracking_diagram
+from fl_drake.diagrams.tracking import TrackingDiagram, TrackingDiagramConfig, build_tracking_diagram
 
 __all__ = [
-    "ACCELERATION_SCALES",
-    "CONTROLLERS",
     "IiwaReplay",
-    "LearnerOptions",
     "ReplayDiagram",
     "SwingUpDiagram",
     "SwingUpTrialConfig",

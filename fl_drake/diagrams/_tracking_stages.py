@@ -16,18 +16,18 @@ from pydrake.systems.primitives import MatrixGain, Multiplexer, VectorLogSink
 
 from fl_drake.choices import Controller, ControlMode
 from fl_drake.config import Disturbances, SensingConfig
+from fl_drake.controller.adaptive_computed_torque import AdaptiveComputedTorqueController
+from fl_drake.controller.drake_idc import make_drake_idc
+from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 from fl_drake.diagrams.disturbances import add_measurement_disturbances, add_velocity_noise
 from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
-from fl_drake.systems.adaptive_computed_torque import AdaptiveComputedTorqueController
-from fl_drake.systems.drake_idc import make_drake_idc
-from fl_drake.systems.fl_law import FeedbackLinearizationLaw
-from fl_drake.systems.joint_encoder import JointEncoder
-from fl_drake.systems.torque_residual_sampler import TorqueResidualSampler
+from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler
+from fl_drake.world.joint_encoder import JointEncoder
 
 __all__ = ["FL_LAWS", "add_controller", "add_logger", "add_sensing", "after_step_path"]
 
 FL_LAWS = (Controller.NOMINAL, Controller.LEARNED, Controller.ORACLE, Controller.PD)
-"""The controllers built as a :class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw` (with a correction input)."""
+"""The controllers built as a :class:`~fl_drake.controller.FeedbackLinearizationLaw` (with a correction input)."""
 
 
 def add_controller(builder: DiagramBuilder, config: TrackingDiagramConfig, nominal: MultibodyPlant,

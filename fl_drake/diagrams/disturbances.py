@@ -12,11 +12,11 @@ diagrams stay as they are. Where they go in the loop (one control period Tc)::
 =========================================  ==========================================================================
 stage                                      systems (names)
 =========================================  ==========================================================================
-:func:`add_measurement_disturbances`       ``measurement_delay`` (an ideal :class:`~fl_drake.systems.JointEncoder`
+:func:`add_measurement_disturbances`       ``measurement_delay`` (an ideal :class:`~fl_drake.world.JointEncoder`
                                            with ``delay_steps = d`` on the positions), ``position_noise`` +
                                            ``position_noise_adder``
 :func:`add_velocity_noise`                 ``velocity_noise`` + ``velocity_noise_adder`` (noise on the q̇ half)
-:func:`add_actuation_disturbances`         ``torque_response`` (a :class:`~fl_drake.systems.TorqueResponse`) or
+:func:`add_actuation_disturbances`         ``torque_response`` (a :class:`~fl_drake.world.TorqueResponse`) or
                                            ``torque_noise_adder``, ``torque_noise``; ``actuation_padding``
 :func:`add_generalized_force_disturbances` ``disturbance_friction``, ``torque_pulses``, ``generalized_force_adder``
 =========================================  ==========================================================================
@@ -27,7 +27,7 @@ step ``k − d − 1`` and zeros for the first d + 1 steps (measured). The encod
 holds within the step and repeats the oldest sample at the start, which is DFKI's delay (``x_values[-n]``, ``x0``
 until enough samples exist).
 
-Noise streams: position 1, velocity 2, torque 3 of :class:`~fl_drake.systems.noise_source.GaussianNoiseSource`
+Noise streams: position 1, velocity 2, torque 3 of :class:`~fl_drake.world.noise_source.GaussianNoiseSource`
 with ``Disturbances.seed``.
 """
 
@@ -41,12 +41,12 @@ from pydrake.systems.primitives import Adder, MatrixGain
 from fl_drake import _validation as v
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.sensing import SensingConfig
-from fl_drake.plant_disturbances import ROTOR_ACTUATOR_SUFFIX
-from fl_drake.systems.joint_encoder import JointEncoder
-from fl_drake.systems.joint_friction import FrictionParameters, JointFriction
-from fl_drake.systems.noise_source import GaussianNoiseSource
-from fl_drake.systems.torque_pulses import TorquePulses
-from fl_drake.systems.torque_response import TorqueResponse
+from fl_drake.world.joint_encoder import JointEncoder
+from fl_drake.world.joint_friction import FrictionParameters, JointFriction
+from fl_drake.world.noise_source import GaussianNoiseSource
+from fl_drake.world.plant_disturbances import ROTOR_ACTUATOR_SUFFIX
+from fl_drake.world.torque_pulses import TorquePulses
+from fl_drake.world.torque_response import TorqueResponse
 
 __all__ = [
     "POSITION_NOISE_STREAM",
@@ -171,9 +171,9 @@ def add_actuation_disturbances(builder: DiagramBuilder, commanded_torque: Output
     """Motor torque response and torque noise on the command, then zero padding to the true plant's actuators.
 
     During step k the motor torque is ``τ_k = clip(τ_{k−1} + k_r (τ_des,k − τ_{k−1}) + σ_τ ⊙ z_k, ±τ_max)`` (see
-    :class:`~fl_drake.systems.TorqueResponse`), the motor limit τ_max applied after response and noise as DFKI
+    :class:`~fl_drake.world.TorqueResponse`), the motor limit τ_max applied after response and noise as DFKI
     does; with ``k_r = 1`` and infinite limits it is ``τ_des,k + σ_τ ⊙ z_k`` (an ``Adder``). If the true plant has
-    rotor-only actuators (:func:`~fl_drake.plant_disturbances.add_rotor_actuators`) their inputs are held at 0 by
+    rotor-only actuators (:func:`~fl_drake.world.plant_disturbances.add_rotor_actuators`) their inputs are held at 0 by
     ``actuation_padding`` (``[I; 0]``).
 
     Parameters

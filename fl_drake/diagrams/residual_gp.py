@@ -29,7 +29,6 @@ run starts.
 from __future__ import annotations
 
 import math
-import warnings
 from os import PathLike
 
 import numpy as np
@@ -38,45 +37,12 @@ from pydrake.multibody.tree import JointIndex, MultibodyForces_
 from pydrake.systems.framework import Context
 
 from fl_drake import _validation as v
-from fl_drake.choices import AccelerationInput, AccelerationScale, StateSource
+from fl_drake.choices import AccelerationInput, AccelerationScale
 from fl_drake.config.learning import ResidualLearningConfig
+from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.learning import GPConfig, GPFileError, OnlineGaussianProcess, SquaredExponentialKernel
-from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
 
-__all__ = ["ACCELERATION_SCALES", "LearnerOptions", "load_residual_gp", "residual_gp_for_task",
-           "residual_gp_metadata"]
-
-ACCELERATION_SCALES = tuple(m.value for m in AccelerationScale)
-"""Deprecated (one release): use :class:`fl_drake.choices.AccelerationScale`."""
-
-
-def LearnerOptions(capacity: int = 200, noise_variance: float = 1e-4, signal_variance: float = 1.0,
-                   lengthscale_factor: float = 1.0, decimation: int = 1, refactor_every: int = 200,
-                   acceleration_input: AccelerationInput = AccelerationInput.MEASURED,
-                   acceleration_scale: AccelerationScale = AccelerationScale.COMMON,
-                   state_source: StateSource = StateSource.APPLIED,
-                   skip_saturated: bool = True) -> ResidualLearningConfig:
-    """Deprecated (one release): the :class:`~fl_drake.config.ResidualLearningConfig` of the old option names.
-
-    The GP's dataset settings go to ``ResidualLearningConfig.gp`` (an explicit :class:`~fl_drake.learning.GPConfig`,
-    so the sensor-aware noise rule does not apply); the other options keep their names. The old default
-    ``acceleration_input="measured"`` is kept.
-
-    Parameters
-    ----------
-    capacity, noise_variance, decimation, refactor_every
-        :class:`~fl_drake.learning.GPConfig` fields.
-    signal_variance, lengthscale_factor, acceleration_input, acceleration_scale, state_source, skip_saturated
-        :class:`~fl_drake.config.ResidualLearningConfig` fields.
-    """
-    warnings.warn("LearnerOptions is deprecated: use fl_drake.config.ResidualLearningConfig", DeprecationWarning,
-                  stacklevel=2)
-    gp = GPConfig(capacity=capacity, noise_variance=noise_variance, decimation=decimation,
-                  refactor_every=refactor_every)
-    return ResidualLearningConfig(acceleration_input=acceleration_input, state_source=state_source,
-                                  skip_saturated=skip_saturated, gp=gp, lengthscale_factor=lengthscale_factor,
-                                  signal_variance=signal_variance, acceleration_scale=acceleration_scale)
-
+__all__ = ["load_residual_gp", "residual_gp_for_task", "residual_gp_metadata"]
 
 def task_input_scale(trajectory: SinusoidalTrajectoryConfig, scale: AccelerationScale) -> np.ndarray:
     """``(3n,)`` GP input scales of a task: q, q̇ per joint (floored), the acceleration block common or per joint.

@@ -39,6 +39,8 @@ from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, Vector
 from fl_drake import _validation as v
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
+from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
+from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
 from fl_drake.diagrams.disturbances import (
     add_actuation_disturbances,
     add_generalized_force_disturbances,
@@ -48,13 +50,11 @@ from fl_drake.diagrams.disturbances import (
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
-from fl_drake.plant_disturbances import add_rotor_actuators, apply_rotor_inertia, scaled_pendubot_parameters
-from fl_drake.systems.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
-from fl_drake.systems.finite_difference import FiniteDifferenceEstimator
-from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
-from fl_drake.systems.joint_encoder import JointEncoder
-from fl_drake.systems.partial_feedback_linearization import CollocatedPFLController
-from fl_drake.systems.trajectory_stabilizer import TrajectoryStabilizer
+from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+from fl_drake.world.joint_encoder import JointEncoder
+from fl_drake.world.plant_disturbances import add_rotor_actuators, apply_rotor_inertia, scaled_pendubot_parameters
 
 __all__ = ["SwingUpDiagram", "SwingUpTrialConfig", "build_swingup_diagram", "nominal_pendubot_plant"]
 

@@ -10,14 +10,14 @@ Signal flow at one control period Tc (all sampled systems tick at ``t_k = k Tc``
                           learning_sample [X, Y, valid | query (q̂_k, q̂̇_k, u_k)] ─▶ learner (GP) ─▶ ε (held) ─┘
 
 The paper's blocks and the named systems: the robot is ``plant``; the position measurement is ``encoder`` (a C++
-``MatrixGain`` selecting q when the sensor is ideal, else a :class:`~fl_drake.systems.JointEncoder`); numerical
+``MatrixGain`` selecting q when the sensor is ideal, else a :class:`~fl_drake.world.JointEncoder`); numerical
 differentiation *and* the data point of eq. (10) are one Python system, ``estimator_and_residual_target``
-(:class:`~fl_drake.systems.TorqueResidualSampler`, learned controller) or ``estimator``
-(:class:`~fl_drake.systems.FiniteDifferenceEstimator`, the others); the GP regression of ε is ``learner``
-(:class:`~fl_drake.systems.GaussianProcessResidualLearner`); the FL law ``τ = M̂u + n̂ + ε`` with its outer PD loop is
+(:class:`~fl_drake.residual.TorqueResidualSampler`, learned controller) or ``estimator``
+(:class:`~fl_drake.residual.FiniteDifferenceEstimator`, the others); the GP regression of ε is ``learner``
+(:class:`~fl_drake.residual.GaussianProcessResidualLearner`); the FL law ``τ = M̂u + n̂ + ε`` with its outer PD loop is
 ``controller`` and the desired motion ``trajectory`` (Diagrams of Drake's C++ blocks:
-:class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw`,
-:class:`~fl_drake.systems.trajectory_source.SinusoidalTrajectorySource`); ``applied_signals`` and ``learning_sample``
+:class:`~fl_drake.controller.fl_law.FeedbackLinearizationLaw`,
+:class:`~fl_drake.controller.trajectory_source.SinusoidalTrajectorySource`); ``applied_signals`` and ``learning_sample``
 are C++ ``Multiplexer`` s (one port evaluation each for the two Python systems); ``friction``, ``log``. The disturbance
 stages come from :mod:`fl_drake.diagrams.disturbances`.
 
@@ -28,7 +28,7 @@ record of step k (what the controller applied: the estimate, ``u_k``, ``ε_k``, 
 held) and the pair of step ``k + 1 − lag``; the learner adds the pair held since ``t_{k−1}`` (of step ``k − lag``) and
 predicts at the live query of step k: the ε applied over step k + 1. So ``τ_k`` is computed from ``q_k`` and acts over
 ``k → k+1``, and every acceleration is paired with the u and ε that produced it. A measurement delay of d periods is
-built one period shorter, with samples held before the step (:class:`~fl_drake.systems.TorqueResidualSampler`), so
+built one period shorter, with samples held before the step (:class:`~fl_drake.residual.TorqueResidualSampler`), so
 that the estimate of step k is the measurement of step ``k − d`` for this reader too. The other controllers' estimator
 updates in the unrestricted phase, before the plant's step, and outputs ``(q_k, q̇_k)`` by direct feedthrough.
 """
@@ -48,20 +48,20 @@ from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, Vector
 
 from fl_drake import _validation as v
 from fl_drake.choices import Controller
+from fl_drake.controller.model_change_correction import ModelChangeCorrection
+from fl_drake.controller.trajectory_source import SinusoidalTrajectorySource
 from fl_drake.diagrams._tracking_stages import FL_LAWS, add_controller, add_logger, add_sensing
 from fl_drake.diagrams.disturbances import add_actuation_disturbances, add_generalized_force_disturbances
 from fl_drake.diagrams.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
-from fl_drake.plant_disturbances import add_rotor_actuators, apply_body_scaling, apply_rotor_inertia
-from fl_drake.systems.finite_difference import FiniteDifferenceEstimator
-from fl_drake.systems.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
-from fl_drake.systems.joint_friction import JointFriction
-from fl_drake.systems.model_change_correction import ModelChangeCorrection
-from fl_drake.systems.residual_targets import ResidualTargetConfig
-from fl_drake.systems.torque_residual_sampler import TorqueResidualSampler
-from fl_drake.systems.trajectory_source import SinusoidalTrajectorySource
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+from fl_drake.residual.residual_targets import ResidualTargetConfig
+from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler
+from fl_drake.world.joint_friction import JointFriction
+from fl_drake.world.plant_disturbances import add_rotor_actuators, apply_body_scaling, apply_rotor_inertia
 
 __all__ = ["CONTROLLERS", "TrackingDiagram", "TrackingDiagramConfig", "build_tracking_diagram"]
 
@@ -110,7 +110,7 @@ class TrackingDiagram:
         Context of ``nominal_plant`` holding the nominal parameters (a copy; the controller holds its own).
     controller, encoder, estimator, trajectory : System
         The named systems ``controller``, ``encoder``, ``estimator``, ``trajectory``. With the learned controller
-        the estimator is a :class:`~fl_drake.systems.TorqueResidualSampler` (estimator and residual target fused).
+        the estimator is a :class:`~fl_drake.residual.TorqueResidualSampler` (estimator and residual target fused).
     target, learner : System or None
         The residual target (the fused ``estimator``) and the ``learner`` (learned controller only).
     logger : VectorLogSink

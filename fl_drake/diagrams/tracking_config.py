@@ -33,11 +33,11 @@ from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConf
 from fl_drake.config.aliases import Keyword, into, keyword_aliases, rename
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.payload import Payload
+from fl_drake.controller.adaptive_computed_torque import AdaptiveGains
+from fl_drake.controller.feedback_linearization import FLGains
+from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.learning import GPConfig
-from fl_drake.systems.adaptive_computed_torque import AdaptiveGains
-from fl_drake.systems.feedback_linearization import FLGains
-from fl_drake.systems.joint_friction import FrictionParameters
-from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
+from fl_drake.world.joint_friction import FrictionParameters
 
 __all__ = ["TRACKING_ALIASES", "TrackingDiagramConfig"]
 

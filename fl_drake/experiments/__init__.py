@@ -12,7 +12,6 @@ from fl_drake.experiments.iiwa_robustness import (
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_comparison, run_iiwa_tracking
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig, TrialDataConfig
 from fl_drake.experiments.pendubot_learning import IterationProgress, run_pendubot_swingup
-from fl_drake.experiments.pendubot_legacy import ResidualGPOptions
 from fl_drake.experiments.pendubot_policy import (
     PolicyTrialConfig,
     PolicyTrialRecord,
@@ -41,7 +40,6 @@ __all__ = [
     "PendubotSwingUpConfig",
     "PolicyTrialConfig",
     "PolicyTrialRecord",
-    "ResidualGPOptions",
     "ReuseResult",
     "SwingUpPolicy",
     "SwingUpResult",

@@ -8,9 +8,9 @@ table: :func:`fl_drake.reporting.iiwa.baselines_table`).
 * ``pd``: PD with nominal gravity compensation (the FL gains, scaled by ``diag M̂(q_0)``);
 * ``nominal``: FL on the mismatched model, ε = 0 (C++ blocks);
 * ``drake_idc``: Drake's own ``InverseDynamicsController`` on the same mismatched model
-  (:func:`fl_drake.systems.drake_idc.make_drake_idc`) -- the same law as ``nominal``, Drake's implementation;
+  (:func:`fl_drake.controller.drake_idc.make_drake_idc`) -- the same law as ``nominal``, Drake's implementation;
 * ``adaptive``: Slotine–Li adaptive computed torque on the inertial-parameter regressor
-  (:class:`~fl_drake.systems.adaptive_computed_torque.AdaptiveComputedTorqueController`, its default gains
+  (:class:`~fl_drake.controller.adaptive_computed_torque.AdaptiveComputedTorqueController`, its default gains
   Λ = 10 1/s, K_D = Λ diag M̂(q_0), Γ = 0.05);
 * ``learned``: FL + online GP, input ``(q, q̇, u)`` (the default); ``learned_measured``: the paper's input
   ``(q, q̇, q̈)``, everything else the same sensor-aware settings;

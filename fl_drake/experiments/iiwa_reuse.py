@@ -22,9 +22,9 @@ import numpy as np
 
 from fl_drake import _validation as v
 from fl_drake.choices import Controller
+from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.experiments.iiwa_results import TrackingResult
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_tracking
-from fl_drake.systems.trajectory_source import SinusoidalTrajectoryConfig
 
 __all__ = ["ReuseResult", "other_task", "run_iiwa_reuse"]
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from fl_drake import _validation as v
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig
-from fl_drake.systems.joint_friction import FrictionParameters
+from fl_drake.world.joint_friction import FrictionParameters
 
 __all__ = ["CONDITIONS", "ROBUSTNESS_CONTROLLERS", "RobustnessPoint", "iiwa_robustness_configs",
            "iiwa_robustness_points", "summarize_iiwa_robustness"]

@@ -28,11 +28,11 @@ from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, AccelerationScale, Controller
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.config.aliases import keyword_aliases
+from fl_drake.controller.feedback_linearization import effort_limits
 from fl_drake.diagrams.tracking import TrackingDiagram, build_tracking_diagram
 from fl_drake.diagrams.tracking_config import TRACKING_ALIASES, TrackingDiagramConfig
 from fl_drake.experiments.iiwa_results import IiwaComparison, TrackingResult, payload_metrics
 from fl_drake.learning import GPConfig
-from fl_drake.systems.feedback_linearization import effort_limits
 
 __all__ = ["IiwaComparison", "IiwaTrackingConfig", "TrackingResult", "run_iiwa_comparison", "run_iiwa_tracking"]
 

@@ -22,9 +22,9 @@ from fl_drake.analysis import (
     benchmark_final_state_success,
     leaderboard_scores,
 )
+from fl_drake.controller.trajectory_stabilizer import wrap_angle
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.plan import SwingUpPlan
-from fl_drake.systems.trajectory_stabilizer import wrap_angle
 
 __all__ = ["IterationResult", "SwingUpResult", "TrialOutcome", "TrialRecord", "evaluate_trial", "failed_iteration"]
 

@@ -1,9 +1,9 @@
 """Residual samples of whole Pendubot trials (offline, between trials) and the GPs of the loop.
 
-The formulas are those of :mod:`fl_drake.residuals` -- the same the online
-:class:`~fl_drake.systems.ActuatedResidualTarget` uses -- evaluated with the closed-form nominal collocated terms
+The formulas are those of :mod:`fl_drake.residual.formulas` -- the same the online
+:class:`~fl_drake.residual.ActuatedResidualTarget` uses -- evaluated with the closed-form nominal collocated terms
 (:meth:`~fl_drake.planning.PendubotDynamics.reduced_actuated_terms`) on the trial's positions smoothed non-causally
-(centred Savitzky–Golay over the whole record, :func:`~fl_drake.systems.savgol_derivatives`):
+(centred Savitzky–Golay over the whole record, :func:`~fl_drake.residual.savgol_derivatives`):
 
 * ε_u: X_u = (q, q̇, q̈_a), Y_u = q̈_u − q̈_u^pred (:func:`passive_residual_samples`);
 * ε_a: X = (q, q̇, q̈_a), Y_a = τ − M̄ q̈_a − n̄ with the applied torque (:func:`actuated_residual_samples`).
@@ -22,11 +22,11 @@ import numpy as np
 from fl_drake import _validation as v
 from fl_drake.choices import SampleVelocity
 from fl_drake.config import ResidualLearningConfig
+from fl_drake.controller.trajectory_stabilizer import wrap_angle
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
 from fl_drake.planning.residual_dynamics import PendubotDynamics
-from fl_drake.residuals import actuated_residual, passive_residual
-from fl_drake.systems.finite_difference import savgol_derivatives
-from fl_drake.systems.trajectory_stabilizer import wrap_angle
+from fl_drake.residual.finite_difference import savgol_derivatives
+from fl_drake.residual.formulas import actuated_residual, passive_residual
 
 __all__ = [
     "TrialSamples",

@@ -64,7 +64,7 @@ class FeedbackConfig:
 
 @dataclass(frozen=True, eq=False)
 class FeedbackSchedule:
-    """Sampled plan and gains for :class:`~fl_drake.systems.trajectory_stabilizer.TrajectoryStabilizer` (numpy only).
+    """Sampled plan and gains for :class:`~fl_drake.controller.trajectory_stabilizer.TrajectoryStabilizer` (numpy only).
 
     Attributes
     ----------

@@ -14,7 +14,7 @@ import numpy as np
 
 from fl_drake.experiments.iiwa_results import TrackingResult
 
-__all__ = ["plot_fig2_analogue", "plot_payload_change", "plot_rms_bars", "write_meshcat_html"]
+__all__ = ["plot_fig2_analogue", "plot_payload_change", "plot_rms_bars"]
 
 _COLORS = {"nominal": "tab:red", "learned": "tab:blue", "oracle": "tab:green", "pd": "tab:gray",
            "adaptive": "tab:purple", "drake_idc": "tab:orange", "learned_measured": "tab:cyan"}
@@ -175,27 +175,3 @@ def plot_payload_change(results: Mapping[str, TrackingResult], path: str | Path,
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
-
-
-def write_meshcat_html(results: Mapping[str, TrackingResult], path: str | Path, meshcat: object | None = None,
-                       frame_stride: int = 20) -> Path:
-    """Deprecated: use :func:`fl_drake.diagrams.iiwa_replay.write_meshcat_html` (plotting builds no diagram).
-
-    Parameters
-    ----------
-    results : Mapping[str, TrackingResult]
-        Runs by name.
-    path : str or Path
-        Output ``.html`` file.
-    meshcat : pydrake.geometry.Meshcat, optional
-        A Meshcat instance to draw into.
-    frame_stride : int
-        Animate every ``frame_stride``-th logged sample (>= 1).
-    """
-    import warnings
-
-    from fl_drake.diagrams.iiwa_replay import write_meshcat_html as write
-
-    warnings.warn("fl_drake.plotting.write_meshcat_html is deprecated: use fl_drake.diagrams.iiwa_replay."
-                  "write_meshcat_html", DeprecationWarning, stacklevel=2)
-    return write(results, path, meshcat, frame_stride)

@@ -16,14 +16,13 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from fl_drake.controller.trajectory_stabilizer import wrap_angle
 from fl_drake.experiments.pendubot_results import IterationResult, SwingUpResult
-from fl_drake.systems.trajectory_stabilizer import wrap_angle
 
 __all__ = [
     "plot_swingup_frames",
     "plot_swingup_iterations",
     "plot_swingup_scores",
-    "write_swingup_html",
 ]
 
 
@@ -170,24 +169,3 @@ def plot_swingup_scores(result: SwingUpResult, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def write_swingup_html(result: SwingUpResult, path: str | Path, frame_period: float = 1.0 / 30.0) -> Path:
-    """Deprecated: use :func:`fl_drake.diagrams.swingup_replay.write_swingup_html` (plotting builds no diagram).
-
-    Parameters
-    ----------
-    result : SwingUpResult
-        Output of :func:`run_pendubot_swingup`.
-    path : str or Path
-        Output file (.html).
-    frame_period : float
-        Animation frame spacing [s] (> 0).
-    """
-    import warnings
-
-    from fl_drake.diagrams import swingup_replay
-
-    warnings.warn("fl_drake.plotting.write_swingup_html is deprecated: use "
-                  "fl_drake.diagrams.swingup_replay.write_swingup_html", DeprecationWarning, stacklevel=2)
-    return swingup_replay.write_swingup_html(result, path, frame_period)

@@ -19,7 +19,7 @@ from pydrake.multibody.tree import MultibodyForces_
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from fl_drake import _validation as v
-from fl_drake.systems.step_records import step_index
+from fl_drake.residual.step_records import step_index
 
 __all__ = ["ModelChangeCorrection"]
 

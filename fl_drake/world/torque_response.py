@@ -9,11 +9,11 @@ clipped to the motor limit; their ``u_last`` is the previous applied torque, noi
 ``τ_{k−1}`` here). ``k_r = 1`` is an ideal motor (``τ_k = τ_des,k + w_k``); ``k_r < 1`` lags, ``1 < k_r <= 2``
 overshoots and rings (``(1 − k_r)^k``); for a step ``τ_des = U`` without noise or clipping
 ``τ_k = U (1 − (1 − k_r)^{k+1})``. The noise ``w_k`` comes in on the optional ``torque_noise`` input (0 when not
-connected), e.g. from a :class:`~fl_drake.systems.noise_source.GaussianNoiseSource`.
+connected), e.g. from a :class:`~fl_drake.world.noise_source.GaussianNoiseSource`.
 
 Timing
 ------
-The same scheme as :class:`~fl_drake.systems.JointEncoder`: ``τ_k`` is a direct-feedthrough function of the command
+The same scheme as :class:`~fl_drake.world.JointEncoder`: ``τ_k`` is a direct-feedthrough function of the command
 of step k and the stored ``τ_{k−1}``, formed once per tick in a cache entry; a periodic *unrestricted* update at
 ``t_k`` stores ``(k, τ_k)`` from the same context from which a discrete MultibodyPlant takes its step, so the plant
 applies ``τ_k`` over ``k → k+1``. While the stored index equals the current step the output is the held ``τ_k``
@@ -29,7 +29,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
 from fl_drake import _validation as v
-from fl_drake.systems.step_records import step_index
+from fl_drake._sampling import step_index
 
 __all__ = ["TorqueResponse"]
 

@@ -1,10 +1,10 @@
 """The estimator and the torque-residual target of the learned FL loop in one system: one update per tick, no Python
 output.
 
-:class:`TorqueResidualSampler` does what :class:`~fl_drake.systems.FiniteDifferenceEstimator` and
-:class:`~fl_drake.systems.TorqueResidualTarget` do together, with the same arithmetic (the FIR weights of
+:class:`TorqueResidualSampler` does what :class:`~fl_drake.residual.FiniteDifferenceEstimator` and
+:class:`~fl_drake.residual.TorqueResidualTarget` do together, with the same arithmetic (the FIR weights of
 :func:`fl_drake.config.sensing.fir_weights`; the pair of the base
-:class:`~fl_drake.systems.residual_targets.TorqueResidualTargetBase`). In the paper's terms it is the block that turns
+:class:`~fl_drake.residual.residual_targets.TorqueResidualTargetBase`). In the paper's terms it is the block that turns
 the measured positions into the controller's state estimate (numerical differentiation) *and* the block that forms
 the a-posteriori data point ``(X, Y)`` of eq. (10); both read the same position history, so it is kept once.
 
@@ -15,7 +15,7 @@ controller used over step k is still held: its estimate (this system's state), `
 FL law's outputs, functions of held state and of ``t_k``) and ``ε_k`` (the learner's held prediction). The update
 
 * stores the record of step k -- the estimate, u, ε and the clipping flag of step k and the position ``q_{k+1}``
-  measured at its end -- in a :class:`~fl_drake.systems.step_records.StepRecords` ring (O(1));
+  measured at its end -- in a :class:`~fl_drake.residual.step_records.StepRecords` ring (O(1));
 * holds the estimate of step k + 1, ``(q_{k+1}, q̇_{k+1})``, in discrete state: ``estimated_state`` is a *state*
   output port (no Python when the controller reads it). ``q̇_{k+1} = (q_{k+1} − q_k) / Tc`` (the backward
   difference; for a discrete plant at Tc exactly its velocity), or the causal ``velocity_weights`` given
@@ -23,13 +23,13 @@ FL law's outputs, functions of held state and of ``t_k``) and ``ε_k`` (the lear
 * forms the sample ``(q, q̇, q̈)`` of step ``k + 1 − lag`` from the recorded positions and the pair with the window
   averages ``(ū, ε̄)`` of the records (one product) and holds ``[X, Y, valid]`` (``training_pair``). A learner
   updating in the discrete phase of ``t_{k+1}`` adds it: the pair of step ``k + 1 − lag``, as with the unrestricted
-  :class:`~fl_drake.systems.TorqueResidualTarget` (which forms it at ``t_{k+1}``). The learner predicts at the query
+  :class:`~fl_drake.residual.TorqueResidualTarget` (which forms it at ``t_{k+1}``). The learner predicts at the query
   ``(q̂_k, q̂̇_k, u_k)`` read live (this system's held estimate and the FL law's ``u``; the tracking builder
   multiplexes them), so this system holds no query.
 
 An initialization event sets the estimate of step 0 to ``(q_0, 0)`` from the measured position at t = 0 (before any
 step); ``Simulator.Initialize()`` runs it. The measurement path must not hold samples taken *before* the plant's
-step unless it is meant to delay them: a sample-and-hold stage (a :class:`~fl_drake.systems.JointEncoder` with a
+step unless it is meant to delay them: a sample-and-hold stage (a :class:`~fl_drake.world.JointEncoder` with a
 delay d) read here delivers ``m_{k−d}`` at ``t_k``, i.e. a delay of ``d + 1`` for this reader (the tracking builder
 builds the measurement path with one period less; :func:`~fl_drake.diagrams.build_tracking_diagram`).
 
@@ -47,9 +47,9 @@ from pydrake.systems.framework import Context, EventStatus
 from fl_drake import _validation as v
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.sensing import fir_weights
-from fl_drake.systems.finite_difference import check_velocity_weights
-from fl_drake.systems.residual_targets import ResidualTargetConfig, TorqueResidualTargetBase
-from fl_drake.systems.step_records import STEP_TOLERANCE
+from fl_drake.residual.finite_difference import check_velocity_weights
+from fl_drake.residual.residual_targets import ResidualTargetConfig, TorqueResidualTargetBase
+from fl_drake.residual.step_records import STEP_TOLERANCE
 
 __all__ = ["TorqueResidualSampler"]
 
@@ -62,7 +62,7 @@ class TorqueResidualSampler(TorqueResidualTargetBase):
     input ``measured_position`` : (n,)
         Measured joint positions [rad]; read in the discrete phase of ``t_k``: the sample of step k + 1.
     inputs ``applied_state``, ``applied_acceleration``, ``applied_correction``, ``requested_force`` (or ``applied``)
-        As :class:`~fl_drake.systems.residual_targets.TorqueResidualTargetBase`: what acted over step k
+        As :class:`~fl_drake.residual.residual_targets.TorqueResidualTargetBase`: what acted over step k
         (``applied_state``: the ``estimated_state`` the controller uses, possibly with added noise).
     output ``estimated_state`` : (2n,)
         ``(q_k, q̇_k)`` [rad, rad/s], held state.
@@ -82,7 +82,7 @@ class TorqueResidualSampler(TorqueResidualTargetBase):
         sampling period, its lag at least the estimator's.
     velocity_weights : array_like, optional
         ``(w,)`` causal FIR weights [1/s] of the controller's velocity, newest first
-        (:func:`~fl_drake.systems.finite_difference.check_velocity_weights`); None = the backward difference.
+        (:func:`~fl_drake.residual.finite_difference.check_velocity_weights`); None = the backward difference.
     packed_applied : bool
         One input ``applied`` (5n) instead of the four ``applied_*`` / ``requested_force`` ports (see the base).
     """

@@ -24,28 +24,14 @@ whatever the window's position in it).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from fl_drake._sampling import STEP_TOLERANCE, step_index
+
 __all__ = ["STEP_TOLERANCE", "StepRecords", "step_index"]
 
-STEP_TOLERANCE = 1e-6
-"""Fraction of a period: a time within this of a sample instant ``t_k`` counts as that instant."""
-
-
-def step_index(time: float, period_s: float) -> int:
-    """Index ``k = floor(t / Tc)`` of the sampling step that contains ``time``, robust to rounding at ``t_k``.
-
-    Parameters
-    ----------
-    time : float
-        Simulation time [s].
-    period_s : float
-        Sampling period Tc [s], > 0.
-    """
-    return math.floor(time / period_s + STEP_TOLERANCE)
 
 
 class StepRecords:

@@ -23,7 +23,7 @@
   the torque applied in that step). The SG ``q̈`` is a weighted average ``Σ_j w_j a_j`` (weights summing to 1,
   :func:`fl_drake.config.sensing.acceleration_average_weights`) of the realised accelerations
   ``a_j = (q_{j+1} - 2 q_j + q_{j-1}) / Tc²`` across the window, so the residual target pairs it with the same
-  average of the torques that acted (:mod:`fl_drake.systems.residual_targets`).
+  average of the torques that acted (:mod:`fl_drake.residual.residual_targets`).
   ``sample_velocity="backward"`` replaces q̇ by ``q̇ - (Tc / 2) q̈`` (for central differences:
   ``(q_{k-1} - q_{k-2}) / Tc``): the velocity of the state from which a discrete semi-implicit-Euler plant at Tc
   computed the acceleration q̈ -- use it when the sample must be the plant's own (q, v) of step ``k - lag`` (e.g. to
@@ -32,7 +32,7 @@
 
 Timing: the outputs are direct-feedthrough functions of the input plus the history held in discrete state, which
 a periodic *unrestricted* update at ``period_s`` shifts, with the step index stored beside it (the same rule, and the
-same reason for an unrestricted update, as :class:`~fl_drake.systems.joint_encoder.JointEncoder`): before the updates
+same reason for an unrestricted update, as :class:`~fl_drake.world.joint_encoder.JointEncoder`): before the updates
 at ``t_k`` the window is ``[input, stored history]``; once the estimator's own update at ``t_k`` has stored ``q_k``
 (stored index = current step) the window is the stored history. So a discrete plant's update at ``t_k`` gets a
 torque computed from ``(q_k, q̇_k)`` with no extra delay, and a logger or another system's discrete update at ``t_k``
@@ -45,67 +45,18 @@ reads the same values before or after the updates at ``t_k``: the sample of step
 
 from __future__ import annotations
 
-import warnings
-from dataclasses import dataclass
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 from scipy.signal import savgol_filter
 
 from fl_drake import _validation as v
-from fl_drake.choices import SampleVelocity
 from fl_drake.config.estimation import EstimatorConfig
-from fl_drake.systems._position_window import PositionWindow, check_velocity_weights, shift_history
-from fl_drake.systems.step_records import step_index
+from fl_drake.residual._position_window import PositionWindow, check_velocity_weights, shift_history
+from fl_drake.residual.step_records import step_index
 
-__all__ = ["FiniteDifferenceConfig", "FiniteDifferenceEstimator", "PositionWindow", "check_velocity_weights",
-           "savgol_derivatives", "shift_history"]
-
-
-@dataclass(frozen=True)
-class FiniteDifferenceConfig:
-    """Deprecated (one release): an :class:`~fl_drake.config.EstimatorConfig` plus the sampling period.
-
-    Use ``FiniteDifferenceEstimator(n, EstimatorConfig(...), period_s=Tc)``.
-
-    Parameters
-    ----------
-    period_s : float
-        Sampling period Tc [s], > 0.
-    smoothing_window, polyorder, sample_velocity
-        As :class:`~fl_drake.config.EstimatorConfig`.
-    """
-
-    period_s: float = 1e-3
-    smoothing_window: int | None = None
-    polyorder: int = 2
-    sample_velocity: SampleVelocity = SampleVelocity.CENTRAL
-
-    def __post_init__(self) -> None:
-        warnings.warn("FiniteDifferenceConfig is deprecated: use EstimatorConfig and FiniteDifferenceEstimator("
-                      "n, estimator, period_s=...)", DeprecationWarning, stacklevel=3)
-        object.__setattr__(self, "period_s", v.positive("FiniteDifferenceConfig", "period_s", self.period_s,
-                                                        unit="s"))
-        estimator = self.estimator
-        object.__setattr__(self, "smoothing_window", estimator.smoothing_window)
-        object.__setattr__(self, "polyorder", estimator.polyorder)
-        object.__setattr__(self, "sample_velocity", estimator.sample_velocity)
-
-    @property
-    def estimator(self) -> EstimatorConfig:
-        """The :class:`~fl_drake.config.EstimatorConfig` of these settings."""
-        return EstimatorConfig(self.smoothing_window, self.polyorder, self.sample_velocity)
-
-    @property
-    def lag(self) -> int:
-        """See :attr:`EstimatorConfig.lag`."""
-        return self.estimator.lag
-
-    @property
-    def history_length(self) -> int:
-        """See :attr:`EstimatorConfig.history_length`."""
-        return self.estimator.history_length
+__all__ = ["FiniteDifferenceEstimator", "PositionWindow", "check_velocity_weights", "savgol_derivatives",
+           "shift_history"]
 
 
 class FiniteDifferenceEstimator(LeafSystem):
@@ -134,8 +85,7 @@ class FiniteDifferenceEstimator(LeafSystem):
     num_positions : int
         n, >= 1.
     config : EstimatorConfig or None
-        Central differences (None) or a Savitzky–Golay window. A deprecated :class:`FiniteDifferenceConfig` is
-        accepted for one release (its period is used).
+        Central differences (None) or a Savitzky–Golay window.
     period_s : float, optional
         Sampling period Tc [s], > 0 (keyword; default 1e-3 s).
     velocity_weights : array_like, optional
@@ -145,15 +95,11 @@ class FiniteDifferenceEstimator(LeafSystem):
         samples exist (the backward difference before).
     """
 
-    def __init__(self, num_positions: int, config: EstimatorConfig | FiniteDifferenceConfig | None = None, *,
+    def __init__(self, num_positions: int, config: EstimatorConfig | None = None, *,
                  period_s: float | None = None, velocity_weights: np.ndarray | None = None):
         super().__init__()
         owner = "FiniteDifferenceEstimator"
         n = v.integer(owner, "num_positions", num_positions, 1)
-        if isinstance(config, FiniteDifferenceConfig):
-            if period_s is not None and abs(period_s - config.period_s) > 1e-12 * config.period_s:
-                raise v.fail(owner, "period_s", f"None or the config's period {config.period_s!r}", period_s)
-            period_s, config = config.period_s, config.estimator
         config = EstimatorConfig() if config is None else v.instance(owner, "config", config, EstimatorConfig)
         self._period = v.positive(owner, "period_s", 1e-3 if period_s is None else period_s, unit="s")
         self._n = n

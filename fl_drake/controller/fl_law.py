@@ -1,179 +1,33 @@
-"""Feedback linearization (computed torque) on a nominal MultibodyPlant: ``τ = M̂(q) u + n̂(q, q̇) + ε``.
+"""The feedback-linearization law ``τ = M̂(q)u + n̂(q, q̇) + ε`` on a nominal MultibodyPlant: one LeafSystem.
 
-The controller owns a nominal plant and a context of it (its parameters are the controller's belief, e.g. perturbed
-by :func:`fl_drake.perturbation.perturb_inertial_parameters`); the plant does not sit in the simulated Diagram.
-``n̂`` holds Coriolis/centrifugal terms, gravity and every force element of the nominal model, including joint
-damping: ``M̂u + n̂`` is computed in one pass by ``CalcForceElementsContribution`` followed by
-``CalcInverseDynamics`` (``CalcBiasTerm`` alone has neither gravity nor damping).
+The law owns a nominal plant and a context of it (its parameters are the controller's belief, e.g. perturbed by
+:func:`fl_drake.perturbation.perturb_inertial_parameters`); that plant is never in a simulated Diagram. ``n̂`` holds
+Coriolis/centrifugal terms, gravity and every force element of the nominal model, including joint damping:
+``M̂u + n̂`` is one C++ pass, ``CalcForceElementsContribution`` then ``CalcInverseDynamics`` (``CalcBiasTerm``
+alone has neither gravity nor damping).
 
-Timing: ``τ`` is a direct-feedthrough function of the current estimate, the desired state and ``ε``; the
-controller has no state. Next to a discrete plant at the same period, the torque computed from ``q_k`` acts over
-the step ``k → k+1`` (no extra period of delay). ``u`` does not depend on ``ε`` (declared prerequisites), so a
-learner that reads ``u`` and feeds ``ε`` back creates no algebraic loop.
+Timing: ``τ`` is a direct-feedthrough function of the current estimate, the desired state and ``ε``; the law has no
+state. ``u`` does not depend on ``ε`` (declared prerequisites), so a learner that reads ``u`` and feeds ``ε`` back
+creates no algebraic loop. Inside the plant-free controller (:mod:`fl_drake.controller.controller_diagram`) its
+inputs are the step's held values, so its outputs are those of the step too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex, MultibodyForces_
+from pydrake.multibody.tree import MultibodyForces_
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from fl_drake import _validation as v
 from fl_drake.choices import ControlMode
+from fl_drake.controller.feedback_linearization import FLGains, actuation_permutation, effort_limits, saturate_into
 
-__all__ = ["CONTROL_MODES", "FLGains", "FeedbackLinearizationController", "FeedbackLinearizationPorts",
-           "actuation_permutation", "effort_limits"]
-
-CONTROL_MODES = tuple(m.value for m in ControlMode)
-"""Deprecated (one release): use :class:`fl_drake.choices.ControlMode`."""
+__all__ = ["FeedbackLinearizationLaw"]
 
 
-def actuation_permutation(plant: MultibodyPlant) -> np.ndarray:
-    """``(n, n)`` matrix P with ``actuation = P @ τ`` (τ in velocity order) for a one-actuator-per-joint plant.
-
-    Parameters
-    ----------
-    plant : MultibodyPlant
-        Finalized, fully actuated plant.
-
-    Raises
-    ------
-    ValueError
-        If the actuation matrix ``B`` (``τ = B @ actuation``) is not a permutation.
-    """
-    B = plant.MakeActuationMatrix()
-    if not (np.all((B == 0.0) | (B == 1.0)) and np.all(B.sum(0) == 1.0) and np.all(B.sum(1) == 1.0)):
-        raise ValueError("plant: expected an actuation matrix that is a permutation (one unit actuator per joint)")
-    return np.asarray(B).T.copy()
-
-
-def effort_limits(plant: MultibodyPlant) -> np.ndarray:
-    """``(num_actuators,)`` effort limits in actuator order [N·m]; inf where the model gives none (<= 0 or inf)."""
-    limits = np.array([plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit()
-                       for i in range(plant.num_actuators())])
-    return np.where((limits > 0.0) & np.isfinite(limits), limits, np.inf)
-
-
-def saturate_into(out: np.ndarray, actuation: np.ndarray, limit: np.ndarray, saturate: bool) -> None:
-    """``out[:n]`` = ``actuation`` clipped at ``±limit`` if ``saturate``, ``out[n]`` = 1.0 if it clipped, else 0.0."""
-    n = actuation.shape[0]
-    if saturate and not (np.abs(actuation) <= limit).all():  # NaN counts as clipped, as np.clip
-        np.clip(actuation, -limit, limit, out=out[:n])
-        out[n] = 1.0
-    else:
-        out[:n] = actuation
-        out[n] = 0.0
-
-
-def _gain_tuple(name: str, value: object) -> float | tuple[float, ...]:
-    if isinstance(value, bool):
-        raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, received {value!r}")
-    try:
-        values = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, "
-                         f"received {value!r}") from err
-    if values.ndim > 1 or values.size == 0 or not np.all(np.isfinite(values)) or np.any(values <= 0.0):
-        raise ValueError(f"FLGains.{name}: expected a positive float or a tuple of positive floats, received {value!r}")
-    return float(values) if values.ndim == 0 else tuple(float(v) for v in values)
-
-
-@dataclass(frozen=True)
-class FLGains:
-    """Diagonal PD gains of the outer loop ``u = q̈_d + K_D (q̇_d - q̇) + K_P (q_d - q)``.
-
-    The iiwa defaults ``K_P = 100 1/s²`` and ``K_D = 20 1/s`` give every joint of the linearized loop a critically
-    damped double pole at -10 rad/s (settling ≈ 0.5 s), slow against the 1 kHz control rate and fast against the
-    0.25-0.5 Hz task sinusoids.
-
-    Parameters
-    ----------
-    kp : float or tuple[float, ...]
-        Position gain(s) [1/s²], > 0; a scalar applies to every joint.
-    kd : float or tuple[float, ...]
-        Velocity gain(s) [1/s], > 0; a scalar applies to every joint.
-    """
-
-    kp: float | tuple[float, ...] = 100.0
-    kd: float | tuple[float, ...] = 20.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "kp", _gain_tuple("kp", self.kp))
-        object.__setattr__(self, "kd", _gain_tuple("kd", self.kd))
-
-    def as_arrays(self, num_joints: int) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(K_P, K_D)`` as ``(n,)`` arrays, broadcasting scalars.
-
-        Parameters
-        ----------
-        num_joints : int
-            n.
-
-        Raises
-        ------
-        ValueError
-            If a tuple gain does not have ``num_joints`` entries.
-        """
-        out = []
-        for name in ("kp", "kd"):
-            value = getattr(self, name)
-            if isinstance(value, tuple) and len(value) != num_joints:
-                raise ValueError(f"FLGains.{name}: expected {num_joints} values (one per joint), received {len(value)}")
-            out.append(np.broadcast_to(np.asarray(value, dtype=float), (num_joints,)).copy())
-        return out[0], out[1]
-
-
-class FeedbackLinearizationPorts:
-    """The accessors shared by both implementations of the FL law (ports looked up by name; gains and mode).
-
-    Mixed into :class:`FeedbackLinearizationController` (Python) and
-    :class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw` (C++ blocks), which set ``_gains`` and ``_mode``.
-    """
-
-    @property
-    def gains(self) -> FLGains:
-        """The outer-loop gains."""
-        return self._gains
-
-    @property
-    def mode(self) -> ControlMode:
-        """``"computed_torque"`` or ``"pd"``."""
-        return self._mode
-
-    def get_estimated_state_input_port(self):
-        """Input port ``estimated_state`` (2n)."""
-        return self.GetInputPort("estimated_state")
-
-    def get_desired_state_input_port(self):
-        """Input port ``desired_state`` (3n)."""
-        return self.GetInputPort("desired_state")
-
-    def get_correction_input_port(self):
-        """Input port ``correction`` (n)."""
-        return self.GetInputPort("correction")
-
-    def get_actuation_output_port(self):
-        """Output port ``actuation`` (n), actuator order, clipped."""
-        return self.GetOutputPort("actuation")
-
-    def get_generalized_force_output_port(self):
-        """Output port ``generalized_force`` (n): the clipped τ in generalized-velocity order."""
-        return self.GetOutputPort("generalized_force")
-
-    def get_requested_force_output_port(self):
-        """Output port ``requested_force`` (n): τ before clipping, generalized-velocity order."""
-        return self.GetOutputPort("requested_force")
-
-    def get_commanded_acceleration_output_port(self):
-        """Output port ``commanded_acceleration`` (n): u."""
-        return self.GetOutputPort("commanded_acceleration")
-
-
-class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
+class FeedbackLinearizationLaw(LeafSystem):
     """Computed-torque controller on a nominal model with an additive learned correction ``ε``.
 
     ``mode="computed_torque"``: ``τ = M̂(q) u + n̂(q, q̇) + ε``.
@@ -200,9 +54,6 @@ class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
         1.0 if any joint was clipped at this evaluation, else 0.0.
     output ``requested_force`` : (n,)
         τ before clipping, generalized-velocity order [N·m].
-
-    :class:`~fl_drake.systems.fl_law.FeedbackLinearizationLaw` is the same law built from Drake's C++ blocks (what
-    :func:`~fl_drake.diagrams.build_tracking_diagram` uses: no Python per tick).
 
     Parameters
     ----------
@@ -235,7 +86,7 @@ class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
         saturate: bool = True,
     ) -> None:
         super().__init__()
-        o = "FeedbackLinearizationController"
+        o = "FeedbackLinearizationLaw"
         n = v.check_plant(plant, fully_actuated=True)
         B = actuation_permutation(plant).T
         mode = v.choice(o, "mode", mode, ControlMode)
@@ -285,6 +136,44 @@ class FeedbackLinearizationController(FeedbackLinearizationPorts, LeafSystem):
             "requested_force", n, self._calc_requested_force, prerequisites_of_calc={self._tau_cache.ticket()})
 
     # ------------------------------------------------------------------ properties and ports
+    @property
+    def gains(self) -> FLGains:
+        """The outer-loop gains."""
+        return self._gains
+
+    @property
+    def mode(self) -> ControlMode:
+        """``"computed_torque"`` or ``"pd"``."""
+        return self._mode
+
+    def get_estimated_state_input_port(self):
+        """Input port ``estimated_state`` (2n)."""
+        return self._estimated_state
+
+    def get_desired_state_input_port(self):
+        """Input port ``desired_state`` (3n)."""
+        return self._desired_state
+
+    def get_correction_input_port(self):
+        """Input port ``correction`` (n)."""
+        return self._correction
+
+    def get_actuation_output_port(self):
+        """Output port ``actuation`` (n), actuator order, clipped."""
+        return self._actuation
+
+    def get_generalized_force_output_port(self):
+        """Output port ``generalized_force`` (n): the clipped τ in generalized-velocity order."""
+        return self._generalized_force
+
+    def get_requested_force_output_port(self):
+        """Output port ``requested_force`` (n): τ before clipping, generalized-velocity order."""
+        return self._requested_force
+
+    def get_commanded_acceleration_output_port(self):
+        """Output port ``commanded_acceleration`` (n): u."""
+        return self._commanded_acceleration
+
     @property
     def nominal_plant(self) -> MultibodyPlant:
         """The nominal plant the control law uses."""

@@ -30,7 +30,7 @@ class ResidualLearnerConfig:
     packed_input : bool
         One input port ``learning_sample`` ``(2d + p + 1,)`` = ``[x, y, valid, query]`` instead of the four
         ``training_input``, ``training_target``, ``training_valid``, ``query`` (the layout of
-        :class:`~fl_drake.systems.residual_targets.TorqueResidualTargetBase`'s ``learning_sample``): one port
+        :class:`~fl_drake.residual.residual_targets.TorqueResidualTargetBase`'s ``learning_sample``): one port
         evaluation per tick instead of four.
     """
 

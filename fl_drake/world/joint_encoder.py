@@ -36,7 +36,7 @@ seed, with ``k`` in the *second* 64-bit word of its counter), so the output is r
 is evaluated within a step. Why the second word: Philox advances its counter by one per four 64-bit outputs, so
 counters ``k`` and ``k + 1`` in the first word would give overlapping streams once more than four normals are drawn
 per step (with seven joints, joint 1's noise of step k + 1 was joint 5's of step k); ``k << 64`` leaves 2**64 blocks
-to each step (:mod:`fl_drake.systems.noise_source` does the same).
+to each step (:mod:`fl_drake.world.noise_source` does the same).
 
 Realistic preset and what finite-difference noise means for learning
 --------------------------------------------------------------------
@@ -54,101 +54,29 @@ independent between samples (the trajectory moves by more than a few counts per 
 exact finite-sample bounds of the sample variance in ``tests/test_joint_encoder.py``). This is the same order as
 the accelerations of a tracking task, and it enters the GP both as input (q̈) and, multiplied by M̂, in the target
 -- errors in variables, which biases the learned residual towards a slope ≈ -M̂ in q̈. Halving ``Tc`` quadruples
-the noise; smoothing (a centred Savitzky-Golay window in :mod:`fl_drake.systems.finite_difference`) and the
+the noise; smoothing (a centred Savitzky-Golay window in :mod:`fl_drake.residual.finite_difference`) and the
 commanded acceleration as GP input are the remedies: a
 21-sample window of polyorder 2 has ``σ_q̈ = ||w_q̈||₂ Δ/√12 ≈ 0.023 rad/s²`` at 20 bit and 1 ms (measured in the
 tests), about 180× less, at the price of a lag of 10 samples and of averaging the acceleration over ±10 ms.
 Additive Gaussian noise of standard deviation ``σ`` gives ``σ_q̈ = √6 σ / Tc²``. The window and the GP noise that
 follow from a stated sensor: :class:`fl_drake.config.SensingConfig`.
 
-The history (with ``hold``) is a one-field step-indexed record (:func:`fl_drake.systems.finite_difference.
-shift_history`, the layout of :class:`~fl_drake.systems.step_records.StepRecords`).
+The history (with ``hold``) is a one-field step-indexed record (:func:`fl_drake.residual.finite_difference.
+shift_history`, the layout of :class:`~fl_drake.residual.step_records.StepRecords`).
 """
 
 from __future__ import annotations
 
-import math
-import warnings
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
 from fl_drake import _validation as v
+from fl_drake._sampling import shift_history, step_index
 from fl_drake.config.sensing import SensingConfig
-from fl_drake.systems.finite_difference import shift_history
-from fl_drake.systems.step_records import step_index
 
-__all__ = ["EncoderConfig", "JointEncoder"]
-
-
-@dataclass(frozen=True)
-class EncoderConfig:
-    """Deprecated (one release): use :class:`~fl_drake.config.SensingConfig` with ``JointEncoder(..., period_s=,
-    seed=)``.
-
-    Parameters
-    ----------
-    period_s : float
-        Sampling period Tc [s], > 0.
-    counts_per_revolution : int or None
-        Counts per revolution, >= 2; None = no quantisation.
-    noise_std : float
-        Additive Gaussian noise [rad], >= 0.
-    delay_steps : int
-        Whole samples of delay, >= 0.
-    seed : int
-        Seed of the noise, >= 0.
-    """
-
-    period_s: float = 1e-3
-    counts_per_revolution: int | None = None
-    noise_std: float = 0.0
-    delay_steps: int = 0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        warnings.warn("EncoderConfig is deprecated: use SensingConfig and JointEncoder(n, sensing, period_s=..., "
-                      "seed=...)", DeprecationWarning, stacklevel=3)
-        o = "EncoderConfig"
-        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        object.__setattr__(self, "counts_per_revolution", v.optional_integer(o, "counts_per_revolution",
-                                                                             self.counts_per_revolution, 2))
-        object.__setattr__(self, "noise_std", v.positive(o, "noise_std", self.noise_std, allow_zero=True,
-                                                         unit="rad"))
-        object.__setattr__(self, "delay_steps", v.integer(o, "delay_steps", self.delay_steps, 0))
-        object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
-
-    @property
-    def quantization_step(self) -> float:
-        """Quantisation step ``Δ = 2π / counts_per_revolution`` [rad] (0.0 without quantisation)."""
-        return 0.0 if self.counts_per_revolution is None else 2.0 * math.pi / self.counts_per_revolution
-
-    @classmethod
-    def from_bits(cls, bits: int | None, period_s: float = 1e-3) -> EncoderConfig:
-        """An encoder of ``2**bits`` counts per revolution (None = ideal), no noise, no delay.
-
-        Parameters
-        ----------
-        bits : int or None
-            Resolution in bits, 1 <= bits <= 62; None for an ideal (unquantised) encoder.
-        period_s : float
-            Sampling period Tc [s].
-        """
-        bits = v.optional_integer("EncoderConfig.from_bits", "bits", bits, 1, 62)
-        return cls(period_s=period_s, counts_per_revolution=None if bits is None else 2**bits)
-
-    @classmethod
-    def realistic(cls, period_s: float = 1e-3) -> EncoderConfig:
-        """A 20-bit link-side absolute encoder, no noise, no delay (``SensingConfig(encoder_bits=20)``).
-
-        Parameters
-        ----------
-        period_s : float
-            Sampling period Tc [s].
-        """
-        return cls(period_s=period_s, counts_per_revolution=2**20)
+__all__ = ["JointEncoder"]
 
 
 class JointEncoder(LeafSystem):
@@ -170,7 +98,7 @@ class JointEncoder(LeafSystem):
     Without ``hold`` (and without delay) the encoder has no state: the output is ``measure(q(t), k)`` of the
     current input, a direct-feedthrough function. Use it only where its one reader holds its own samples and reads
     once per tick: before the plant's update at ``t_k`` (the unrestricted-phase estimators) it measures ``q_k``;
-    after it (:class:`~fl_drake.systems.TorqueResidualSampler`, in the discrete phase) already ``q_{k+1}``, whose
+    after it (:class:`~fl_drake.residual.TorqueResidualSampler`, in the discrete phase) already ``q_{k+1}``, whose
     noise is then drawn with index k -- a relabelling that keeps one independent draw per sample.
 
     Parameters
@@ -178,8 +106,7 @@ class JointEncoder(LeafSystem):
     num_positions : int
         nq, >= 1.
     config : SensingConfig or None
-        Resolution, noise and delay; None = ideal. A deprecated :class:`EncoderConfig` is accepted for one release
-        (its period and seed are used).
+        Resolution, noise and delay; None = ideal.
     num_velocities : int or None
         nv, >= 0; None = ``num_positions``.
     period_s : float, optional
@@ -190,21 +117,17 @@ class JointEncoder(LeafSystem):
         Keep the sample of the tick in discrete state (keyword; see above). Forced on with a delay.
     """
 
-    def __init__(self, num_positions: int, config: SensingConfig | EncoderConfig | None = None,
+    def __init__(self, num_positions: int, config: SensingConfig | None = None,
                  num_velocities: int | None = None, *, period_s: float | None = None, seed: int = 0,
                  hold: bool = True):
         super().__init__()
         o = "JointEncoder"
         self._nq = v.integer(o, "num_positions", num_positions, 1)
         self._nv = self._nq if num_velocities is None else v.integer(o, "num_velocities", num_velocities, 0)
-        if isinstance(config, EncoderConfig):
-            period_s, seed = config.period_s, config.seed
-            self._delta, self._noise, self._delay = config.quantization_step, config.noise_std, config.delay_steps
-        else:
-            config = SensingConfig() if config is None else v.instance(o, "config", config, SensingConfig)
-            period_s = v.positive(o, "period_s", 1e-3 if period_s is None else period_s, unit="s")
-            self._delta, self._noise = config.quantization_step, config.noise_std
-            self._delay = config.delay_steps(period_s)
+        config = SensingConfig() if config is None else v.instance(o, "config", config, SensingConfig)
+        period_s = v.positive(o, "period_s", 1e-3 if period_s is None else period_s, unit="s")
+        self._delta, self._noise = config.quantization_step, config.noise_std
+        self._delay = config.delay_steps(period_s)
         self._config = config
         self._period = float(period_s)
         self._seed = v.integer(o, "seed", seed, 0)

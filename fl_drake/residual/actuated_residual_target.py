@@ -3,7 +3,7 @@
 The true plant obeys the reduced actuated dynamics M̄(q) q̈_a + n̄(q, q̇) + Δ = τ_a exactly (the passive row
 eliminated with the true passive dynamics), where M̄, n̄ are the *nominal* collocated terms and Δ the torque the
 nominal model misses. With the measured q̈_a of one step and the joint torque τ_a applied over that same step
-(:func:`fl_drake.residuals.actuated_residual`) ::
+(:func:`fl_drake.residual.formulas.actuated_residual`) ::
 
     Y_a = τ_a − M̄(q) q̈_a − n̄(q, q̇)  ( = M̄(u − q̈_a) + ε_a  when τ_a = M̄u + n̄ + ε_a was not clipped ),
 
@@ -11,8 +11,8 @@ so the pair stays exact when the PFL saturates. X = (q, q̇, q̈_a) (``"measured
 (``"commanded"``: no finite-difference noise in X; clipped steps are then dropped with ``skip_saturated``, since the
 realised q̈_a is not the u of the pair).
 
-Record scheme (:class:`~fl_drake.systems.step_records.StepRecords`, the scheme of the iiwa's
-:class:`~fl_drake.systems.TorqueResidualTarget`): a periodic **unrestricted** update at every tick ``t_k = k Tc``
+Record scheme (:class:`~fl_drake.residual.step_records.StepRecords`, the scheme of the iiwa's
+:class:`~fl_drake.residual.TorqueResidualTarget`): a periodic **unrestricted** update at every tick ``t_k = k Tc``
 stores the record of step k -- the controller's state estimate, the actuation it applied, its acceleration command
 and its saturation flag, read from the same context as the discrete plant's own update at ``t_k`` -- and keeps the
 last ``lag + 1`` records, indexed by step. The outputs pair the estimator's a-posteriori ``sample`` of step
@@ -35,9 +35,9 @@ from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
-from fl_drake.residuals import actuated_residual
-from fl_drake.systems.partial_feedback_linearization import ReducedActuatedModel
-from fl_drake.systems.step_records import StepRecords, step_index
+from fl_drake.controller.partial_feedback_linearization import ReducedActuatedModel
+from fl_drake.residual.formulas import actuated_residual
+from fl_drake.residual.step_records import StepRecords, step_index
 
 __all__ = ["ActuatedResidualTarget", "ActuatedResidualTargetConfig"]
 
@@ -80,7 +80,7 @@ class ActuatedResidualTargetConfig:
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
                       delay_steps: int = 0) -> ActuatedResidualTargetConfig:
         """The target that pairs the samples of ``estimator`` (as
-        :meth:`~fl_drake.systems.residual_targets.ResidualTargetConfig.for_estimator` for the fully actuated one).
+        :meth:`~fl_drake.residual.residual_targets.ResidualTargetConfig.for_estimator` for the fully actuated one).
 
         Parameters
         ----------

@@ -10,7 +10,7 @@ Why the counter's *second* word: Philox advances its counter by one per 4 × 64 
 k + 1 in the *first* word give overlapping streams as soon as more than four normals are drawn per step (measured:
 element 4 of step k equals element 0 of step k + 1). Putting k in the second word leaves 2**64 blocks to each step.
 Stream ``s`` uses key word ``s + 1``: key ``(seed, 0)`` is that of an integer seed alone, used elsewhere
-(:class:`~fl_drake.systems.JointEncoder`).
+(:class:`~fl_drake.world.JointEncoder`).
 
 Cost: constructing a Philox generator takes about 12 µs; the source keeps one and *resets its whole state* to
 ``(key, counter)`` before each draw (about 5 µs per sample), so the draw does not depend on any previous call.
@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from fl_drake import _sampling as step_records
 from fl_drake import _validation as v
-from fl_drake.systems import step_records
 
 __all__ = ["GaussianNoiseSource"]
 

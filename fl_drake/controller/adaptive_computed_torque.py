@@ -27,8 +27,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
 from fl_drake._validation import boolean, broadcast, check_plant, fail, instance, is_real, per_joint, positive
+from fl_drake.controller.feedback_linearization import actuation_permutation, effort_limits, saturate_into
 from fl_drake.inertial_regressor import InertialRegressor
-from fl_drake.systems.feedback_linearization import actuation_permutation, effort_limits, saturate_into
 
 __all__ = ["AdaptiveComputedTorqueController", "AdaptiveGains"]
 
@@ -50,7 +50,7 @@ def _optional_bounds(name: str, value: object) -> tuple[float, ...] | None:
 class AdaptiveGains:
     """Gains of :class:`AdaptiveComputedTorqueController` (all diagonal).
 
-    Defaults, chosen to match :class:`~fl_drake.systems.FLGains` (``K_P = 100 1/s²``, ``K_D = 20 1/s``: a critically
+    Defaults, chosen to match :class:`~fl_drake.controller.FLGains` (``K_P = 100 1/s²``, ``K_D = 20 1/s``: a critically
     damped double pole at −10 rad/s): with a perfect model the closed loop is ``(d/dt + Λ) e = s`` and
     ``M ṡ + (C + K_D) s = 0``. ``Λ = 10 1/s`` puts the sliding surface's pole at −10 rad/s; ``K_D = Λ · diag M̂(q_0)``
     (``kd=None``) gives each joint ``K_D,j / M_jj = Λ``: were ``M`` diagonal, the same double pole, i.e. the FL's

@@ -7,7 +7,7 @@ partition q = (q_a, q_u) and the nominal M̂, n̂ accordingly. The collocated PF
 
 which makes q̈_a = u when the model is exact and ε_a = 0. The actuator command is B_a⁻¹ τ_a (B_a = the actuated
 rows of B), clipped to the actuators' effort limits. n̂ = C(q, v) v − τ_g(q) + joint damping (all force elements).
-M̄ and n̄ come from :func:`fl_drake.residuals.collocated_terms` on the plant's M and inverse-dynamics bias; the
+M̄ and n̄ come from :func:`fl_drake.residual.formulas.collocated_terms` on the plant's M and inverse-dynamics bias; the
 closed-form Pendubot model (:meth:`fl_drake.planning.PendubotDynamics.reduced_actuated_terms`) computes the same terms
 symbolically, and the tests check that the two agree.
 """
@@ -20,7 +20,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
-from fl_drake.residuals import collocated_terms
+from fl_drake.residual.formulas import collocated_terms
 
 __all__ = ["CollocatedPFLController", "ReducedActuatedModel", "actuated_and_passive_indices"]
 

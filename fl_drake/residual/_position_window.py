@@ -1,10 +1,10 @@
 """The finite-difference estimator's memory and per-tick arithmetic (numpy only, no LeafSystem).
 
-Private module: its public names are those of :mod:`fl_drake.systems.finite_difference`, which re-exports them and
+Private module: its public names are those of :mod:`fl_drake.residual.finite_difference`, which re-exports them and
 states the estimates (backward difference or causal FIR velocity, central or Savitzky–Golay sample) and their timing.
 
 * :func:`shift_history` -- the step-indexed sample history (the layout of a one-field
-  :class:`~fl_drake.systems.step_records.StepRecords`), shared by the estimator's window and the encoder's delay line;
+  :class:`~fl_drake.residual.step_records.StepRecords`), shared by the estimator's window and the encoder's delay line;
 * :class:`PositionWindow` -- the memory and the per-tick estimate, sample and flag of the systems that estimate;
 * :func:`check_velocity_weights` -- the checked causal velocity FIR weights.
 """
@@ -16,48 +16,11 @@ from collections.abc import Callable
 import numpy as np
 
 from fl_drake import _validation as v
+from fl_drake._sampling import shift_history
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.sensing import fir_weights
 
 __all__ = ["PositionWindow", "check_velocity_weights", "shift_history"]
-
-
-def shift_history(held: np.ndarray, k: int, measured: Callable[[], np.ndarray], out: np.ndarray, depth: int) -> int:
-    """The sample history of a sampled system at step ``k`` (the layout of a one-field ``StepRecords``).
-
-    ``held = [k_held, count, s_0 (newest), …, s_{depth−1}]``. If ``held`` already stores step k (after this system's
-    update at ``t_k``) ``out`` is a copy of it; otherwise ``measured()`` becomes the newest sample and the others
-    move back by one (the oldest drops out). Shared by the estimator's window and the encoder's delay line.
-
-    Parameters
-    ----------
-    held : numpy.ndarray
-        The history in discrete state, ``2 + depth · size`` values.
-    k : int
-        Current step index.
-    measured : callable
-        Returns the new ``(size,)`` sample; called (once) only if ``held`` does not store step k.
-    out : numpy.ndarray
-        Buffer of ``held.size`` values (or more: only the first ``held.size`` are written).
-    depth : int
-        Samples kept.
-
-    Returns
-    -------
-    int
-        The number of valid samples in ``out``.
-    """
-    total = held.size
-    count = int(held[1] + 0.5)  # the step index and count are stored as float integers
-    if count > 0 and held[0] == k:
-        out[:total] = held
-        return count
-    row = (total - 2) // depth
-    out[2:2 + row] = measured()
-    out[2 + row:total] = held[2:total - row]
-    count = min(count + 1, depth)
-    out[0], out[1] = float(k), float(count)
-    return count
 
 
 class PositionWindow:
@@ -67,7 +30,7 @@ class PositionWindow:
     the step index of the newest stored sample, the number of valid samples, then H positions newest first. At a
     tick, :meth:`tick` writes into one buffer ``[k, count, window (H, n), (q, q̇)_k (2n), sample (3n), valid (1)]``:
     the memory after this tick's shift, then the estimate, the a-posteriori sample and its flag (see
-    :mod:`fl_drake.systems.finite_difference`).
+    :mod:`fl_drake.residual.finite_difference`).
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Record layout and effort limits of the torque-residual targets (numpy and plant queries only, no LeafSystem).
 
-Private helpers of :class:`~fl_drake.systems.residual_targets.TorqueResidualTargetBase`: :func:`window_records`
-lays out the :class:`~fl_drake.systems.step_records.StepRecords` ring and the per-phase weight table that forms the
+Private helpers of :class:`~fl_drake.residual.residual_targets.TorqueResidualTargetBase`: :func:`window_records`
+lays out the :class:`~fl_drake.residual.step_records.StepRecords` ring and the per-phase weight table that forms the
 window averages (and the FIR sample) with one product per tick; :func:`generalized_effort_limits` gives the limits
 against which a requested torque counts as saturated.
 """
@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex
 
-from fl_drake.systems.step_records import StepRecords
+from fl_drake.residual.step_records import StepRecords
 
 __all__ = ["generalized_effort_limits", "window_records"]
 

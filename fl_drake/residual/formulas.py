@@ -1,7 +1,7 @@
 """The residual formulas of the method, in one place (numpy): what each GP learns, computed a posteriori.
 
-Used alike by the online target systems (:class:`~fl_drake.systems.TorqueResidualTarget`,
-:class:`~fl_drake.systems.ActuatedResidualTarget`) and by the offline samplers of whole trials
+Used alike by the online target systems (:class:`~fl_drake.residual.TorqueResidualTarget`,
+:class:`~fl_drake.residual.ActuatedResidualTarget`) and by the offline samplers of whole trials
 (:func:`fl_drake.experiments.actuated_residual_samples`, :func:`~fl_drake.experiments.passive_residual_samples`).
 
 Fully actuated (paper eq. 10). Under τ = M̂(q)u + n̂(q, q̇) + ε a plant M q̈ + n = τ satisfies

@@ -1,12 +1,12 @@
 """The machinery every torque-residual target shares: step records, window averages, the pair and query ports.
 
 :class:`TorqueResidualTargetBase` forms the training pairs ``X``, ``Y = M̂(q)(ū − q̈) + ε̄`` that
-:mod:`fl_drake.systems.residual_targets` derives (paper eq. (10), averaged over the estimator's window);
+:mod:`fl_drake.residual.residual_targets` derives (paper eq. (10), averaged over the estimator's window);
 :class:`ResidualTargetConfig` holds their settings. Its subclasses say where the a-posteriori sample comes from and
-when the update runs: :class:`~fl_drake.systems.TorqueResidualTarget` (input ports, unrestricted phase),
-:class:`~fl_drake.systems.TorqueResidualSampler` (FIR weights on recorded positions, discrete phase).
+when the update runs: :class:`~fl_drake.residual.TorqueResidualTarget` (input ports, unrestricted phase),
+:class:`~fl_drake.residual.TorqueResidualSampler` (FIR weights on recorded positions, discrete phase).
 
-**Record scheme** (:class:`~fl_drake.systems.step_records.StepRecords`, a ring): the periodic update at every tick
+**Record scheme** (:class:`~fl_drake.residual.step_records.StepRecords`, a ring): the periodic update at every tick
 ``t_k = k Tc`` stores the record of step k -- the controller's state estimate ``(q̂, q̂̇)``, its ``u``, the ``ε`` it
 adds, and whether the requested torque exceeded the effort limits -- and forms the pair of the sample's step (records
 looked up by their step index: a missing record -- the first ticks, a time jump -- is simply not found). It holds
@@ -15,9 +15,9 @@ pieces ``training_input``, ``training_target``, ``training_valid``) and the quer
 (``query``).
 
 *Cost per tick* (one O(1) record write, one product): the window averages ``(ū, ε̄)``, the window's saturation
-count and -- for :class:`~fl_drake.systems.TorqueResidualSampler`, whose records also hold the measured positions --
+count and -- for :class:`~fl_drake.residual.TorqueResidualSampler`, whose records also hold the measured positions --
 the FIR sample ``(q, q̇, q̈)`` come from one ``(r, depth) @ (depth, record)`` product of a per-phase weight table with
-the ring (:meth:`StepRecords.phase_table`); then ``M̂(q)`` and :func:`~fl_drake.residuals.torque_residual`.
+the ring (:meth:`StepRecords.phase_table`); then ``M̂(q)`` and :func:`~fl_drake.residual.formulas.torque_residual`.
 """
 
 from __future__ import annotations
@@ -34,17 +34,17 @@ from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.config.sensing import acceleration_average_weights
-from fl_drake.residuals import torque_residual
-from fl_drake.systems._residual_records import generalized_effort_limits, window_records
-from fl_drake.systems.step_records import StepRecords
+from fl_drake.residual._residual_records import generalized_effort_limits, window_records
+from fl_drake.residual.formulas import torque_residual
+from fl_drake.residual.step_records import StepRecords
 
 __all__ = ["ResidualTargetConfig", "TorqueResidualTargetBase"]
 
 
 @dataclass(frozen=True)
 class ResidualTargetConfig:
-    """Settings of the torque-residual targets (:class:`~fl_drake.systems.TorqueResidualTarget`,
-    :class:`~fl_drake.systems.TorqueResidualSampler`; the same fields as the Pendubot's actuated-residual target).
+    """Settings of the torque-residual targets (:class:`~fl_drake.residual.TorqueResidualTarget`,
+    :class:`~fl_drake.residual.TorqueResidualSampler`; the same fields as the Pendubot's actuated-residual target).
 
     Parameters
     ----------
@@ -63,7 +63,7 @@ class ResidualTargetConfig:
         Flag the pairs invalid when a step of the window requested more than the effort limits.
     acceleration_weights : tuple[float, ...] or None
         Weights of the steps ``k − lag − m … k − lag + m`` (oldest first, odd length 2m + 1 with m < lag) in the
-        estimator's q̈ (see :mod:`fl_drake.systems.residual_targets`); None = the sample's step alone, ``(1.0,)``.
+        estimator's q̈ (see :mod:`fl_drake.residual.residual_targets`); None = the sample's step alone, ``(1.0,)``.
     """
 
     period_s: float = 1e-3
@@ -104,7 +104,7 @@ class ResidualTargetConfig:
         delay_steps : int
             Stated measurement delay in periods, >= 0 (added to the lag).
         average : bool
-            Pair with the window average of u and ε (:mod:`fl_drake.systems.residual_targets`); False: the sample's
+            Pair with the window average of u and ε (:mod:`fl_drake.residual.residual_targets`); False: the sample's
             step alone.
         """
         v.instance("ResidualTargetConfig.for_estimator", "estimator", estimator, EstimatorConfig)
@@ -121,10 +121,10 @@ class ResidualTargetConfig:
 class TorqueResidualTargetBase(LeafSystem):
     """What every torque-residual target shares: the records, the pair formula, the pair and query ports.
 
-    Subclasses add where the a-posteriori sample comes from (:class:`~fl_drake.systems.TorqueResidualTarget`: input
-    ports; :class:`~fl_drake.systems.TorqueResidualSampler`: FIR weights on measured positions kept in the records)
+    Subclasses add where the a-posteriori sample comes from (:class:`~fl_drake.residual.TorqueResidualTarget`: input
+    ports; :class:`~fl_drake.residual.TorqueResidualSampler`: FIR weights on measured positions kept in the records)
     and declare the periodic update that calls :meth:`record_and_pair`. The records are a
-    :class:`~fl_drake.systems.step_records.StepRecords` ring of fields (``position`` n, with ``sample_weights``),
+    :class:`~fl_drake.residual.step_records.StepRecords` ring of fields (``position`` n, with ``sample_weights``),
     ``state`` 2n, ``u`` n, ``eps`` n, ``saturated`` 1, deep enough for the window ``j − m … j + m`` of the sample's
     step j (and the FIR stencil); one more discrete group holds the pair ``[X, Y, valid]`` and one the query.
 
@@ -158,8 +158,8 @@ class TorqueResidualTargetBase(LeafSystem):
         evaluation per tick.
     sample_age : int
         Steps between the stored step k and the sample's step at a tick: ``lag`` (the sample of step ``k − lag``;
-        :class:`~fl_drake.systems.TorqueResidualTarget`) or ``lag − 1``
-        (:class:`~fl_drake.systems.TorqueResidualSampler`, whose record of step k holds the position measured at the
+        :class:`~fl_drake.residual.TorqueResidualTarget`) or ``lag − 1``
+        (:class:`~fl_drake.residual.TorqueResidualSampler`, whose record of step k holds the position measured at the
         end of that step).
     hold_query : bool
         Declare and hold the ``query`` port.

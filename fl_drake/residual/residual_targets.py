@@ -1,6 +1,6 @@
 """Training pairs for learned feedback linearization: ``Y = M̂(q)(u − q̈) + ε`` from the command that actually acted.
 
-Paper, eq. (10) (:func:`fl_drake.residuals.torque_residual`): under ``τ = M̂u + n̂ + ε`` a plant ``M q̈ + n = τ``
+Paper, eq. (10) (:func:`fl_drake.residual.formulas.torque_residual`): under ``τ = M̂u + n̂ + ε`` a plant ``M q̈ + n = τ``
 satisfies ``M̂(q)(u − q̈) + ε = ΔM(q) q̈ + Δn(q, q̇)``: the left side is computable a posteriori from the measured
 acceleration and the command, the right side is the torque the nominal model misses. The identity holds only if
 ``u`` and ``ε`` are the ones that produced the torque acting over the step whose acceleration ``q̈`` is measured.
@@ -23,11 +23,11 @@ The input's acceleration block stays the command ``u`` of the sample's own step 
 measured 2-4× worse. With central differences the averaged and the one-step pair coincide.
 
 **Timing.** The records, the window averages and the ports are those of
-:class:`~fl_drake.systems.torque_residual_target_base.TorqueResidualTargetBase` (re-exported here, with
+:class:`~fl_drake.residual.torque_residual_target_base.TorqueResidualTargetBase` (re-exported here, with
 :class:`ResidualTargetConfig`). :class:`TorqueResidualTarget` updates in the *unrestricted* phase, from the same
 context as a discrete plant's own update at ``t_k`` (Drake applies every unrestricted update of a tick together,
 before the discrete updates), and pairs the sample of step ``k − lag``; a learner updating in the discrete phase of
-``t_k`` reads that pair and the query of step k. (:class:`~fl_drake.systems.TorqueResidualSampler` updates in the
+``t_k`` reads that pair and the query of step k. (:class:`~fl_drake.residual.TorqueResidualSampler` updates in the
 discrete phase instead, after the plant's step: see its module.)
 
 ``lag`` includes a stated measurement delay (the sample of tick k is then of the physical step ``k − lag``).
@@ -39,17 +39,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, State
 
 from fl_drake import _validation as v
-from fl_drake.choices import AccelerationInput, StateSource
-from fl_drake.systems.step_records import step_index
-from fl_drake.systems.torque_residual_target_base import ResidualTargetConfig, TorqueResidualTargetBase
+from fl_drake.residual.step_records import step_index
+from fl_drake.residual.torque_residual_target_base import ResidualTargetConfig, TorqueResidualTargetBase
 
-__all__ = ["ACCELERATION_INPUTS", "STATE_SOURCES", "ResidualTargetConfig", "TorqueResidualTarget",
-           "TorqueResidualTargetBase"]
-
-ACCELERATION_INPUTS = tuple(m.value for m in AccelerationInput)
-"""Deprecated (one release): use :class:`fl_drake.choices.AccelerationInput`."""
-STATE_SOURCES = tuple(m.value for m in StateSource)
-"""Deprecated (one release): use :class:`fl_drake.choices.StateSource`."""
+__all__ = ["ResidualTargetConfig", "TorqueResidualTarget", "TorqueResidualTargetBase"]
 
 
 class TorqueResidualTarget(TorqueResidualTargetBase):

@@ -1,0 +1,22 @@
+"""The learned residual's systems: estimator, sample pairing / targets, step records, GP learner; the formulas."""
+
+from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgol_derivatives
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+from fl_drake.residual.residual_targets import ResidualTargetConfig, TorqueResidualTarget
+from fl_drake.residual.step_records import StepRecords, step_index
+from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler
+
+__all__ = [
+    "ActuatedResidualTarget",
+    "ActuatedResidualTargetConfig",
+    "FiniteDifferenceEstimator",
+    "GaussianProcessResidualLearner",
+    "ResidualLearnerConfig",
+    "ResidualTargetConfig",
+    "StepRecords",
+    "TorqueResidualSampler",
+    "TorqueResidualTarget",
+    "savgol_derivatives",
+    "step_index",
+]
