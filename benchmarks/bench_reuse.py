@@ -19,6 +19,7 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from fl_drake.config import SensingConfig  # noqa: E402
 from fl_drake.experiments.iiwa_reuse import other_task, run_iiwa_reuse  # noqa: E402
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig  # noqa: E402
 from fl_drake.reporting.iiwa import reuse_table  # noqa: E402
@@ -31,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--encoder-bits", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "reuse")
     args = parser.parse_args(argv)
-    source = IiwaTrackingConfig(duration_s=args.duration, encoder_bits=args.encoder_bits)
+    source = IiwaTrackingConfig(duration_s=args.duration, sensing=SensingConfig(encoder_bits=args.encoder_bits))
     cases = {"another task (amplitudes × 0.75, period 5 s)": replace(source, trajectory=other_task()),
              "another nominal model (seed 1)": replace(source, seed=1)}
     out = {}

@@ -1,12 +1,12 @@
 """The sensor-aware rule on the default iiwa task: nominal/learned per seed, the table of ``SensingConfig``'s docstring.
 
-For each stated sensor (``IiwaTrackingConfig(encoder_bits=20, friction=True)``, ``IiwaTrackingConfig(
-encoder_bits=16)``, ideal sensing) and each point (mismatch 0.2 with seeds 0-4, mismatch 0.3 with seeds 0-2; 20 s,
-the default task) it runs the nominal, the oracle and the learned controller with *no other setting* (the rule picks
-the estimator and the GP noise) and prints, per point, the window and noise variance the rule chose, the min and the
-median over joints 1-6 of nominal/learned (final-period RMS), the min of nominal/oracle (what the FL law on the true
-model reaches with the same encoder: a ceiling of nominal/learned where friction is absent) and the max of
-learned/oracle (the oracle does not know the friction).
+For each stated sensor (``IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20), friction=True)``,
+``IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=16))``, ideal sensing) and each point (mismatch 0.2 with
+seeds 0-4, mismatch 0.3 with seeds 0-2; 20 s, the default task) it runs the nominal, the oracle and the learned
+controller with *no other setting* (the rule picks the estimator and the GP noise) and prints, per point, the window
+and noise variance the rule chose, the min and the median over joints 1-6 of nominal/learned (final-period RMS), the
+min of nominal/oracle (what the FL law on the true model reaches with the same encoder: a ceiling of nominal/learned
+where friction is absent) and the max of learned/oracle (the oracle does not know the friction).
 
 ``--candidates W/NV ...`` runs explicit estimator windows (``cd`` = central differences) and GP noise variances
 instead of the rule (how its constants were chosen). Runs go through :func:`fl_drake.robustness.run_sweep` on a
@@ -37,8 +37,9 @@ from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig  # noqa: E402
 from fl_drake.reporting.benchmarks import sensing_seeds_table  # noqa: E402
 from fl_drake.robustness import run_sweep  # noqa: E402
 
-SCENARIOS = {"20bit_friction": {"encoder_bits": 20, "friction": True}, "16bit": {"encoder_bits": 16}, "ideal": {},
-             "ideal_friction": {"friction": True}, "16bit_friction": {"encoder_bits": 16, "friction": True},
+SCENARIOS = {"20bit_friction": {"sensing": SensingConfig(encoder_bits=20), "friction": True},
+             "16bit": {"sensing": SensingConfig(encoder_bits=16)}, "ideal": {}, "ideal_friction": {"friction": True},
+             "16bit_friction": {"sensing": SensingConfig(encoder_bits=16), "friction": True},
              "delay_2ms": {"sensing": SensingConfig(delay_s=2e-3)}}
 POINTS = tuple((0.2, seed) for seed in range(5)) + tuple((0.3, seed) for seed in range(3))
 MOVING = slice(0, 6)

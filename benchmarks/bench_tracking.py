@@ -48,6 +48,7 @@ from pydrake.systems.analysis import Simulator  # noqa: E402
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, MatrixGain, Multiplexer  # noqa: E402
 
+from fl_drake.config import SensingConfig  # noqa: E402
 from fl_drake.controller.drake_idc import make_drake_idc  # noqa: E402
 from fl_drake.controller.fl_law import FeedbackLinearizationLaw  # noqa: E402
 from fl_drake.controller.trajectory_source import SinusoidalTrajectorySource  # noqa: E402
@@ -124,7 +125,7 @@ def _peer(config: IiwaTrackingConfig) -> dict[str, float]:
 
 def _ablation_loop(config: IiwaTrackingConfig, stage: int) -> Simulator:
     """The learned loop (ideal sensing) with the systems of ``_ABLATION[:stage + 1]`` (the builder's wiring)."""
-    reference = build_tracking_diagram(replace(config, encoder_bits=None).resolved())
+    reference = build_tracking_diagram(replace(config, sensing=replace(config.sensing, encoder_bits=None)).resolved())
     n, tc = 7, config.period_s
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(tc))
@@ -238,7 +239,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-ablation", action="store_true", help="skip the system-by-system table")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_tracking.json")
     args = parser.parse_args(argv)
-    config = IiwaTrackingConfig(duration_s=args.duration, controller="learned", encoder_bits=args.encoder_bits)
+    config = IiwaTrackingConfig(duration_s=args.duration, controller="learned",
+                                sensing=SensingConfig(encoder_bits=args.encoder_bits))
     loops = {"learned (FL + GP, 200 points)": lambda: _timed(config),
              "peer: Drake's C++ InverseDynamicsController": lambda: _peer(config),
              "nominal (FL, no GP)": lambda: _timed(replace(config, controller="nominal")),

@@ -14,7 +14,6 @@ from fl_drake.config import EstimatorConfig
 from fl_drake.config.sensing import acceleration_average_weights, causal_slope_weights, fir_weights
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.residual.finite_difference import (
-    FiniteDifferenceConfig,
     FiniteDifferenceEstimator,
     check_velocity_weights,
     savgol_derivatives,
@@ -341,16 +340,6 @@ def test_acceleration_is_a_weighted_average_of_the_step_accelerations():
         q = rng.standard_normal(window)  # newest first
         steps = (q[:-2] - 2.0 * q[1:-1] + q[2:]) / period**2  # a_i, i = 1 .. H - 2
         np.testing.assert_allclose(w @ steps, fir_weights(config, period)[2] @ q, rtol=1e-9)
-
-
-def test_deprecated_config_still_builds_the_same_estimator():
-    with pytest.warns(DeprecationWarning, match="FiniteDifferenceConfig"):
-        old = FiniteDifferenceConfig(period_s=2e-3, smoothing_window=7)
-    estimator = FiniteDifferenceEstimator(2, old)
-    assert estimator.period_s == 2e-3 and estimator.config == EstimatorConfig(smoothing_window=7)
-    np.testing.assert_array_equal(estimator.sample_weights, fir_weights(EstimatorConfig(smoothing_window=7), 2e-3))
-    with pytest.raises(ValueError, match="FiniteDifferenceEstimator.period_s"):
-        FiniteDifferenceEstimator(2, old, period_s=1e-3)
 
 
 def test_bad_estimator_configuration():

@@ -80,9 +80,9 @@ def test_the_papers_configuration_learns_with_an_ideal_encoder(comparison):
 
 @pytest.mark.slow
 def test_a_stated_16_bit_encoder_alone_makes_learning_work():
-    """Sensor-aware defaults: with only encoder_bits=16 stated, learned ≥ 20× better than nominal after 3 s, the
+    """Sensor-aware defaults: with only a 16-bit encoder stated, learned ≥ 20× better than nominal after 3 s, the
     issue's bar (measured 53-265; the old default, central differences and GP noise 1e-4, was up to 11× *worse*)."""
-    config = IiwaTrackingConfig(encoder_bits=16, duration_s=4.0)
+    config = IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=16), duration_s=4.0)
     nominal = run_iiwa_tracking(replace(config, controller="nominal"))
     learned = run_iiwa_tracking(config)
     assert learned.config.estimator.smoothing_window is not None
@@ -94,22 +94,18 @@ def test_presets_fields_and_overrides():
     paper = IiwaTrackingConfig.paper()
     assert paper.learning == ResidualLearningConfig(acceleration_input="measured", gp=GPConfig(noise_variance=1e-4))
     assert paper.estimator == EstimatorConfig() and paper.sensing == SensingConfig() and not paper.friction
-    assert IiwaTrackingConfig.recommended(encoder_bits=20, friction=True) == IiwaTrackingConfig(encoder_bits=20,
-                                                                                                friction=True)
-    custom = IiwaTrackingConfig.paper(encoder_bits=20, friction=True, seed=3, estimator=EstimatorConfig(21))
-    assert (custom.encoder_bits, custom.friction, custom.seed, custom.estimator.smoothing_window) == (20, True, 3, 21)
+    custom = IiwaTrackingConfig.paper(sensing=SensingConfig(encoder_bits=20), friction=True, seed=3,
+                                      estimator=EstimatorConfig(21))
+    assert (custom.sensing.encoder_bits, custom.friction, custom.seed, custom.estimator.smoothing_window) == (
+        20, True, 3, 21)
     assert custom.learning.acceleration_input == "measured"
     with pytest.raises(ValueError, match="IiwaTrackingConfig.mismatch"):
         IiwaTrackingConfig.paper(mismatch=1.5)
 
 
-def test_configs_pickle_and_old_names_still_work():
-    config = IiwaTrackingConfig(encoder_bits=20, friction=True, seed=3)
+def test_configs_pickle():
+    config = IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20), friction=True, seed=3)
     assert pickle.loads(pickle.dumps(config)) == config
-    with pytest.warns(DeprecationWarning):
-        old = IiwaTrackingConfig(control_period_s=1e-3, smoothing_window=21, perturbation_distribution="signs")
-    assert old == IiwaTrackingConfig(estimator=EstimatorConfig(smoothing_window=21))
-    assert old.smoothing_window == 21 and old.gp == old.learning
 
 
 def test_progress_is_reported():
@@ -127,7 +123,7 @@ def test_progress_is_reported():
         ({"duration_s": 0.0}, "IiwaTrackingConfig.duration_s"),
         ({"duration_s": "20"}, "IiwaTrackingConfig.duration_s"),
         ({"period_s": -1e-3}, "IiwaTrackingConfig.period_s"),
-        ({"encoder_bits": 0}, "SensingConfig.encoder_bits"),
+        ({"sensing": 16}, "IiwaTrackingConfig.sensing"),
         ({"friction": "yes"}, "IiwaTrackingConfig.friction"),
         ({"gains": (100.0, 20.0)}, "IiwaTrackingConfig.gains"),
         ({"learning": {"capacity": 200}}, "IiwaTrackingConfig.learning"),

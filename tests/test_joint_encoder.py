@@ -15,7 +15,7 @@ from scipy.stats import chi2
 from fl_drake.config import EstimatorConfig, SensingConfig
 from fl_drake.models import add_pendubot
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
-from fl_drake.world.joint_encoder import EncoderConfig, JointEncoder
+from fl_drake.world.joint_encoder import JointEncoder
 
 
 class _SineStateSource(LeafSystem):
@@ -76,15 +76,6 @@ def test_quantisation_rounds_to_nearest_count(hold):
     assert SensingConfig(encoder_bits=6).counts_per_revolution == counts
     assert SensingConfig(encoder_bits=6).quantization_step == pytest.approx(step)
     assert SensingConfig().counts_per_revolution is None
-
-
-def test_deprecated_encoder_config_builds_the_same_encoder():
-    with pytest.warns(DeprecationWarning, match="EncoderConfig"):
-        old = EncoderConfig.from_bits(6, period_s=2e-3)
-    q = np.array([0.3, -1.1])
-    np.testing.assert_array_equal(_eval_at(JointEncoder(2, old), q, 0.0),
-                                  _eval_at(JointEncoder(2, SensingConfig(encoder_bits=6), period_s=2e-3), q, 0.0))
-    assert JointEncoder(2, old).period_s == 2e-3
 
 
 def test_noise_statistics_and_seed_reproducibility():

@@ -62,9 +62,9 @@ def test_stated_friction_raises_the_noise_floor_and_a_tracking_config_passes_it(
     sensing = SensingConfig(encoder_bits=20)
     estimator = sensing.recommended_estimator(TC, SCALE)
     assert sensing.recommended_noise_variance(estimator, TC, SCALE, friction=True) == FRICTION_NOISE_VARIANCE_FLOOR
-    assert IiwaTrackingConfig(encoder_bits=20, friction=True).resolved().learning.gp.noise_variance == 1e-3
+    assert IiwaTrackingConfig(sensing=sensing, friction=True).resolved().learning.gp.noise_variance == 1e-3
     assert IiwaTrackingConfig(friction=True).resolved().learning.gp.noise_variance == 1e-3
-    assert IiwaTrackingConfig(encoder_bits=20).resolved().learning.gp.noise_variance < 1e-3
+    assert IiwaTrackingConfig(sensing=sensing).resolved().learning.gp.noise_variance < 1e-3
     with pytest.raises(ValueError, match="SensingConfig.friction"):
         sensing.recommended_noise_variance(estimator, TC, SCALE, friction="yes")
 

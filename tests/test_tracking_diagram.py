@@ -269,7 +269,7 @@ def test_the_iiwa_file_passed_as_a_path_matches_the_default_model():
 
 
 def test_sensor_aware_defaults_are_resolved_and_explicit_settings_kept():
-    config = TrackingDiagramConfig(encoder_bits=16)
+    config = TrackingDiagramConfig(sensing=SensingConfig(encoder_bits=16))
     resolved = config.resolved()
     scale = np.pi**2  # largest acceleration range 2A(mω0)² of the default task: joint 5, 2 · 0.5 · π²
     assert config.acceleration_scale == pytest.approx(scale)
@@ -294,25 +294,14 @@ def test_the_controllers_velocity_filter_follows_the_stated_sensor():
         c = np.array([1.0, -1.0]) / TC if window == 2 else causal_slope_weights(window, 2, TC)
         assert (np.linalg.norm(c) * sigma <= 0.008 * np.pi) == expected
     for controller in ("learned", "nominal"):
-        coarse = build_tracking_diagram(TrackingDiagramConfig(controller=controller, encoder_bits=16))
+        coarse = build_tracking_diagram(TrackingDiagramConfig(controller=controller,
+                                                              sensing=SensingConfig(encoder_bits=16)))
         np.testing.assert_array_equal(coarse.estimator.velocity_weights, causal_slope_weights(7, 2, TC))
-        for fine in (TrackingDiagramConfig(controller=controller, encoder_bits=20),
+        for fine in (TrackingDiagramConfig(controller=controller, sensing=SensingConfig(encoder_bits=20)),
                      TrackingDiagramConfig(controller=controller),
-                     TrackingDiagramConfig(controller=controller, encoder_bits=16, friction=True)):
+                     TrackingDiagramConfig(controller=controller, sensing=SensingConfig(encoder_bits=16),
+                                           friction=True)):
             np.testing.assert_allclose(build_tracking_diagram(fine).estimator.velocity_weights, [1 / TC, -1 / TC])
-
-
-def test_old_names_map_onto_the_composed_config():
-    learning = ResidualLearningConfig(skip_saturated=False)
-    with pytest.warns(DeprecationWarning):
-        old = TrackingDiagramConfig(control_period_s=2e-3, perturbation_distribution="uniform", learner=learning,
-                                    smoothing_window=7)
-    assert old == TrackingDiagramConfig(period_s=2e-3, distribution="uniform", estimator=EstimatorConfig(7),
-                                        learning=learning)
-    with pytest.warns(DeprecationWarning):
-        assert TrackingDiagramConfig(gp=GPConfig(capacity=50)).learning.gp == GPConfig(capacity=50)
-    assert TrackingDiagramConfig(encoder_bits=20).sensing == SensingConfig(encoder_bits=20)
-    assert TrackingDiagramConfig(encoder_bits=20).encoder_bits == 20
 
 
 @pytest.mark.parametrize(

@@ -69,6 +69,7 @@ def _progress(*labels_and_fraction: object) -> None:
 
 
 def _config(args: argparse.Namespace) -> object:
+    from fl_drake.config import SensingConfig
     from fl_drake.config.payload import Payload
     from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig
 
@@ -77,9 +78,9 @@ def _config(args: argparse.Namespace) -> object:
     if args.payload_kg is not None:
         at = 0.5 * args.duration if args.payload_at is None else args.payload_at
         payload = Payload(mass_kg=args.payload_kg, attach_at_s=at)
-    config = IiwaTrackingConfig(encoder_bits=args.encoder_bits, friction=args.friction, mismatch=args.mismatch,
-                                seed=args.seed, duration_s=args.duration, disturbances=disturbances,
-                                payload=payload, initial_gp=args.load_gp)
+    config = IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=args.encoder_bits), friction=args.friction,
+                                mismatch=args.mismatch, seed=args.seed, duration_s=args.duration,
+                                disturbances=disturbances, payload=payload, initial_gp=args.load_gp)
     return replace(config, learning=replace(config.learning, acceleration_input=args.gp_input))
 
 

@@ -13,16 +13,11 @@ Composition (one config per concept, :mod:`fl_drake.config`):
 
 The sensor-aware defaults (:meth:`TrackingDiagramConfig.resolved`) follow the rule documented once, in
 :class:`~fl_drake.config.SensingConfig`, with the task's acceleration scale (the largest acceleration range of the
-desired trajectory). Old names are kept for one release (``DeprecationWarning``): ``control_period_s`` →
-``period_s``, ``perturbation_distribution`` → ``distribution``, ``learner`` / ``gp`` → ``learning`` (a
-:class:`~fl_drake.learning.GPConfig` given as ``gp`` goes to ``learning.gp``), ``smoothing_window`` →
-``estimator.smoothing_window``, ``encoder`` (an ``EncoderConfig``) → ``sensing``; ``encoder_bits`` is a permanent
-shortcut into ``sensing``.
+desired trajectory).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -30,49 +25,16 @@ from pathlib import Path
 from fl_drake import _validation as v
 from fl_drake.choices import Controller, Distribution
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
-from fl_drake.config.aliases import Keyword, into, keyword_aliases, rename
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.payload import Payload
 from fl_drake.controller.adaptive_computed_torque import AdaptiveGains
 from fl_drake.controller.feedback_linearization import FLGains
 from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
-from fl_drake.learning import GPConfig
 from fl_drake.world.joint_friction import FrictionParameters
 
-__all__ = ["TRACKING_ALIASES", "TrackingDiagramConfig"]
+__all__ = ["TrackingDiagramConfig"]
 
 
-def _learning_from_gp(current: object, value: object) -> object:
-    """Old ``gp=``: a ResidualLearningConfig (from the deprecated LearnerOptions) or a GPConfig."""
-    if isinstance(value, GPConfig):
-        return replace(current if isinstance(current, ResidualLearningConfig) else ResidualLearningConfig(), gp=value)
-    return value
-
-
-def _sensing_from_encoder(_current: object, value: object) -> object:
-    """Old ``encoder=``: an EncoderConfig (counts a power of two) as the SensingConfig it describes."""
-    counts = getattr(value, "counts_per_revolution", "missing")
-    if counts == "missing":
-        return value  # not an EncoderConfig: the field's validation names it
-    bits = None if counts is None else int(round(math.log2(counts)))
-    if bits is not None and 2**bits != counts:
-        raise v.fail("TrackingDiagramConfig", "encoder", "an EncoderConfig with 2**bits counts", value)
-    return SensingConfig(encoder_bits=bits, noise_std=value.noise_std, delay_s=value.delay_steps * value.period_s)
-
-
-TRACKING_ALIASES = {
-    "encoder_bits": into("sensing", "encoder_bits", SensingConfig),
-    "control_period_s": rename("period_s"),
-    "perturbation_distribution": rename("distribution"),
-    "learner": rename("learning"),
-    "gp": Keyword("learning", _learning_from_gp, lambda c: c.learning, deprecated=True),
-    "smoothing_window": into("estimator", "smoothing_window", EstimatorConfig, deprecated=True),
-    "encoder": Keyword("sensing", _sensing_from_encoder, lambda c: c.sensing, deprecated=True),
-}
-"""The extra keywords of the tracking configs (:func:`fl_drake.config.aliases.keyword_aliases`)."""
-
-
-@keyword_aliases(**TRACKING_ALIASES)
 @dataclass(frozen=True)
 class TrackingDiagramConfig:
     """Everything :func:`~fl_drake.diagrams.build_tracking_diagram` needs, for any fully actuated model.
@@ -164,9 +126,6 @@ class TrackingDiagramConfig:
         set_(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
         v.instance(o, "gains", self.gains, FLGains)
         v.instance(o, "sensing", self.sensing, SensingConfig)
-        if self.estimator is not None and hasattr(self.estimator, "estimator") and hasattr(self.estimator,
-                                                                                          "period_s"):
-            set_(self, "estimator", self.estimator.estimator)  # a deprecated FiniteDifferenceConfig
         v.instance(o, "estimator", self.estimator, EstimatorConfig, optional=True)
         v.instance(o, "learning", self.learning, ResidualLearningConfig)
         if self.friction is None:

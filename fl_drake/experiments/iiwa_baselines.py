@@ -24,6 +24,7 @@ from dataclasses import replace
 
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, Controller
+from fl_drake.config import SensingConfig
 from fl_drake.config.payload import Payload
 from fl_drake.experiments.iiwa_results import IiwaComparison
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_tracking
@@ -35,7 +36,7 @@ BASELINES = ("pd", "nominal", "drake_idc", "adaptive", "learned", "learned_measu
 
 BASELINE_SCENARIOS: Mapping[str, Mapping[str, object]] = {
     "ideal": {},
-    "20bit_friction": {"encoder_bits": 20, "friction": True},
+    "20bit_friction": {"sensing": SensingConfig(encoder_bits=20), "friction": True},
     "payload": {"payload": Payload()},
 }
 """Scenario name → the IiwaTrackingConfig fields it sets (the payload attaches half-way through the run)."""

@@ -8,8 +8,9 @@ Defaults: the GP input is ``(q, q̇, u)`` with the commanded acceleration ``u`` 
 so data lie where the queries are and no finite-difference noise enters the input); the mismatch is drawn with
 ``distribution="signs"`` (every mass, COM coordinate and principal second moment off by exactly ±mismatch, the
 paper's "deviation of about 20 %"); the estimator and the GP noise follow the stated sensor (the rule and its
-measured table: :class:`fl_drake.config.SensingConfig`). So ``IiwaTrackingConfig(encoder_bits=20, friction=True)``
-is all a user with a 20-bit encoder states. :meth:`IiwaTrackingConfig.paper` is the paper's own learning
+measured table: :class:`fl_drake.config.SensingConfig`). So
+``IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20), friction=True)`` is all a user with a 20-bit encoder
+states. :meth:`IiwaTrackingConfig.paper` is the paper's own learning
 configuration, ``X = (q, q̇, q̈)`` from central differences (it degrades with a quantised encoder: the
 finite-difference noise enters the input, errors in variables).
 """
@@ -27,10 +28,9 @@ from pydrake.systems.analysis import Simulator
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, AccelerationScale, Controller
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig
-from fl_drake.config.aliases import keyword_aliases
 from fl_drake.controller.feedback_linearization import effort_limits
 from fl_drake.diagrams.tracking import TrackingDiagram, build_tracking_diagram
-from fl_drake.diagrams.tracking_config import TRACKING_ALIASES, TrackingDiagramConfig
+from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
 from fl_drake.experiments.iiwa_results import IiwaComparison, TrackingResult, payload_metrics
 from fl_drake.learning import GPConfig
 
@@ -39,15 +39,14 @@ __all__ = ["IiwaComparison", "IiwaTrackingConfig", "TrackingResult", "run_iiwa_c
 _IIWA_JOINTS = 7
 
 
-@keyword_aliases(**TRACKING_ALIASES)
 @dataclass(frozen=True)
 class IiwaTrackingConfig(TrackingDiagramConfig):
     """One tracking run: a :class:`~fl_drake.diagrams.TrackingDiagramConfig` plus its duration and reporting.
 
     Every field of the diagram config applies (``sensing``, ``estimator``, ``learning``, ``disturbances``,
     ``payload``, ``friction``, ``gains``, ``trajectory``, ``controller``, ``mismatch``, ``seed``,
-    ``distribution``, ``period_s``, ...); ``encoder_bits=`` is a shortcut into ``sensing``. The default model is the
-    iiwa 7 (7 joints); a ``model_path`` or ``model_builder`` serves any fully actuated robot.
+    ``distribution``, ``period_s``, ...). The default model is the iiwa 7 (7 joints); a ``model_path`` or
+    ``model_builder`` serves any fully actuated robot.
 
     Parameters
     ----------
@@ -83,24 +82,7 @@ class IiwaTrackingConfig(TrackingDiagramConfig):
                          self.payload)
 
     @classmethod
-    def recommended(cls, encoder_bits: int | None = None, friction: bool = False, **overrides: object
-                    ) -> IiwaTrackingConfig:
-        """The recommended learning setup for a sensor: now simply the sensor-aware defaults.
-
-        Parameters
-        ----------
-        encoder_bits : int, optional
-            Encoder resolution; None = ideal.
-        friction : bool
-            Unmodeled friction in the true plant.
-        **overrides
-            Any other field.
-        """
-        return cls(encoder_bits=encoder_bits, friction=friction, **overrides)
-
-    @classmethod
-    def paper(cls, encoder_bits: int | None = None, friction: bool = False, **overrides: object
-              ) -> IiwaTrackingConfig:
+    def paper(cls, **overrides: object) -> IiwaTrackingConfig:
         """The paper's learning configuration: ``X = (q, q̇, q̈)`` with q̈ from central differences.
 
         Training pairs ``X = (q, q̇, q̈)``, ``Y = M̂(u − q̈) + ε``; queries at ``(q_k, q̇_k, u_k)``; central
@@ -109,23 +91,15 @@ class IiwaTrackingConfig(TrackingDiagramConfig):
 
         Parameters
         ----------
-        encoder_bits : int, optional
-            Encoder resolution; None = ideal.
-        friction : bool
-            Unmodeled friction in the true plant.
         **overrides
-            Any other field (``learning`` and ``estimator`` included).
+            Any field (``learning`` and ``estimator`` included).
         """
         options = {"learning": ResidualLearningConfig(acceleration_input=AccelerationInput.MEASURED,
                                                       acceleration_scale=AccelerationScale.COMMON,
                                                       gp=GPConfig(noise_variance=1e-4)),
                    "estimator": EstimatorConfig()}
         options.update(overrides)
-        return cls(encoder_bits=encoder_bits, friction=friction, **options)
-
-    def diagram_config(self) -> TrackingDiagramConfig:
-        """Deprecated (one release): ``build_tracking_diagram`` takes this config itself."""
-        return self
+        return cls(**options)
 
 
 def run_iiwa_tracking(config: IiwaTrackingConfig, progress: Callable[[float], None] | None = None) -> TrackingResult:

@@ -120,6 +120,7 @@ def _environment() -> dict[str, object]:
 
 
 def _iiwa(config: ReproduceConfig, say: Callable[[str], None], out: Path) -> tuple[dict, list[Path]]:
+    from fl_drake.config import SensingConfig
     from fl_drake.experiments import IiwaTrackingConfig, run_iiwa_baselines, run_iiwa_comparison
     from fl_drake.plotting.iiwa import plot_fig2_analogue, plot_payload_change, plot_rms_bars
 
@@ -143,8 +144,9 @@ def _iiwa(config: ReproduceConfig, say: Callable[[str], None], out: Path) -> tup
                plot_rms_bars(ideal.results, out / "rms_bars_iiwa.png")]
     if config.full:
         sensing = {}
-        for key, scenario in (("20bit_friction", IiwaTrackingConfig(encoder_bits=20, friction=True)),
-                              ("16bit", IiwaTrackingConfig(encoder_bits=16))):
+        for key, scenario in (("20bit_friction", IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20),
+                                                                    friction=True)),
+                              ("16bit", IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=16)))):
             scenario = replace(scenario, duration_s=duration, mismatch=base.mismatch, seed=base.seed)
             sensing[key] = run_iiwa_comparison(scenario, ("nominal", "learned"), report(key)).metrics()
         metrics["sensing"] = sensing

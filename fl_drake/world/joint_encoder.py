@@ -67,7 +67,6 @@ shift_history`, the layout of :class:`~fl_drake.residual.step_records.StepRecord
 
 from __future__ import annotations
 
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
@@ -162,7 +161,7 @@ class JointEncoder(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._shift)
 
     @property
-    def config(self) -> SensingConfig | EncoderConfig:
+    def config(self) -> SensingConfig:
         """The sensing configuration."""
         return self._config
 
