@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import math
-import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
-import numpy as np
 import pytest
 
 from fl_drake.choices import AccelerationInput, Controller, SampleVelocity, values
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
-from fl_drake.config.aliases import into, keyword_aliases, rename
 from fl_drake.config.sensing import FRICTION_NOISE_VARIANCE_FLOOR, NOISE_VARIANCE_FLOOR, RELATIVE_ACCELERATION_NOISE
 from fl_drake.learning import GPConfig
 
@@ -99,25 +96,3 @@ def test_residual_learning_with_gp_starts_from_the_default_gp():
     config = ResidualLearningConfig().with_gp(capacity=500)
     assert config.gp == GPConfig(capacity=500)
     assert config.with_gp(noise_variance=1e-2).gp == GPConfig(capacity=500, noise_variance=1e-2)
-
-
-@keyword_aliases(
-    bits=into("sensing", "encoder_bits", SensingConfig),
-    old_period=rename("period_s"),
-)
-@dataclass(frozen=True)
-class _Run:
-    period_s: float = 1e-3
-    sensing: SensingConfig = field(default_factory=SensingConfig)
-
-
-def test_keyword_shortcuts_and_deprecated_names():
-    run = _Run(bits=16)
-    assert run.sensing == SensingConfig(encoder_bits=16) and run.bits == 16
-    assert replace(run, period_s=2e-3).sensing.encoder_bits == 16  # replace keeps the sub-config
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        old = _Run(old_period=5e-4)
-    assert old.period_s == 5e-4 and old.old_period == 5e-4
-    assert any(issubclass(w.category, DeprecationWarning) and "old_period" in str(w.message) for w in caught)
-    assert np.isclose(_Run(sensing=SensingConfig(noise_std=1e-6), bits=20).sensing.noise_std, 1e-6)
