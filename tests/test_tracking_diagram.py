@@ -94,20 +94,6 @@ def test_named_systems_ports_and_initial_state():
     assert tracking.gp_metadata["inputs"] == ["q"] * 7 + ["qdot"] * 7 + ["u"] * 7
 
 
-def test_the_deprecated_per_signal_loggers_view_the_same_rows_as_logs():
-    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="nominal"))
-    simulator = Simulator(tracking.diagram)
-    tracking.set_initial_state(simulator.get_mutable_context())
-    simulator.AdvanceTo(0.02)
-    logs = tracking.logs(simulator.get_context())
-    with pytest.warns(DeprecationWarning, match="logs"):
-        loggers = tracking.loggers
-    for name in ("state", "desired", "torque"):
-        log = loggers[name].FindLog(simulator.get_context())
-        np.testing.assert_array_equal(log.sample_times(), logs["t"])
-        np.testing.assert_array_equal(log.data().T, logs[name])
-
-
 def test_the_cpp_trajectory_source_equals_the_python_one():
     config = SinusoidalTrajectoryConfig.iiwa_default()
     cpp, python = SinusoidalTrajectorySource(config), SinusoidalTrajectory(config)
