@@ -45,7 +45,6 @@ _EXPORTS = {
     "FrictionParameters": "fl_drake.world",
     "JointFriction": "fl_drake.world",
     "FLGains": "fl_drake.controller",
-    "FeedbackLinearizationController": "fl_drake.controller",
     "CollocatedPFLController": "fl_drake.controller",
     "TorqueResidualTarget": "fl_drake.residual",
     "ActuatedResidualTarget": "fl_drake.residual",
@@ -57,13 +56,16 @@ _EXPORTS = {
     "AdaptiveComputedTorqueController": "fl_drake.controller",
     "AdaptiveGains": "fl_drake.controller",
     "FeedbackLinearizationLaw": "fl_drake.controller",
-    "TorqueResidualSampler": "fl_drake.residual",
     "make_drake_idc": "fl_drake.controller",
     "InertialRegressor": "fl_drake.inertial_regressor",
     # planning
     "PlanningError": "fl_drake.planning",
     "SwingUpConfig": "fl_drake.planning",
     "SwingUpPlanner": "fl_drake.planning",
+    # the plant-free controller
+    "ControllerDiagram": "fl_drake.controller",
+    "ControllerLoop": "fl_drake.controller",
+    "build_iiwa_controller": "fl_drake.controller",
     # diagrams
     "TrackingDiagramConfig": "fl_drake.diagrams",
     "build_tracking_diagram": "fl_drake.diagrams",

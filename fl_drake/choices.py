@@ -49,7 +49,7 @@ class Controller(StrEnum):
 
 
 class ControlMode(StrEnum):
-    """Control law of :class:`~fl_drake.controller.FeedbackLinearizationController`."""
+    """Control law of :class:`~fl_drake.controller.FeedbackLinearizationLaw`."""
 
     COMPUTED_TORQUE = "computed_torque"
     PD = "pd"

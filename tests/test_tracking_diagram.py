@@ -15,11 +15,7 @@ from pydrake.systems.analysis import Simulator
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.sensing import acceleration_average_weights, causal_slope_weights
-from fl_drake.controller.trajectory_source import (
-    SinusoidalTrajectory,
-    SinusoidalTrajectoryConfig,
-    SinusoidalTrajectorySource,
-)
+from fl_drake.controller.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
 from fl_drake.learning import GPConfig
 from fl_drake.models import IIWA7_URDF, add_iiwa7
@@ -81,30 +77,35 @@ def _rms_error(tracking, logs, last_s):
 def test_named_systems_ports_and_initial_state():
     tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned"))
     names = {s.get_name() for s in tracking.diagram.GetSystems()}
-    assert {"plant", "encoder", "estimator_and_residual_target", "controller", "trajectory", "learner", "log"} <= names
-    for port in ("plant_state", "actuation", "desired_state"):
+    assert {"plant", "encoder", "controller", "log"} <= names
+    inside = {s.get_name() for s in tracking.controller.diagram.GetSystems()}
+    assert {"trajectory", "estimator", "law", "pairing", "learner"} <= inside
+    for port in ("plant_state", "torque", "desired_state"):
         assert tracking.diagram.HasOutputPort(port)
     q0, v0, _ = tracking.config.trajectory.evaluate(0.0)
     np.testing.assert_array_equal(tracking.initial_state, np.concatenate((q0, v0)))
     assert not v0.any()  # the task starts at rest
     assert tracking.perturbation is not None and len(tracking.perturbation.bodies) >= 7
     oracle = build_tracking_diagram(TrackingDiagramConfig(controller="oracle"))
-    assert oracle.perturbation is None and oracle.learner is None and oracle.target is None
-    assert "estimator" in {s.get_name() for s in oracle.diagram.GetSystems()}
+    assert oracle.perturbation is None and oracle.learner is None and not oracle.controller.learners
+    assert "estimator" in {s.get_name() for s in oracle.controller.diagram.GetSystems()}
     assert tracking.gp_metadata["inputs"] == ["q"] * 7 + ["qdot"] * 7 + ["u"] * 7
 
 
-def test_the_cpp_trajectory_source_equals_the_python_one():
+def test_the_reference_is_sampled_at_the_ticks():
+    """With a period the source holds the reference of t_k over the step; without, it follows time."""
     config = SinusoidalTrajectoryConfig.iiwa_default()
-    cpp, python = SinusoidalTrajectorySource(config), SinusoidalTrajectory(config)
-    for t in (0.0, 0.37, 2.9, 11.3):
+    sampled, continuous = SinusoidalTrajectory(config, period_s=TC), SinusoidalTrajectory(config)
+    for t, tick in ((0.0, 0.0), (0.37, 0.37), (2.9004, 2.9), (11.3009, 11.3)):
         values = []
-        for system in (cpp, python):
+        for system in (sampled, continuous):
             context = system.CreateDefaultContext()
             context.SetTime(t)
-            values.append(system.get_desired_state_output_port().Eval(context))
-        np.testing.assert_allclose(values[0], values[1], rtol=0, atol=1e-12)
+            values.append(system.get_desired_state_output_port().Eval(context).copy())
+        np.testing.assert_allclose(values[0], np.concatenate(config.evaluate(tick)), rtol=0, atol=1e-12)
         np.testing.assert_allclose(values[1], np.concatenate(config.evaluate(t)), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="SinusoidalTrajectory.period_s: expected None or a finite value > 0"):
+        SinusoidalTrajectory(config, period_s=-1.0)
 
 
 def _inverse_dynamics(plant, context, q, v, a):
@@ -195,8 +196,8 @@ def test_a_measurement_delay_delays_the_estimate_by_exactly_its_periods(stated, 
         j = k - lag
         np.testing.assert_allclose(X[k, :14], state[max(j - delay, 0)], rtol=0, atol=1e-12)
         np.testing.assert_allclose(X[k, 14:], u[j], rtol=0, atol=1e-12)
-        s = j - unstated
-        a = (state[s + 1, 7:] - state[s, 7:]) / TC
+        s = j - unstated  # before t = 0 the delay line repeats q_0: the plant was at rest
+        a = (state[s + 1, 7:] - state[s, 7:]) / TC if s >= 0 else np.zeros(7)
         nominal.SetPositions(nominal_context, X[k, :7])
         np.testing.assert_allclose(Y[k], nominal.CalcMassMatrix(nominal_context) @ (u[j] - a) + eps[j],
                                    rtol=1e-9, atol=1e-8)

@@ -1,9 +1,12 @@
 """The plant-free controller's parts: reference, FL / PFL laws, stabilizer, baselines (one system per module)."""
 
 from fl_drake.controller.adaptive_computed_torque import AdaptiveComputedTorqueController, AdaptiveGains
+from fl_drake.controller.controller_diagram import ControllerDiagram
+from fl_drake.controller.controller_loop import ControllerLoop
 from fl_drake.controller.drake_idc import make_drake_idc
-from fl_drake.controller.feedback_linearization import FeedbackLinearizationController, FLGains
+from fl_drake.controller.feedback_linearization import FLGains
 from fl_drake.controller.fl_law import FeedbackLinearizationLaw
+from fl_drake.controller.iiwa_controller import IiwaController, build_iiwa_controller
 from fl_drake.controller.model_change_correction import ModelChangeCorrection
 from fl_drake.controller.partial_feedback_linearization import (
     CollocatedPFLController,
@@ -13,7 +16,6 @@ from fl_drake.controller.partial_feedback_linearization import (
 from fl_drake.controller.trajectory_source import (
     SinusoidalTrajectory,
     SinusoidalTrajectoryConfig,
-    SinusoidalTrajectorySource,
 )
 from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer, wrap_angle
 
@@ -21,16 +23,18 @@ __all__ = [
     "AdaptiveComputedTorqueController",
     "AdaptiveGains",
     "CollocatedPFLController",
+    "ControllerDiagram",
+    "ControllerLoop",
     "FLGains",
-    "FeedbackLinearizationController",
     "FeedbackLinearizationLaw",
+    "IiwaController",
     "ModelChangeCorrection",
     "ReducedActuatedModel",
     "SinusoidalTrajectory",
     "SinusoidalTrajectoryConfig",
-    "SinusoidalTrajectorySource",
     "TrajectoryStabilizer",
     "actuated_and_passive_indices",
+    "build_iiwa_controller",
     "make_drake_idc",
     "wrap_angle",
 ]

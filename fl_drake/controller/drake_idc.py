@@ -6,7 +6,7 @@
 
 with ``M̂``, ``n̂`` (Coriolis, gravity and every force element, joint damping included) from the *nominal*
 parameters held in a plant context -- the control law of
-:class:`~fl_drake.controller.FeedbackLinearizationController` in ``computed_torque`` mode with ``ε = 0``, without any
+:class:`~fl_drake.controller.FeedbackLinearizationLaw` in ``computed_torque`` mode with ``ε = 0``, without any
 Python system in the loop.
 
 Blocks (pydrake 1.51.1), two equivalent variants:
@@ -50,7 +50,7 @@ def make_drake_idc(nominal_plant: MultibodyPlant, nominal_context: Context | Non
                    gains: FLGains | None = None, saturate: bool = True, with_pid_integrator: bool = True) -> Diagram:
     """Build the C++ computed-torque controller on the nominal model (see the module docstring).
 
-    Exported ports (named as those of :class:`~fl_drake.controller.FeedbackLinearizationController`):
+    Exported ports (named as those of :class:`~fl_drake.controller.FeedbackLinearizationLaw`):
 
     * input ``estimated_state`` (2n): ``(q, q̇)`` [rad, rad/s];
     * input ``desired_state`` (3n): ``(q_d, q̇_d, q̈_d)`` [rad, rad/s, rad/s²];

@@ -12,10 +12,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Adder, ConstantVectorSource, Multiplexer, Sine
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-__all__ = ["SinusoidalTrajectory", "SinusoidalTrajectoryConfig", "SinusoidalTrajectorySource"]
+from fl_drake._sampling import step_index
+
+__all__ = ["SinusoidalTrajectory", "SinusoidalTrajectoryConfig"]
 
 
 def _float_tuple(name: str, values: object) -> tuple[float, ...]:
@@ -135,22 +136,32 @@ def _checked(config: object) -> SinusoidalTrajectoryConfig:
 
 
 class SinusoidalTrajectory(LeafSystem):
-    """Stateless source of the desired trajectory of :class:`SinusoidalTrajectoryConfig`.
+    """Stateless source of the desired trajectory of :class:`SinusoidalTrajectoryConfig`, sampled at the ticks.
 
     Ports
     -----
     output ``desired_state`` : (3n,)
-        ``(q_d, q̇_d, q̈_d)`` at the context's time [rad, rad/s, rad/s²]; depends on time only.
+        ``(q_d, q̇_d, q̈_d)`` [rad, rad/s, rad/s²] at the tick ``t_k = k Tc`` of the step holding the context's
+        time (the reference of step k over the whole step), or at the context's time itself when ``period_s`` is
+        None; depends on time only.
 
     Parameters
     ----------
     config : SinusoidalTrajectoryConfig
         The sinusoids.
+    period_s : float, optional
+        Control period Tc [s], > 0: sample the reference at the ticks (what a controller holding its torque over a
+        period uses). None = continuous in time.
     """
 
-    def __init__(self, config: SinusoidalTrajectoryConfig) -> None:
+    def __init__(self, config: SinusoidalTrajectoryConfig, period_s: float | None = None) -> None:
         super().__init__()
         self._config = _checked(config)
+        if period_s is not None and (isinstance(period_s, bool) or not isinstance(period_s, int | float)
+                                     or not math.isfinite(period_s) or period_s <= 0.0):
+            raise ValueError(f"SinusoidalTrajectory.period_s: expected None or a finite value > 0 [s], "
+                             f"received {period_s!r}")
+        self._period = None if period_s is None else float(period_s)
         n = config.num_joints
         self._c, self._a, self._w = np.asarray(config.center), np.asarray(config.amplitude), config.angular_frequencies
         self._aw = self._a * self._w
@@ -164,65 +175,26 @@ class SinusoidalTrajectory(LeafSystem):
         """The trajectory configuration."""
         return self._config
 
+    @property
+    def period_s(self) -> float | None:
+        """The sampling period Tc [s] (None: continuous)."""
+        return self._period
+
     def get_desired_state_output_port(self):
         """Output port ``desired_state`` (3n): ``(q_d, q̇_d, q̈_d)``."""
         return self._desired_state
 
     def _calc_desired_state(self, context: Context, output: BasicVector) -> None:
         n = self._c.size
+        t = context.get_time()
+        if self._period is not None:
+            t = step_index(t, self._period) * self._period
         out = output.get_mutable_value()
         position, velocity, acceleration = out[:n], out[n:2 * n], out[2 * n:]
-        np.multiply(self._w, context.get_time(), out=velocity)  # the phase, overwritten below
+        np.multiply(self._w, t, out=velocity)  # the phase, overwritten below
         np.cos(velocity, out=acceleration)
         np.sin(velocity, out=velocity)
         velocity *= self._aw
         np.multiply(self._a, acceleration, out=position)
         np.subtract(self._c, position, out=position)
         acceleration *= self._aww
-
-
-class SinusoidalTrajectorySource(Diagram):
-    """The desired trajectory of :class:`SinusoidalTrajectoryConfig` from Drake's C++ blocks (no Python per tick).
-
-    ``q_d = c + A sin(mω0 t − π/2) = c − A cos(mω0 t)``: one time-based :class:`~pydrake.systems.primitives.Sine`
-    (value, first and second derivative ports), the centre added by an :class:`~pydrake.systems.primitives.Adder`,
-    the three blocks stacked by a :class:`~pydrake.systems.primitives.Multiplexer`. Same output as
-    :class:`SinusoidalTrajectory` (to round-off).
-
-    Ports
-    -----
-    output ``desired_state`` : (3n,)
-        ``(q_d, q̇_d, q̈_d)`` at the context's time [rad, rad/s, rad/s²].
-
-    Parameters
-    ----------
-    config : SinusoidalTrajectoryConfig
-        The sinusoids.
-    """
-
-    def __init__(self, config: SinusoidalTrajectoryConfig) -> None:
-        super().__init__()
-        self._config = _checked(config)
-        n = config.num_joints
-        builder = DiagramBuilder()
-        sine = builder.AddNamedSystem("sine", Sine(np.asarray(config.amplitude), config.angular_frequencies,
-                                                   np.full(n, -0.5 * math.pi), True))
-        center = builder.AddNamedSystem("center", ConstantVectorSource(np.asarray(config.center)))
-        position = builder.AddNamedSystem("add_center", Adder(2, n))
-        stack = builder.AddNamedSystem("stack", Multiplexer([n, n, n]))
-        builder.Connect(sine.get_output_port(0), position.get_input_port(0))
-        builder.Connect(center.get_output_port(), position.get_input_port(1))
-        builder.Connect(position.get_output_port(), stack.get_input_port(0))
-        builder.Connect(sine.get_output_port(1), stack.get_input_port(1))
-        builder.Connect(sine.get_output_port(2), stack.get_input_port(2))
-        builder.ExportOutput(stack.get_output_port(0), "desired_state")
-        builder.BuildInto(self)
-
-    @property
-    def config(self) -> SinusoidalTrajectoryConfig:
-        """The trajectory configuration."""
-        return self._config
-
-    def get_desired_state_output_port(self):
-        """Output port ``desired_state`` (3n): ``(q_d, q̇_d, q̈_d)``."""
-        return self.GetOutputPort("desired_state")

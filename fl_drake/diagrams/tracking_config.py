@@ -56,7 +56,11 @@ class TrackingDiagramConfig:
         ``"signs"``: every mass, COM coordinate and principal second moment off by exactly ±mismatch (the paper's
         "deviation of about 20 %"); ``"uniform"``: each off by a uniform draw in [−mismatch, mismatch].
     period_s : float
-        Control period Tc [s] of the plant (discrete, ``time_step = Tc``), sensing, learner and loggers; > 0.
+        Control period Tc [s] of the controller (sensing, estimator, learner, law) and of the loggers; > 0.
+    plant_time_step_s : float or None
+        Time step of the simulated true plant [s]: None = ``period_s``; a whole divisor of ``period_s`` (the world
+        steps finer than the controller); 0 = a continuous plant (the torque reaches it through a
+        ``ZeroOrderHold``).
     gains : FLGains
         Outer-loop PD gains (FL, PD and the C++ IDC).
     sensing : SensingConfig
@@ -99,6 +103,7 @@ class TrackingDiagramConfig:
     seed: int = 0
     distribution: Distribution = Distribution.SIGNS
     period_s: float = 1e-3
+    plant_time_step_s: float | None = None
     gains: FLGains = field(default_factory=FLGains)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     estimator: EstimatorConfig | None = None
@@ -124,6 +129,12 @@ class TrackingDiagramConfig:
         set_(self, "seed", v.integer(o, "seed", self.seed, 0))
         set_(self, "distribution", v.choice(o, "distribution", self.distribution, Distribution))
         set_(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        if self.plant_time_step_s is not None:
+            step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
+            if step > 0.0 and abs(self.period_s / step - round(self.period_s / step)) > 1e-9:
+                raise v.fail(o, "plant_time_step_s", f"None, 0 or a whole divisor of period_s = {self.period_s:g} s",
+                             self.plant_time_step_s)
+            set_(self, "plant_time_step_s", step)
         v.instance(o, "gains", self.gains, FLGains)
         v.instance(o, "sensing", self.sensing, SensingConfig)
         v.instance(o, "estimator", self.estimator, EstimatorConfig, optional=True)
@@ -222,6 +233,11 @@ class TrackingDiagramConfig:
     def is_default_model(self) -> bool:
         """True for the iiwa 7 of :func:`fl_drake.models.add_iiwa7` (no model file or builder given)."""
         return self.model_path is None and self.model_builder is None
+
+    @property
+    def plant_time_step(self) -> float:
+        """The true plant's time step [s]: ``plant_time_step_s``, or ``period_s`` when it is None (0: continuous)."""
+        return self.period_s if self.plant_time_step_s is None else self.plant_time_step_s
 
     @property
     def velocity_scale(self) -> float:

@@ -5,7 +5,6 @@ from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgo
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
 from fl_drake.residual.residual_targets import ResidualTargetConfig, TorqueResidualTarget
 from fl_drake.residual.step_records import StepRecords, step_index
-from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler
 
 __all__ = [
     "ActuatedResidualTarget",
@@ -15,7 +14,6 @@ __all__ = [
     "ResidualLearnerConfig",
     "ResidualTargetConfig",
     "StepRecords",
-    "TorqueResidualSampler",
     "TorqueResidualTarget",
     "savgol_derivatives",
     "step_index",

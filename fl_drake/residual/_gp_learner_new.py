@@ -1,0 +1,278 @@
+"""Drake LeafSystem that learns a residual online with :class:`~fl_drake.learning.OnlineGaussianProcess`.
+
+**The step contract** (the one of every sampled system inside the plant-free controller,
+:mod:`fl_drake.controller.controller_diagram`). Steps are ``t_k = k Tc``. During step k -- from ``t_k`` until the
+next tick, before *and* after the updates at ``t_k`` -- the output ``prediction`` is ε_k, the posterior mean at the
+query of step k, ``(q̂_k, q̂̇_k, u_k)``, of the GP holding the pairs added up to ``t_{k−1}``:
+
+* before this system's update at ``t_k`` it is computed live from the ``query`` input (direct feedthrough), so a
+  discrete plant that steps at ``t_k`` -- in whatever phase -- and an outside loop that evaluates the controller at
+  ``t_k`` get ε_k;
+* the periodic *discrete* update at ``t_k`` holds ε_k with its step index in discrete state (the output is then the
+  held value until the next tick: an integrator or a finer plant step inside the period sees ε_k too), and only then
+  adds the training pair on the ``training_pair`` input (of step ``k − lag``, formed from what the controller
+  output; see :mod:`fl_drake.residual.residual_targets`).
+
+The update is a discrete (not an unrestricted) update because Drake copies a system's abstract state -- here the
+GP -- at every unrestricted update of that system, an O(n²) copy per tick.
+
+*Where the dataset lives.* Each context owns its own GP, held in an abstract-state box (``_GPHandle``), mutated *in
+place* by the discrete update (Drake does not see that write; nothing cached depends on it but this system's own
+prediction, which is keyed by the step). Guarantees: the ``gp`` passed in is copied at construction and never
+mutated (the template); every fresh context starts from an independent copy of the template; ``context.Clone()``
+deep-copies the dataset (once); :meth:`reset_dataset` puts a context back to a copy of the template.
+
+*The step's prediction in the box* (documented exception to "memory lives in the Context" state -- it lives in
+the context's own box, not in the system): the box keeps the prediction of the current step (step index, mean,
+std) from its first evaluation until the step changes. That saves the update a second prediction, and it is what
+keeps ε_k fixed through the tick: the GP is updated in place inside the discrete update, while other systems'
+discrete updates of the same tick (a world's ``ZeroOrderHold``) may still read this output. It is keyed by the
+step index alone: within a step the query is the step's (the contract). :meth:`reset_dataset` and a fresh context
+start without it. (Fixing a different query by hand at the same time without stepping would reuse it: step the
+Simulator instead.)
+
+Samples with non-finite entries are skipped (counted in :meth:`skipped_samples_in`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
+
+from fl_drake._sampling import step_index
+from fl_drake._validation import boolean, fail, instance, is_int, positive
+from fl_drake.learning.gaussian_process import OnlineGaussianProcess
+
+__all__ = ["GaussianProcessResidualLearner", "ResidualLearnerConfig"]
+
+
+@dataclass(frozen=True)
+class ResidualLearnerConfig:
+    """Settings of :class:`GaussianProcessResidualLearner`.
+
+    Parameters
+    ----------
+    period_s : float
+        Control period Tc [s]; finite and > 0. The first tick is at t = 0.
+    learn : bool
+        ``False`` = prediction only from the given (pre-trained) GP; the dataset never changes.
+    output_std : bool
+        Declare the ``prediction_std`` output port.
+    """
+
+    period_s: float = 1e-3
+    learn: bool = True
+    output_std: bool = False
+
+    def __post_init__(self) -> None:
+        owner = "ResidualLearnerConfig"
+        object.__setattr__(self, "period_s", positive(owner, "period_s", self.period_s, unit="s"))
+        for name in ("learn", "output_std"):
+            object.__setattr__(self, name, boolean(owner, name, getattr(self, name)))
+
+
+class _GPHandle:
+    """Box around one context's GP (the system's abstract state), with the memo of the step's prediction.
+
+    ``copy.deepcopy`` (what pydrake's ``Value[object].Clone()`` calls) returns a new box holding an independent
+    ``gp.copy()`` and no memo.
+    """
+
+    __slots__ = ("gp", "skipped", "memo_step", "memo_mean", "memo_std")
+
+    def __init__(self, gp: OnlineGaussianProcess, skipped: int = 0) -> None:
+        self.gp = gp
+        self.skipped = skipped
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the memoised prediction."""
+        self.memo_step = None
+        self.memo_mean = self.memo_std = None
+
+    def __deepcopy__(self, memo: dict) -> _GPHandle:
+        return _GPHandle(self.gp.copy(), self.skipped)
+
+    def __copy__(self) -> _GPHandle:
+        return self.__deepcopy__({})
+
+
+class GaussianProcessResidualLearner(LeafSystem):
+    """Online GP regression of a residual: ε_k at the query of step k, learning from the pairs of past steps.
+
+    Ports
+    -----
+    input ``training_pair`` : (d + p + 1,)
+        ``[X (d), Y (p), valid (1)]``, the layout of the residual targets' ``training_pair`` output; added at the
+        update of ``t_k`` when ``valid > 0.5`` (and ``config.learn``).
+    input ``query`` : (d,)
+        Where ε of the current step is predicted.
+    output ``prediction`` : (p,)
+        ε_k, posterior mean [units of the GP targets] (see the module docstring for the timing).
+    output ``prediction_std`` : (p,)
+        Its latent std (only with ``config.output_std``).
+
+    Parameters
+    ----------
+    gp : OnlineGaussianProcess
+        Initial dataset and hyperparameters (copied; the object passed in is never mutated).
+    config : ResidualLearnerConfig, optional
+        Period, learning switch and std port; defaults to ``ResidualLearnerConfig()``.
+    query_dim : int, optional
+        Size of the ``query`` port; must equal ``gp.input_dim`` (default) -- a cross-check for the wiring.
+    """
+
+    def __init__(self, gp: OnlineGaussianProcess, config: ResidualLearnerConfig | None = None,
+                 query_dim: int | None = None) -> None:
+        super().__init__()
+        owner = "GaussianProcessResidualLearner"
+        instance(owner, "gp", gp, OnlineGaussianProcess)
+        config = ResidualLearnerConfig() if config is None else instance(owner, "config", config, ResidualLearnerConfig)
+        d, p = gp.input_dim, gp.output_dim
+        query_dim = d if query_dim is None else query_dim
+        if not is_int(query_dim) or query_dim != d:
+            raise fail(owner, "query_dim", f"None or gp.input_dim = {d}", query_dim)
+        self._config, self._template, self._d, self._p = config, gp.copy(), d, p
+        self._period, self._learn, self._std = config.period_s, config.learn, config.output_std
+        self._training_pair = self.DeclareVectorInputPort("training_pair", d + p + 1)
+        self._query = self.DeclareVectorInputPort("query", d)
+        self._gp_index = self.DeclareAbstractState(AbstractValue.Make(_GPHandle(self._template.copy())))
+        # [held step (−1: none), mean (p), std (p)]
+        self._held_index = self.DeclareDiscreteState(np.concatenate(([-1.0], np.zeros(2 * p))))
+        tickets = {self.time_ticket(), self._query.ticket(), self.discrete_state_ticket(self._held_index),
+                   self.abstract_state_ticket(self._gp_index)}
+        self._prediction = self.DeclareVectorOutputPort("prediction", p, self._calc_mean,
+                                                        prerequisites_of_calc=tickets)
+        self._prediction_std = None
+        if config.output_std:
+            self._prediction_std = self.DeclareVectorOutputPort("prediction_std", p, self._calc_std,
+                                                                prerequisites_of_calc=tickets)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+
+    # ------------------------------------------------------------------ the step's prediction
+    def _step_prediction(self, context: Context, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(mean, std)`` of step k: held after this system's update at ``t_k``, else live (memoised)."""
+        held = context.get_discrete_state(self._held_index).get_value()
+        p = self._p
+        if held[0] == k:
+            return held[1:1 + p], held[1 + p:] if self._std else None
+        handle = context.get_abstract_state(self._gp_index).get_value()
+        if handle.memo_step == k:  # predicted at this step's query already (the query is the step's, by contract)
+            return handle.memo_mean, handle.memo_std
+        query = self._query.Eval(context)
+        if self._std:
+            mean, std = handle.gp.predict(query, return_std=True)
+        else:
+            mean, std = handle.gp.predict(query, validate=False), None
+        handle.memo_step, handle.memo_mean, handle.memo_std = k, mean, std
+        return mean, std
+
+    def _calc_mean(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._step_prediction(context, step_index(context.get_time(), self._period))[0])
+
+    def _calc_std(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._step_prediction(context, step_index(context.get_time(), self._period))[1])
+
+    def _update(self, context: Context, discrete_state) -> EventStatus:
+        k = step_index(context.get_time(), self._period)
+        held = context.get_discrete_state(self._held_index).get_value()
+        if held[0] == k:  # this step was handled already (time did not advance)
+            return EventStatus.Succeeded()
+        mean, std = self._step_prediction(context, k)
+        out = discrete_state.get_mutable_value(self._held_index)
+        p = self._p
+        out[0] = k
+        out[1:1 + p] = mean
+        if std is not None:
+            out[1 + p:] = std
+        if self._learn:
+            pair = self._training_pair.Eval(context)
+            d = self._d
+            if pair[d + p] > 0.5:
+                handle = context.get_abstract_state(self._gp_index).get_value()
+                if math.isfinite(pair @ pair) or np.isfinite(pair).all():
+                    handle.gp.add(pair[:d], pair[d:d + p], validate=False)  # the memo of step k stays
+                else:
+                    handle.skipped += 1
+        return EventStatus.Succeeded()
+
+    # ------------------------------------------------------------------ context access
+    def gp_in(self, context: Context) -> OnlineGaussianProcess:
+        """The live GP (dataset) belonging to a context, for inspection or export after a run.
+
+        Parameters
+        ----------
+        context : pydrake.systems.framework.Context
+            This system's context (use ``GetMyContextFromRoot`` on a diagram context).
+
+        Returns
+        -------
+        OnlineGaussianProcess
+            The context's own GP, not a copy: call ``.copy()`` on it to keep a snapshot.
+        """
+        self.ValidateContext(context)
+        return context.get_abstract_state(self._gp_index).get_value().gp
+
+    def skipped_samples_in(self, context: Context) -> int:
+        """Number of valid-flagged samples skipped because they were not finite.
+
+        Parameters
+        ----------
+        context : pydrake.systems.framework.Context
+            This system's context.
+        """
+        self.ValidateContext(context)
+        return context.get_abstract_state(self._gp_index).get_value().skipped
+
+    def reset_dataset(self, context: Context, gp: OnlineGaussianProcess | None = None) -> None:
+        """Give a context a fresh copy of the template GP (or of ``gp``) and forget the held prediction.
+
+        Parameters
+        ----------
+        context : pydrake.systems.framework.Context
+            This system's context.
+        gp : OnlineGaussianProcess, optional
+            Dataset to copy instead of the template; same input and output dimensions.
+        """
+        self.ValidateContext(context)
+        source = self._template if gp is None else gp
+        if not isinstance(source, OnlineGaussianProcess) or (source.input_dim, source.output_dim) != (self._d, self._p):
+            raise fail("GaussianProcessResidualLearner.reset_dataset", "gp",
+                       f"None or an OnlineGaussianProcess with input_dim {self._d} and output_dim {self._p}", gp)
+        context.get_mutable_abstract_state(self._gp_index).set_value(_GPHandle(source.copy()))
+        held = np.zeros(1 + 2 * self._p)
+        held[0] = -1.0
+        context.get_mutable_discrete_state(self._held_index).SetFromVector(held)
+
+    @property
+    def template_gp(self) -> OnlineGaussianProcess:
+        """A copy of the initial GP every fresh context starts from."""
+        return self._template.copy()
+
+    @property
+    def config(self) -> ResidualLearnerConfig:
+        """The learner configuration."""
+        return self._config
+
+    # ------------------------------------------------------------------ ports
+    def get_training_pair_input_port(self):
+        """Input port ``training_pair`` ``(d + p + 1,)``: ``[X, Y, valid]``."""
+        return self._training_pair
+
+    def get_query_input_port(self):
+        """Input port ``query`` ``(d,)``: where ε of the current step is predicted."""
+        return self._query
+
+    def get_prediction_output_port(self):
+        """Output port ``prediction`` ``(p,)``: ε of the current step."""
+        return self._prediction
+
+    def get_prediction_std_output_port(self):
+        """Output port ``prediction_std`` ``(p,)`` (latent std); raises ``RuntimeError`` if not declared."""
+        if self._prediction_std is None:
+            raise RuntimeError("prediction_std is not declared: construct with ResidualLearnerConfig(output_std=True)")
+        return self._prediction_std
