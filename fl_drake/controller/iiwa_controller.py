@@ -61,6 +61,11 @@ class IiwaController(ControllerDiagram):
         What the learner's GP is for (:func:`~fl_drake.diagrams.residual_gp_metadata`).
     config : TrackingDiagramConfig or None
         The resolved configuration used.
+
+    Other Parameters
+    ----------------
+    diagram, period_s, nominal_plant, nominal_context, learners, systems, extra_inputs
+        As :class:`~fl_drake.controller.ControllerDiagram`.
     """
 
     perturbation: ParameterPerturbation | None = None

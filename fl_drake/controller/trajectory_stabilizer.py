@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from fl_drake._sampling import step_index
+
 __all__ = ["TrajectoryStabilizer", "wrap_angle"]
 
 
@@ -46,6 +48,9 @@ class TrajectoryStabilizer(LeafSystem):
         (m, 2n) regulator gain after the plan.
     goal_command : numpy.ndarray, optional
         (m,) feed-forward after the plan (default zeros).
+    period_s : float, optional
+        Control period Tc [s] (keyword): the plan, command and gain are those of the tick ``t_k`` of the step holding
+        the context's time (the reference of step k over the whole step); None = continuous in time.
 
     Notes
     -----
@@ -62,8 +67,14 @@ class TrajectoryStabilizer(LeafSystem):
         goal_state: np.ndarray,
         goal_gain: np.ndarray,
         goal_command: np.ndarray | None = None,
+        *,
+        period_s: float | None = None,
     ) -> None:
         super().__init__()
+        if period_s is not None and (isinstance(period_s, bool) or not isinstance(period_s, int | float)
+                                     or not np.isfinite(period_s) or period_s <= 0.0):
+            raise ValueError(f"period_s: expected None or a finite value > 0 [s], received {period_s!r}")
+        self._period = None if period_s is None else float(period_s)
         times = np.asarray(times, dtype=float).ravel()
         if times.size < 2 or not np.all(np.diff(times) > 0):
             raise ValueError(f"times: expected >= 2 strictly increasing values, received {times.size} values")
@@ -136,11 +147,15 @@ class TrajectoryStabilizer(LeafSystem):
         error[: self._nq] = wrap_angle(error[: self._nq])
         return u_ref - K @ error
 
+    def _time(self, context: Context) -> float:
+        t = context.get_time()
+        return t if self._period is None else step_index(t, self._period) * self._period
+
     def _calc_command(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.command(context.get_time(), self._state_port.Eval(context)))
+        output.SetFromVector(self.command(self._time(context), self._state_port.Eval(context)))
 
     def _calc_reference(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._interpolate(context.get_time())[0])
+        output.SetFromVector(self._interpolate(self._time(context))[0])
 
     def get_estimated_state_input_port(self):
         """Input ``estimated_state`` (2n,)."""

@@ -63,6 +63,9 @@ class TrackingDiagramConfig:
         ``ZeroOrderHold``).
     gains : FLGains
         Outer-loop PD gains (FL, PD and the C++ IDC).
+    encoder_bits : int or None
+        The encoder's resolution [bits per revolution], the setting a user states first: applied to ``sensing``
+        (whose own ``encoder_bits`` must then be None or the same); None = as ``sensing`` says.
     sensing : SensingConfig
         The stated position sensor (resolution, noise, delay); ideal by default.
     estimator : EstimatorConfig or None
@@ -105,6 +108,7 @@ class TrackingDiagramConfig:
     period_s: float = 1e-3
     plant_time_step_s: float | None = None
     gains: FLGains = field(default_factory=FLGains)
+    encoder_bits: int | None = None
     sensing: SensingConfig = field(default_factory=SensingConfig)
     estimator: EstimatorConfig | None = None
     learning: ResidualLearningConfig = field(default_factory=ResidualLearningConfig)
@@ -137,6 +141,12 @@ class TrackingDiagramConfig:
             set_(self, "plant_time_step_s", step)
         v.instance(o, "gains", self.gains, FLGains)
         v.instance(o, "sensing", self.sensing, SensingConfig)
+        if self.encoder_bits is not None:
+            bits = v.integer(o, "encoder_bits", self.encoder_bits, 1)
+            if self.sensing.encoder_bits not in (None, bits):
+                raise v.fail(o, "encoder_bits", f"None or sensing.encoder_bits = {self.sensing.encoder_bits}", bits)
+            set_(self, "encoder_bits", bits)
+            set_(self, "sensing", replace(self.sensing, encoder_bits=bits))
         v.instance(o, "estimator", self.estimator, EstimatorConfig, optional=True)
         v.instance(o, "learning", self.learning, ResidualLearningConfig)
         if self.friction is None:

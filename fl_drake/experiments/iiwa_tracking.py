@@ -57,7 +57,9 @@ class IiwaTrackingConfig(TrackingDiagramConfig):
 
     Other Parameters
     ----------------
-    trajectory, controller, mismatch, seed, distribution, period_s, gains, sensing, estimator, learning
+    trajectory, controller, mismatch, seed, distribution, period_s, plant_time_step_s, gains, encoder_bits
+        As :class:`~fl_drake.diagrams.TrackingDiagramConfig`.
+    sensing, estimator, learning
         As :class:`~fl_drake.diagrams.TrackingDiagramConfig`.
     friction, disturbances, payload, adaptive_gains, initial_gp, model_path, model_builder, weld_frame
         As :class:`~fl_drake.diagrams.TrackingDiagramConfig`.

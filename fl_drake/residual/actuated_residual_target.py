@@ -123,7 +123,7 @@ class ActuatedResidualTarget(LeafSystem):
     * input ``applied_actuation`` (m,): the saturated actuator command acting over the current step [N·m];
     * input ``acceleration_command`` (m,): the PFL's u at the current step [rad/s²];
     * input ``applied_saturated`` (1,): the PFL's saturation flag at the current step;
-    * output ``training_input`` (2n + m,), ``training_target`` (m,) [N·m], ``training_valid`` (1,).
+    * output ``training_pair`` (2n + 2m + 1,): ``[X (2n + m), Y_a (m) [N·m], valid (1)]``.
 
     The outputs depend on time, ``sample``, ``sample_valid`` and the records only (never on the ``applied_*``
     inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 1`` records of the fields
@@ -157,13 +157,9 @@ class ActuatedResidualTarget(LeafSystem):
             ValueProducer(allocate=AbstractValue.Make(np.zeros(2 * n + 2 * m + 1)).Clone, calc=self._calc_pair),
             {self.time_ticket(), self._sample_port.ticket(), self._valid_port.ticket(), self.xd_ticket()},
         )
-        tickets = {self._pair_cache.ticket()}
-        self._input_port = self.DeclareVectorOutputPort(
-            "training_input", 2 * n + m, self._calc_input, prerequisites_of_calc=tickets)
-        self._target_port = self.DeclareVectorOutputPort(
-            "training_target", m, self._calc_target, prerequisites_of_calc=tickets)
-        self._valid_out_port = self.DeclareVectorOutputPort(
-            "training_valid", 1, self._calc_valid, prerequisites_of_calc=tickets)
+        self._pair_port = self.DeclareVectorOutputPort(
+            "training_pair", 2 * n + 2 * m + 1, lambda context, output: output.SetFromVector(
+                self._pair_cache.Eval(context)), prerequisites_of_calc={self._pair_cache.ticket()})
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._store)
 
     @property
@@ -235,16 +231,6 @@ class ActuatedResidualTarget(LeafSystem):
             "saturated": self._saturated_port.Eval(context),
         })
 
-    def _calc_input(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._pair_cache.Eval(context)[: 2 * self._n + self._m])
-
-    def _calc_target(self, context: Context, output: BasicVector) -> None:
-        n, m = self._n, self._m
-        output.SetFromVector(self._pair_cache.Eval(context)[2 * n + m: 2 * n + 2 * m])
-
-    def _calc_valid(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._pair_cache.Eval(context)[-1:])
-
     def get_sample_input_port(self):
         """Input ``sample`` (3n,)."""
         return self._sample_port
@@ -269,14 +255,6 @@ class ActuatedResidualTarget(LeafSystem):
         """Input ``applied_saturated`` (1,)."""
         return self._saturated_port
 
-    def get_training_input_output_port(self):
-        """Output ``training_input`` (2n + m,)."""
-        return self._input_port
-
-    def get_training_target_output_port(self):
-        """Output ``training_target`` (m,)."""
-        return self._target_port
-
-    def get_training_valid_output_port(self):
-        """Output ``training_valid`` (1,)."""
-        return self._valid_out_port
+    def get_training_pair_output_port(self):
+        """Output ``training_pair`` (2n + 2m + 1,): ``[X (2n + m), Y_a (m), valid (1)]``, the learner's layout."""
+        return self._pair_port

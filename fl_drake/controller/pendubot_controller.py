@@ -1,0 +1,195 @@
+"""The Pendubot's plant-free swing-up controller: :func:`build_pendubot_controller`.
+
+One Diagram, ``measured_position`` (2) → ``torque`` (2, the passive entry 0), under the contract of
+:mod:`fl_drake.controller.controller_diagram`::
+
+    measured_position ─▶ estimator ─(q̂, q̂̇)_k─▶ [+ estimate_perturbation] ─▶ stabilizer ─ u_k ─▶ law (PFL) ─▶ B ─▶ torque
+                             │ sample (q, q̇, q̈)_{k−lag}                    plan, TVLQR, LQR   ▲ ε_a,k  │ τ_a,k, clipped
+                             ▼                                                                 │        ▼
+                          pairing ◀── (q̂, τ_a, u, clipped)_k ──────────────────────────────────┼────────┘
+                             │ training_pair [X, Y_a, valid] of step k − lag                   │
+                             ▼                                                                 │
+                          learner (ε_a GP) ◀── query (q̂_k, q̂̇_k, u_k) ───────────────────────────┘
+
+Systems (named): ``estimator`` (:class:`~fl_drake.residual.FiniteDifferenceEstimator`), ``stabilizer``
+(:class:`~fl_drake.controller.TrajectoryStabilizer`: the plan's feed-forward and TVLQR gains, then the balancing
+LQR; sampled at the ticks), ``law`` (:class:`~fl_drake.controller.CollocatedPFLController` on the nominal model),
+``to_joints`` (a C++ ``MatrixGain``: the actuation in joint order), and with an ε_a GP ``pairing``
+(:class:`~fl_drake.residual.ActuatedResidualTarget`) and ``learner``
+(:class:`~fl_drake.residual.GaussianProcessResidualLearner`; ``learn_online=False``: prediction only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context, DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Multiplexer
+
+from fl_drake import _validation as v
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
+from fl_drake.controller.controller_diagram import ControllerDiagram
+from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
+from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
+from fl_drake.learning import OnlineGaussianProcess
+from fl_drake.models import PendubotParameters, add_pendubot
+from fl_drake.planning.stabilization import FeedbackSchedule
+from fl_drake.residual._gp_learner_new import GaussianProcessResidualLearner, ResidualLearnerConfig
+from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+
+__all__ = ["PendubotControllerParts", "build_pendubot_controller", "nominal_pendubot_plant"]
+
+
+@dataclass(frozen=True)
+class PendubotControllerParts:
+    """What the Pendubot's controller is made of, as plain picklable data (a policy or a trial provides it).
+
+    Parameters
+    ----------
+    nominal_parameters : PendubotParameters
+        The controller's model (its torque limit is the law's clip).
+    schedule : FeedbackSchedule
+        The plan and its gains as arrays (:func:`fl_drake.planning.swing_up_feedback`).
+    actuated_gp : OnlineGaussianProcess or None
+        ε_a GP, input (q, q̇, q̈_a or u) (5,), output (1,) [N·m]; None = no ε_a (a zero residual).
+    period_s : float
+        Control period Tc [s], > 0.
+    sensing : SensingConfig
+        The stated position sensor (a stated delay shifts the pairing).
+    estimator : EstimatorConfig
+        The finite-difference estimator (resolved).
+    actuated : ResidualLearningConfig
+        Training-pair choices of ε_a (``acceleration_input``, ``state_source``, ``skip_saturated``).
+    """
+
+    nominal_parameters: PendubotParameters
+    schedule: FeedbackSchedule
+    actuated_gp: OnlineGaussianProcess | None
+    period_s: float
+    sensing: SensingConfig
+    estimator: EstimatorConfig
+    actuated: ResidualLearningConfig
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters)
+        v.instance(o, "schedule", self.schedule, FeedbackSchedule)
+        v.instance(o, "actuated_gp", self.actuated_gp, OnlineGaussianProcess, optional=True)
+        if self.actuated_gp is not None and (self.actuated_gp.input_dim, self.actuated_gp.output_dim) != (5, 1):
+            raise v.fail(o, "actuated_gp", "a GP with input_dim 5 and output_dim 1", self.actuated_gp)
+        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        v.instance(o, "sensing", self.sensing, SensingConfig)
+        v.instance(o, "estimator", self.estimator, EstimatorConfig)
+        v.instance(o, "actuated", self.actuated, ResidualLearningConfig)
+        self.sensing.delay_steps(self.period_s)
+
+
+def nominal_pendubot_plant(parameters: PendubotParameters) -> tuple[MultibodyPlant, Context]:
+    """The controller's continuous Pendubot plant of ``parameters`` and its default context.
+
+    Parameters
+    ----------
+    parameters : PendubotParameters
+        The nominal model.
+    """
+    plant = MultibodyPlant(0.0)
+    add_pendubot(plant, parameters)
+    plant.Finalize()
+    return plant, plant.CreateDefaultContext()
+
+
+def _parts(source: object) -> PendubotControllerParts:
+    """The controller's parts from a :class:`PendubotControllerParts` or an object that provides them."""
+    if isinstance(source, PendubotControllerParts):
+        return source
+    provide = getattr(source, "controller_parts", None)
+    if not callable(provide):
+        raise v.fail("build_pendubot_controller", "policy", "a SwingUpPolicy, a SwingUpTrialConfig or "
+                     "PendubotControllerParts", type(source).__name__)
+    return provide()
+
+
+def build_pendubot_controller(policy: object, learn_online: bool = True, *,
+                              estimate_perturbation: bool = False) -> ControllerDiagram:
+    """The plant-free swing-up controller of a policy (see the module docstring).
+
+    Parameters
+    ----------
+    policy : SwingUpPolicy or SwingUpTrialConfig or PendubotControllerParts
+        The plan, its gains, the nominal model, the ε_a GP and the sensing / estimator / pairing settings
+        (anything with a ``controller_parts()`` method returning :class:`PendubotControllerParts`).
+    learn_online : bool
+        Whether ε_a adds samples during the run (False: prediction from the policy's GP only).
+    estimate_perturbation : bool
+        Add the input ``estimate_perturbation`` (4), added to ``(q̂, q̂̇)`` (velocity noise of a robustness test).
+
+    Returns
+    -------
+    ControllerDiagram
+        With ``learners = {"actuated": learner}`` when the policy has an ε_a GP.
+    """
+    parts = _parts(policy)
+    learn_online = v.boolean("build_pendubot_controller", "learn_online", learn_online)
+    tc = parts.period_s
+    nominal, context = nominal_pendubot_plant(parts.nominal_parameters)
+    builder = DiagramBuilder()
+    systems = {}
+    estimator = systems["estimator"] = builder.AddNamedSystem(
+        "estimator", FiniteDifferenceEstimator(2, parts.estimator, period_s=tc))
+    builder.ExportInput(estimator.get_measured_position_input_port(), "measured_position")
+    estimate = estimator.get_estimated_state_output_port()
+    if estimate_perturbation:
+        adder = builder.AddNamedSystem("estimate_perturbation_adder", Adder(2, 4))
+        builder.Connect(estimate, adder.get_input_port(0))
+        builder.ExportInput(adder.get_input_port(1), "estimate_perturbation")
+        estimate = adder.get_output_port()
+    s = parts.schedule
+    stabilizer = systems["stabilizer"] = builder.AddNamedSystem("stabilizer", TrajectoryStabilizer(
+        s.times, s.states, s.commands, s.gains, s.goal_state, s.goal_gain, period_s=tc))
+    law = systems["law"] = builder.AddNamedSystem("law", CollocatedPFLController(nominal, context))
+    builder.Connect(estimate, stabilizer.get_estimated_state_input_port())
+    builder.Connect(estimate, law.get_estimated_state_input_port())
+    command = stabilizer.get_acceleration_command_output_port()
+    builder.Connect(command, law.get_acceleration_command_input_port())
+    actuation = law.get_actuation_output_port()
+    learners = {}
+    if parts.actuated_gp is None:
+        residual = builder.AddNamedSystem("zero_residual", ConstantVectorSource(np.zeros(1))).get_output_port()
+    else:
+        target_config = ActuatedResidualTargetConfig.for_estimator(parts.estimator, tc, parts.actuated,
+                                                                   parts.sensing.delay_steps(tc))
+        pairing = systems["pairing"] = builder.AddNamedSystem(
+            "pairing", ActuatedResidualTarget(nominal, context, target_config))
+        learner = systems["learner"] = learners["actuated"] = builder.AddNamedSystem(
+            "learner", GaussianProcessResidualLearner(parts.actuated_gp, ResidualLearnerConfig(
+                period_s=tc, learn=learn_online)))
+        query = builder.AddNamedSystem("query", Multiplexer([4, 1]))
+        builder.Connect(estimator.get_sample_output_port(), pairing.get_sample_input_port())
+        builder.Connect(estimator.get_sample_valid_output_port(), pairing.get_sample_valid_input_port())
+        builder.Connect(estimate, pairing.get_applied_state_input_port())
+        builder.Connect(actuation, pairing.get_applied_actuation_input_port())
+        builder.Connect(command, pairing.get_acceleration_command_input_port())
+        builder.Connect(law.get_saturated_output_port(), pairing.get_applied_saturated_input_port())
+        builder.Connect(pairing.get_training_pair_output_port(), learner.get_training_pair_input_port())
+        builder.Connect(estimate, query.get_input_port(0))
+        builder.Connect(command, query.get_input_port(1))
+        builder.Connect(query.get_output_port(0), learner.get_query_input_port())
+        builder.ExportOutput(pairing.get_training_pair_output_port(), "training_pair")
+        residual = learner.get_prediction_output_port()
+    builder.Connect(residual, law.get_residual_input_port())
+    to_joints = systems["to_joints"] = builder.AddNamedSystem("to_joints", MatrixGain(nominal.MakeActuationMatrix()))
+    builder.Connect(actuation, to_joints.get_input_port())
+    builder.ExportOutput(to_joints.get_output_port(), "torque")
+    builder.ExportOutput(estimate, "estimated_state")
+    builder.ExportOutput(stabilizer.get_reference_state_output_port(), "desired_state")
+    builder.ExportOutput(command, "commanded_acceleration")
+    builder.ExportOutput(residual, "correction")
+    builder.ExportOutput(law.get_saturated_output_port(), "saturated")
+    diagram = builder.Build()
+    diagram.set_name("controller")
+    return ControllerDiagram(diagram=diagram, period_s=tc, nominal_plant=nominal, nominal_context=context,
+                             learners=learners, systems=systems,
+                             extra_inputs=("estimate_perturbation",) if estimate_perturbation else ())
