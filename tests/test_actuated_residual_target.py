@@ -51,9 +51,9 @@ def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag)
     record = _step_inputs(5 - lag)  # now in step 5: the sample is of step 5 − lag
     m_bar, n_bar = PendubotDynamics(NOMINAL).reduced_actuated_terms(record["state"])  # closed form, not the plant
     expected = record["actuation"][0] - m_bar * sample[4] - n_bar
-    assert target.get_training_target_output_port().Eval(ctx)[0] == pytest.approx(expected, rel=1e-10)
-    assert np.allclose(target.get_training_input_output_port().Eval(ctx), np.r_[record["state"], sample[4]])
-    assert target.get_training_valid_output_port().Eval(ctx)[0] == 1.0
+    assert target.get_training_pair_output_port().Eval(ctx)[5] == pytest.approx(expected, rel=1e-10)
+    assert np.allclose(target.get_training_pair_output_port().Eval(ctx)[:5], np.r_[record["state"], sample[4]])
+    assert target.get_training_pair_output_port().Eval(ctx)[6] == 1.0
     neighbour = _step_inputs(5 - lag + 1)["actuation"][0] - m_bar * sample[4] - n_bar
     assert abs(neighbour - expected) > 0.1  # the test can tell the record of step k − lag from its neighbour
 
@@ -67,18 +67,18 @@ def test_commanded_input_sample_state_and_saturated_steps():
     simulator, ctx = _drive(target, 3)  # in step 2: the record of step 1
     target.get_sample_input_port().FixValue(ctx, sample)
     m_bar, n_bar = PendubotDynamics(NOMINAL).reduced_actuated_terms(sample[:4])
-    assert target.get_training_target_output_port().Eval(ctx)[0] == pytest.approx(
+    assert target.get_training_pair_output_port().Eval(ctx)[5] == pytest.approx(
         _step_inputs(1)["actuation"][0] - m_bar * 3.0 - n_bar, rel=1e-10)
-    assert target.get_training_input_output_port().Eval(ctx)[4] == _step_inputs(1)["command"][0]
+    assert target.get_training_pair_output_port().Eval(ctx)[4] == _step_inputs(1)["command"][0]
     simulator, ctx = _drive(target, 5)  # in step 4: the record of step 3 was clipped
-    assert target.get_training_valid_output_port().Eval(ctx)[0] == 0.0
+    assert target.get_training_pair_output_port().Eval(ctx)[6] == 0.0
 
 
 def test_no_record_of_the_samples_step_is_not_valid():
     plant, context = nominal_pendubot_plant(NOMINAL)
     target = ActuatedResidualTarget(plant, context, ActuatedResidualTargetConfig(TC, 2))
     _, ctx = _drive(target, 2)  # in step 1: step −1 was never stored
-    assert target.get_training_valid_output_port().Eval(ctx)[0] == 0.0
+    assert target.get_training_pair_output_port().Eval(ctx)[6] == 0.0
     assert target.records.depth == 3
 
 
