@@ -24,11 +24,13 @@ def test_readme_has_the_two_setup_commands_and_ci_uses_them():
     assert "python -m pytest -q" in tests and "python -m pytest -q" in CI
 
 
-def test_readme_python_example_runs(monkeypatch, tmp_path):
+def test_readme_python_examples_run(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
-    (example,) = [b for b in _blocks("python") if "# README example" in b]
-    namespace: dict[str, object] = {}
-    exec(compile(example, "README-example", "exec"), namespace)  # noqa: S102 - the point is to run the README
+    examples = [b for b in _blocks("python") if "# README example" in b]
+    assert len(examples) >= 2
+    for i, example in enumerate(examples):
+        namespace: dict[str, object] = {}
+        exec(compile(example, f"README-example-{i}", "exec"), namespace)  # noqa: S102 - the point is to run it
 
 
 def test_readme_tables_are_the_rendering_of_the_committed_results():
