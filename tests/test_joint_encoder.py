@@ -62,13 +62,12 @@ def test_positions_only_with_different_num_velocities():
     np.testing.assert_array_equal(_eval_at(encoder, np.array([0.4, 0.5]), 0.0, num_velocities=5), [0.4, 0.5])
 
 
-@pytest.mark.parametrize("hold", [True, False])
-def test_quantisation_rounds_to_nearest_count(hold):
+def test_quantisation_rounds_to_nearest_count():
     counts = 64
     step = 2 * math.pi / counts
     rng = np.random.default_rng(3)
     q = rng.uniform(-4.0, 4.0, size=7)
-    measured = _eval_at(JointEncoder(7, SensingConfig(encoder_bits=6), hold=hold), q, 0.0)
+    measured = _eval_at(JointEncoder(7, SensingConfig(encoder_bits=6)), q, 0.0)
     expected = np.array([step * math.floor(x / step + 0.5) for x in q])
     np.testing.assert_allclose(measured, expected, atol=1e-15)
     assert np.all(np.abs(measured - q) <= step / 2 + 1e-15)
@@ -95,7 +94,7 @@ def test_noise_statistics_and_seed_reproducibility():
     period = encoder.period_s
     np.testing.assert_array_equal(_eval_at(encoder, q, 25 * period), encoder.measure(q, 25))
     np.testing.assert_array_equal(_eval_at(encoder, q, 25 * period), errors[25] + q)
-    same = JointEncoder(3, SensingConfig(noise_std=sigma), seed=7, hold=False)
+    same = JointEncoder(3, SensingConfig(noise_std=sigma), seed=7)
     other = JointEncoder(3, SensingConfig(noise_std=sigma), seed=8)
     np.testing.assert_array_equal(_eval_at(same, q, 25 * period), encoder.measure(q, 25))
     np.testing.assert_array_equal(same.measure(q, 11), encoder.measure(q, 11))
@@ -118,10 +117,10 @@ def test_consecutive_steps_draw_independent_noise_on_every_joint():
     np.testing.assert_array_equal(encoder.measure(np.zeros(7), 1234), noise[1234])  # a function of (seed, k) only
 
 
-def _simulate_source_encoder(config, duration, log_period=None, estimator_config=None, period=1e-3, hold=True):
+def _simulate_source_encoder(config, duration, log_period=None, estimator_config=None, period=1e-3):
     builder = DiagramBuilder()
     source = builder.AddSystem(_SineStateSource([0.7, -0.4], [3.0, 5.0], [0.1, 1.0]))
-    encoder = builder.AddSystem(JointEncoder(2, config, period_s=period, hold=hold))
+    encoder = builder.AddSystem(JointEncoder(2, config, period_s=period))
     builder.Connect(source.get_output_port(), encoder.get_plant_state_input_port())
     logger = LogVectorOutput(encoder.get_measured_position_output_port(), builder, log_period or period)
     sample_logger = None
@@ -237,14 +236,6 @@ def test_savitzky_golay_reduces_quantisation_noise_as_its_weights_predict():
     assert low < np.mean(error**2) / predicted**2 < high
 
 
-def test_an_encoder_without_hold_is_stateless_and_samples_its_input():
-    encoder = JointEncoder(2, SensingConfig(encoder_bits=12), hold=False)
-    assert encoder.num_discrete_state_groups() == 0
-    q = np.array([0.123, -0.456])
-    np.testing.assert_array_equal(_eval_at(encoder, q, 0.0), encoder.measure(q, 0))
-    assert JointEncoder(2, SensingConfig(delay_s=2e-3), hold=False).num_discrete_state_groups() == 1  # delay holds
-
-
 @pytest.mark.parametrize(
     ("make", "match"),
     [
@@ -255,7 +246,6 @@ def test_an_encoder_without_hold_is_stateless_and_samples_its_input():
         (lambda: JointEncoder(2, SensingConfig(delay_s=1.5e-3), period_s=1e-3), "SensingConfig.delay_s"),
         (lambda: JointEncoder(2, period_s=0.0), "JointEncoder.period_s"),
         (lambda: JointEncoder(2, seed=-3), "JointEncoder.seed"),
-        (lambda: JointEncoder(2, hold=1), "JointEncoder.hold"),
         (lambda: JointEncoder(0), "JointEncoder.num_positions"),
         (lambda: JointEncoder(2, num_velocities=-1), "JointEncoder.num_velocities"),
         (lambda: JointEncoder(2, config=EstimatorConfig()), "JointEncoder.config"),

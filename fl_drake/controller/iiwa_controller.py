@@ -41,7 +41,7 @@ from fl_drake.controller.trajectory_source import SinusoidalTrajectory
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
 from fl_drake.residual._gp_learner_new import GaussianProcessResidualLearner, ResidualLearnerConfig
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
-from fl_drake.residual.residual_targets import ResidualTargetConfig, TorqueResidualTarget
+from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 
 __all__ = ["FL_LAWS", "IiwaController", "build_iiwa_controller", "nominal_model"]
 
@@ -185,10 +185,10 @@ def build_iiwa_controller(config: object, *, estimate_perturbation: bool = False
     if config.controller == Controller.LEARNED:
         gp = (load_residual_gp(config.initial_gp, metadata) if config.initial_gp is not None else
               residual_gp_for_task(config.trajectory, nominal, context, config.mismatch, config.learning))
-        target_config = ResidualTargetConfig.for_estimator(config.estimator, tc, config.learning,
-                                                           config.sensing.delay_steps(tc))
+        target_config = TorquePairingConfig.for_estimator(config.estimator, tc, config.learning,
+                                                          config.sensing.delay_steps(tc))
         pairing = systems["pairing"] = builder.AddNamedSystem(
-            "pairing", TorqueResidualTarget(nominal, context, target_config, packed_applied=True))
+            "pairing", TorqueResidualTarget(nominal, context, target_config))
         learner = systems["learner"] = learners["torque"] = builder.AddNamedSystem(
             "learner", GaussianProcessResidualLearner(gp, ResidualLearnerConfig(period_s=tc)))
         correction = learner.get_prediction_output_port()

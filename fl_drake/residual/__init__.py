@@ -3,7 +3,7 @@
 from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgol_derivatives
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
-from fl_drake.residual.residual_targets import ResidualTargetConfig, TorqueResidualTarget
+from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 from fl_drake.residual.step_records import StepRecords, step_index
 
 __all__ = [
@@ -12,8 +12,8 @@ __all__ = [
     "FiniteDifferenceEstimator",
     "GaussianProcessResidualLearner",
     "ResidualLearnerConfig",
-    "ResidualTargetConfig",
     "StepRecords",
+    "TorquePairingConfig",
     "TorqueResidualTarget",
     "savgol_derivatives",
     "step_index",

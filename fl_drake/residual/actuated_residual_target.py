@@ -80,7 +80,7 @@ class ActuatedResidualTargetConfig:
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
                       delay_steps: int = 0) -> ActuatedResidualTargetConfig:
         """The target that pairs the samples of ``estimator`` (as
-        :meth:`~fl_drake.residual.residual_targets.ResidualTargetConfig.for_estimator` for the fully actuated one).
+        :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator` for the fully actuated one).
 
         Parameters
         ----------

@@ -22,31 +22,128 @@ The input's acceleration block stays the command ``u`` of the sample's own step 
 "commanded"``): the queries are at the commands of single steps, and data at the window average ``ū`` instead
 measured 2-4× worse. With central differences the averaged and the one-step pair coincide.
 
-**Timing.** The records, the window averages and the ports are those of
-:class:`~fl_drake.residual.torque_residual_target_base.TorqueResidualTargetBase` (re-exported here, with
-:class:`ResidualTargetConfig`). :class:`TorqueResidualTarget` updates in the *unrestricted* phase, from the same
-context as a discrete plant's own update at ``t_k`` (Drake applies every unrestricted update of a tick together,
-before the discrete updates), and pairs the sample of step ``k − lag``; a learner updating in the discrete phase of
-``t_k`` reads that pair and the query of step k. (:class:`~fl_drake.residual.TorqueResidualSampler` updates in the
-discrete phase instead, after the plant's step: see its module.)
+**Timing.** :class:`TorqueResidualTarget` updates in the *unrestricted* phase of every tick ``t_k = k Tc``, from the
+same context as a discrete plant's own update at ``t_k`` (Drake applies every unrestricted update of a tick together,
+before the discrete updates). That update stores the record of step k -- what the controller applied at ``t_k``:
+its state estimate ``(q̂, q̂̇)``, ``u``, the ``ε`` it added, and whether the requested torque exceeded the effort
+limits -- and holds the pair of step ``k − lag``: the estimator's a-posteriori sample of that step (read at ``t_k``)
+with the records of the steps ``k − lag − m … k − lag + m``, looked up by their step index (a missing record -- the
+first ticks, a time jump -- is simply not found, and the pair is held invalid). A learner updating in the discrete
+phase of ``t_k`` therefore adds the pair of step ``k − lag``; a reader at any time in ``[t_k, t_{k+1})`` after the
+update sees the same held pair. ``lag`` includes a stated measurement delay (the sample of tick k is then of the
+physical step ``k − lag``).
 
-``lag`` includes a stated measurement delay (the sample of tick k is then of the physical step ``k − lag``).
+**Cost per tick** (the update runs every period): one O(1) record write into the
+:class:`~fl_drake.residual.step_records.StepRecords` ring, one ``(2, depth) @ (depth, record)`` product of a
+per-phase weight table with the ring (:meth:`StepRecords.phase_table`: the window averages ``(ū, ε̄)`` and the
+window's saturation count), then ``M̂(q)`` and :func:`~fl_drake.residual.formulas.torque_residual`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, State
+from pydrake.systems.framework import Context, LeafSystem, State
 
 from fl_drake import _validation as v
-from fl_drake.residual.step_records import step_index
-from fl_drake.residual.torque_residual_target_base import ResidualTargetConfig, TorqueResidualTargetBase
+from fl_drake.choices import AccelerationInput, StateSource
+from fl_drake.config.estimation import EstimatorConfig
+from fl_drake.config.learning import ResidualLearningConfig
+from fl_drake.config.sensing import acceleration_average_weights
+from fl_drake.residual._residual_records import generalized_effort_limits, window_records
+from fl_drake.residual.formulas import torque_residual
+from fl_drake.residual.step_records import StepRecords, step_index
 
-__all__ = ["ResidualTargetConfig", "TorqueResidualTarget", "TorqueResidualTargetBase"]
+__all__ = ["TorquePairingConfig", "TorqueResidualTarget"]
 
 
-class TorqueResidualTarget(TorqueResidualTargetBase):
-    """GP training pair ``X = (q, q̇, q̈ or u)``, ``Y = M̂(q)(ū − q̈) + ε̄`` of step ``k − lag``, and the query.
+@dataclass(frozen=True)
+class TorquePairingConfig:
+    """How :class:`TorqueResidualTarget` pairs the estimator's samples with the torques that acted.
+
+    Not the user-facing learning choices (:class:`fl_drake.config.ResidualLearningConfig`, from which
+    :meth:`for_estimator` takes three fields) nor the learner's settings
+    (:class:`fl_drake.residual.ResidualLearnerConfig`): the period, lag and window of one pairing system.
+
+    Parameters
+    ----------
+    period_s : float
+        Control period Tc [s], > 0 (the estimator's and the controller's).
+    lag : int
+        Periods between the current step and the sample's physical step: the estimator's lag plus a stated
+        measurement delay, >= 1.
+    acceleration_input : AccelerationInput
+        Last block of X: the measured q̈ (``"measured"``, the paper) or the command u of the sample's step
+        (``"commanded"``).
+    state_source : StateSource
+        (q, q̇) of X and the q of M̂: the estimate the controller applied at the sample's step (``"applied"``) or the
+        estimator's a-posteriori ``"sample"``.
+    skip_saturated : bool
+        Flag the pairs invalid when a step of the window requested more than the effort limits.
+    acceleration_weights : tuple[float, ...] or None
+        Weights of the steps ``k − lag − m … k − lag + m`` (oldest first, odd length 2m + 1 with m < lag) in the
+        estimator's q̈ (see :mod:`fl_drake.residual.residual_targets`); None = the sample's step alone, ``(1.0,)``.
+    """
+
+    period_s: float = 1e-3
+    lag: int = 1
+    acceleration_input: AccelerationInput = AccelerationInput.MEASURED
+    state_source: StateSource = StateSource.APPLIED
+    skip_saturated: bool = True
+    acceleration_weights: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
+        object.__setattr__(self, "lag", v.integer(o, "lag", self.lag, 1))
+        object.__setattr__(self, "acceleration_input", v.choice(o, "acceleration_input", self.acceleration_input,
+                                                                AccelerationInput))
+        object.__setattr__(self, "state_source", v.choice(o, "state_source", self.state_source, StateSource))
+        object.__setattr__(self, "skip_saturated", v.boolean(o, "skip_saturated", self.skip_saturated))
+        if self.acceleration_weights is not None:
+            weights = v.real_tuple(o, "acceleration_weights", self.acceleration_weights)
+            if len(weights) % 2 == 0 or len(weights) // 2 >= self.lag:
+                raise v.fail(o, "acceleration_weights", f"an odd number 2m + 1 of weights with m < lag = {self.lag}",
+                             self.acceleration_weights)
+            object.__setattr__(self, "acceleration_weights", weights)
+
+    @classmethod
+    def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
+                      delay_steps: int = 0, average: bool = True) -> TorquePairingConfig:
+        """The pairing of the samples of ``estimator`` (the learning choices of ``learning``).
+
+        Parameters
+        ----------
+        estimator : EstimatorConfig
+            The estimator whose samples the target reads.
+        period_s : float
+            Control period Tc [s].
+        learning : ResidualLearningConfig
+            ``acceleration_input``, ``state_source``, ``skip_saturated``.
+        delay_steps : int
+            Stated measurement delay in periods, >= 0 (added to the lag).
+        average : bool
+            Pair with the window average of u and ε (:mod:`fl_drake.residual.residual_targets`); False: the sample's
+            step alone.
+
+        Returns
+        -------
+        TorquePairingConfig
+            ``lag = estimator.lag + delay_steps``, the estimator's window weights (with ``average``).
+        """
+        o = f"{cls.__name__}.for_estimator"
+        v.instance(o, "estimator", estimator, EstimatorConfig)
+        v.instance(o, "learning", learning, ResidualLearningConfig)
+        weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
+        return cls(period_s=period_s, lag=estimator.lag + v.integer(o, "delay_steps", delay_steps, 0),
+                   acceleration_input=learning.acceleration_input, state_source=learning.state_source,
+                   skip_saturated=learning.skip_saturated, acceleration_weights=weights)
+
+
+class TorqueResidualTarget(LeafSystem):
+    """GP training pair ``X = (q, q̇, q̈ or u)``, ``Y = M̂(q)(ū − q̈) + ε̄`` of step ``k − lag``, held.
 
     Ports
     -----
@@ -54,15 +151,18 @@ class TorqueResidualTarget(TorqueResidualTargetBase):
         The estimator's a-posteriori ``(q, q̇, q̈)`` of step ``k − lag`` [rad, rad/s, rad/s²].
     input ``sample_valid`` : (1,)
         > 0.5 when ``sample`` is valid.
-    inputs ``applied_state``, ``applied_acceleration``, ``applied_correction``, ``requested_force``
-        See :class:`TorqueResidualTargetBase`; the step counts as saturated when some joint of ``requested_force``
-        exceeds the nominal plant's effort limit.
-    outputs ``training_pair`` (4n + 1); ``training_input`` (3n), ``training_target`` (n), ``training_valid`` (1);
-    ``query`` (3n)
-        X, Y [N·m], 1.0 if the sample and every record it needs are valid (and, with ``skip_saturated``,
-        unclipped), and ``(q̂_k, q̂̇_k, u_k)``: held, see the module docstring.
+    input ``applied`` : (5n,)
+        What the controller used at this step, stacked: ``[applied_state (q̂, q̂̇) 2n [rad, rad/s], u n [rad/s²],
+        ε n [N·m], requested n [N·m]]`` (e.g. a ``Multiplexer`` of the four signals); the step counts as saturated
+        when some joint of the requested torque (before clipping) exceeds the nominal plant's effort limit.
+    output ``training_pair`` : (4n + 1,)
+        The held ``[X (3n), Y (n) [N·m], valid (1)]`` of step ``k − lag`` (a state output port: no direct
+        feedthrough, no Python on the read path); ``valid = 1.0`` if the sample and every record it needs are
+        valid (and, with ``skip_saturated``, unclipped). An invalid pair is held as zeros.
 
-    A pair whose records are incomplete is held as zeros with ``training_valid = 0``.
+    Discrete state: the records (a :class:`~fl_drake.residual.step_records.StepRecords` ring of the fields
+    ``state`` 2n, ``u`` n, ``eps`` n, ``saturated`` 1, ``depth = lag + m + 1``) and the pair. See the module
+    docstring for the timing and the cost per tick.
 
     Parameters
     ----------
@@ -70,30 +170,120 @@ class TorqueResidualTarget(TorqueResidualTargetBase):
         Finalized nominal plant (``nq = nv = n``).
     plant_context : Context, optional
         Context holding the nominal parameters (cloned, never mutated); default: the plant's default context.
-    config : ResidualTargetConfig, optional
-        Period, lag, pairing and input choices; ``ResidualTargetConfig()`` by default.
-    packed_applied : bool
-        One input ``applied`` (5n) instead of the four ``applied_*`` / ``requested_force`` ports (keyword).
+    config : TorquePairingConfig, optional
+        Period, lag, window and pairing choices; ``TorquePairingConfig()`` by default.
+
+    Notes
+    -----
+    Performance cache: the cloned nominal context is scratch space (positions set per pair), and so is the work
+    buffer of the window product (overwritten before every read).
     """
 
     def __init__(self, plant: MultibodyPlant, plant_context: Context | None = None,
-                 config: ResidualTargetConfig | None = None, *, packed_applied: bool = False) -> None:
-        config = ResidualTargetConfig() if config is None else v.instance("TorqueResidualTarget", "config", config,
-                                                                          ResidualTargetConfig)
-        super().__init__(plant, plant_context, config, packed_applied=packed_applied)
-        self._sample = self.DeclareVectorInputPort("sample", 3 * self._n)
+                 config: TorquePairingConfig | None = None) -> None:
+        super().__init__()
+        o = type(self).__name__
+        config = TorquePairingConfig() if config is None else v.instance(o, "config", config, TorquePairingConfig)
+        n = v.check_plant(plant)
+        self._config, self._n, self._plant = config, n, plant
+        if plant_context is None:
+            self._plant_context = plant.CreateDefaultContext()
+        else:
+            plant.ValidateContext(plant_context)
+            self._plant_context = plant_context.Clone()
+        self._records, self._table = window_records(n, config.lag, config.acceleration_weights)
+        records = self._records  # self._table: (depth, 2, depth), see window_records
+        self._combined = np.zeros((self._table.shape[1], records.record_size))
+        self._state_cols, self._u_cols = records.columns("state"), records.columns("u")
+        self._eps_cols, self._sat_col = records.columns("eps"), records.columns("saturated").start
+        self._applied_cols = slice(0, self._eps_cols.stop)  # state, u, eps: the first 4n columns, as in ``applied``
+        self._query_cols = slice(self._state_cols.start, self._u_cols.stop)  # (q̂, q̂̇, u): one copy
+        self._limits = generalized_effort_limits(plant)
+        self._limited = bool(np.isfinite(self._limits).any())
+        self._from_applied = config.state_source == StateSource.APPLIED
+        self._measured = config.acceleration_input == AccelerationInput.MEASURED
+        self._skip = config.skip_saturated
+        self._lag, self._depth, self._record_size = config.lag, records.depth, records.record_size
+        self._records_index = self.DeclareDiscreteState(records.initial())
+        self._pair_index = self.DeclareDiscreteState(np.zeros(4 * n + 1))
+        self._sample = self.DeclareVectorInputPort("sample", 3 * n)
         self._sample_valid = self.DeclareVectorInputPort("sample_valid", 1)
+        self._applied = self.DeclareVectorInputPort("applied", 5 * n)
+        self._training_pair = self.DeclareStateOutputPort("training_pair", self._pair_index)
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._update)
 
+    @property
+    def config(self) -> TorquePairingConfig:
+        """The pairing configuration."""
+        return self._config
+
+    @property
+    def records(self) -> StepRecords:
+        """The record layout (the records' discrete-state group)."""
+        return self._records
+
     def get_sample_input_port(self):
-        """Input port ``sample`` (3n)."""
+        """Input port ``sample`` (3n): ``(q, q̇, q̈)`` of step ``k − lag`` [rad, rad/s, rad/s²]."""
         return self._sample
 
     def get_sample_valid_input_port(self):
-        """Input port ``sample_valid`` (1)."""
+        """Input port ``sample_valid`` (1): > 0.5 when ``sample`` is valid."""
         return self._sample_valid
 
+    def get_applied_input_port(self):
+        """Input port ``applied`` (5n): ``[applied_state 2n, u n, ε n, requested n]`` of this step."""
+        return self._applied
+
+    def get_training_pair_output_port(self):
+        """Output port ``training_pair`` (4n + 1): ``[X 3n, Y n, valid 1]`` of step ``k − lag``, held state."""
+        return self._training_pair
+
     def _update(self, context: Context, state: State) -> None:
-        self.record_and_pair(context, state.get_mutable_discrete_state(),
-                             step_index(context.get_time(), self._config.period_s),
-                             lambda: self._sample.Eval(context), self._sample_valid.Eval(context)[0] > 0.5)
+        """Store the record of step k and hold the pair of step ``k − lag``: the unrestricted update at ``t_k``.
+
+        Drake initialises an update's state with the current one, so only the header, one record row and the pair
+        are written (an update at a step already stored -- time did not advance -- changes nothing).
+        """
+        discrete = state.get_mutable_discrete_state()
+        records = discrete.get_mutable_value(self._records_index)  # Drake's copy of the current records
+        k = step_index(context.get_time(), self._config.period_s)
+        if records[1] > 0.5 and records[0] == k:
+            return
+        n, depth = self._n, self._depth
+        # StepRecords.advance, inlined: the hot path of every tick
+        count = min(int(records[1] + 0.5) + 1, depth) if records[1] > 0.5 and records[0] == k - 1 else 1
+        records[0], records[1] = k, count
+        offset = 2 + (k % depth) * self._record_size
+        row = records[offset: offset + self._record_size]
+        applied = self._applied.Eval(context)
+        row[self._applied_cols] = applied[:4 * n]
+        if self._limited:
+            row[self._sat_col] = (np.abs(applied[4 * n:]) > self._limits).any()
+        pair = discrete.get_mutable_value(self._pair_index)
+        if count < depth or not self._sample_valid.Eval(context)[0] > 0.5 or not self._pair(context, records, k, pair):
+            pair[:] = 0.0
+
+    def _pair(self, context: Context, records: np.ndarray, k: int, pair: np.ndarray) -> bool:
+        """Write ``[X, Y, 1]`` of step ``k − lag`` into ``pair``; False (pair untouched) if the window was clipped."""
+        n, combined, depth = self._n, self._combined, self._depth
+        np.dot(self._table[k % depth], records[2:].reshape(depth, self._record_size), out=combined)
+        if self._skip and combined[1, self._sat_col] > 0.5:  # row 1: the window's sum
+            return False
+        values = self._sample.Eval(context).reshape(3, n)  # q, q̇, q̈ of step k − lag
+        qddot = values[2]
+        offset = 2 + ((k - self._lag) % depth) * self._record_size  # the record of the sample's own step
+        own = records[offset: offset + self._record_size]
+        if self._from_applied and not self._measured:  # the default: (q̂, q̂̇, u) of the step, one copy
+            pair[:3 * n] = own[self._query_cols]
+        else:
+            if self._from_applied:
+                pair[:2 * n] = own[self._state_cols]
+            else:
+                pair[:n], pair[n:2 * n] = values[0], values[1]
+            pair[2 * n:3 * n] = qddot if self._measured else own[self._u_cols]
+        self._plant.SetPositions(self._plant_context, pair[:n])
+        average = combined[0]  # row 0: the window average
+        torque_residual(self._plant.CalcMassMatrix(self._plant_context), average[self._u_cols], qddot,
+                        average[self._eps_cols], out=pair[3 * n:4 * n])
+        pair[4 * n] = 1.0
+        return True

@@ -61,7 +61,7 @@ tests), about 180× less, at the price of a lag of 10 samples and of averaging t
 Additive Gaussian noise of standard deviation ``σ`` gives ``σ_q̈ = √6 σ / Tc²``. The window and the GP noise that
 follow from a stated sensor: :class:`fl_drake.config.SensingConfig`.
 
-The history (with ``hold``) is a one-field step-indexed record (:func:`fl_drake.residual.finite_difference.
+The history is a one-field step-indexed record (:func:`fl_drake.residual.finite_difference.
 shift_history`, the layout of :class:`~fl_drake.residual.step_records.StepRecords`).
 """
 
@@ -88,17 +88,11 @@ class JointEncoder(LeafSystem):
     output ``measured_position`` : (nq,)
         The measured joint positions [rad] of step ``k - delay_steps`` (see the module docstring for the timing).
 
-    Discrete state (with ``hold``): ``[k_held, n_held, m_k, m_{k-1}, ..., m_{k-d}]`` (step index of the newest
+    Discrete state: ``[k_held, n_held, m_k, m_{k-1}, ..., m_{k-d}]`` (step index of the newest
     stored sample, number of valid samples, then ``d + 1`` stored measurements, newest first), shifted at every
     ``period_s``. The shifted state and the output are formed once per tick in a Drake cache entry (prerequisites:
     time, discrete state, ``plant_state``) read by both the output and the shift; an ideal encoder (no quantisation,
     no noise) copies ``q`` without calling :meth:`measure`.
-
-    Without ``hold`` (and without delay) the encoder has no state: the output is ``measure(q(t), k)`` of the
-    current input, a direct-feedthrough function. Use it only where its one reader holds its own samples and reads
-    once per tick: before the plant's update at ``t_k`` (the unrestricted-phase estimators) it measures ``q_k``;
-    after it (:class:`~fl_drake.residual.TorqueResidualSampler`, in the discrete phase) already ``q_{k+1}``, whose
-    noise is then drawn with index k -- a relabelling that keeps one independent draw per sample.
 
     Parameters
     ----------
@@ -112,13 +106,10 @@ class JointEncoder(LeafSystem):
         Sampling period Tc [s], > 0 (keyword; default 1e-3 s); ``config.delay_s`` must be whole periods.
     seed : int
         Seed of the noise, >= 0 (keyword). The noise of step k is a deterministic function of (seed, k).
-    hold : bool
-        Keep the sample of the tick in discrete state (keyword; see above). Forced on with a delay.
     """
 
     def __init__(self, num_positions: int, config: SensingConfig | None = None,
-                 num_velocities: int | None = None, *, period_s: float | None = None, seed: int = 0,
-                 hold: bool = True):
+                 num_velocities: int | None = None, *, period_s: float | None = None, seed: int = 0):
         super().__init__()
         o = "JointEncoder"
         self._nq = v.integer(o, "num_positions", num_positions, 1)
@@ -130,16 +121,9 @@ class JointEncoder(LeafSystem):
         self._config = config
         self._period = float(period_s)
         self._seed = v.integer(o, "seed", seed, 0)
-        self._hold = v.boolean(o, "hold", hold) or self._delay > 0
         self._ideal = self._delta == 0.0 and self._noise == 0.0
         self._bits = None  # scratch generator of the noise (state reset before every draw, see _normals)
         self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
-        if not self._hold:
-            self._state_size = 0
-            self._measured_position_port = self.DeclareVectorOutputPort(
-                "measured_position", self._nq, self._calc_unheld,
-                prerequisites_of_calc={self.time_ticket(), self._plant_state_port.ticket()})
-            return
         depth = self._delay + 1
         initial = np.concatenate([[-1.0, 0.0], np.zeros(depth * self._nq)])
         self._state_index = self.DeclareDiscreteState(initial)
@@ -219,10 +203,6 @@ class JointEncoder(LeafSystem):
         self._bits.state = {**fresh, "state": {"counter": np.array([0, step, 0, 0], dtype=np.uint64),
                                                "key": fresh["state"]["key"]}}
         return self._rng.standard_normal(self._nq)
-
-    def _calc_unheld(self, context: Context, output: BasicVector) -> None:
-        q = self._plant_state_port.Eval(context)[: self._nq]
-        output.SetFromVector(q if self._ideal else self.measure(q, step_index(context.get_time(), self._period)))
 
     def _calc_tick(self, context: Context, value: AbstractValue) -> None:
         """Fill the per-tick cache: ``[k, count, samples (depth, nq) newest first, output (nq)]``."""
