@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
+from pydrake.systems.framework import Context, LeafSystem, State, ValueProducer
 
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
