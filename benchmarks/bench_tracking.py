@@ -1,78 +1,89 @@
-"""Benchmark of the learned tracking loop on the iiwa 7 against Drake's C++ ``InverseDynamicsController``, in one run.
+"""Benchmark of the learned iiwa tracking loop against a pure C++ peer, and of ControllerLoop, in one process.
 
-* learned: :func:`fl_drake.diagrams.build_tracking_diagram` with the learned controller (C++ FL law, trajectory and
-  logger; Python encoder if quantised; the discrete-phase estimator + residual target
-  :class:`~fl_drake.residual.TorqueResidualSampler` and the GP learner with a 200-point moving window updated every
-  period: two Python update events per period, no Python output port) on the discrete true plant at 1 kHz;
-* nominal: the same loop without learning (ε = 0; the unrestricted-phase Python estimator);
-* peer: a loop without any Python system -- the same discrete true plant, Drake's C++ ``InverseDynamicsController``
-  on the same perturbed nominal model (:func:`fl_drake.controller.drake_idc.make_drake_idc`, as Drake ships it: its
-  ``PidController`` carries inert integral states) fed by the plant state directly, the C++ trajectory source and
-  one logger of the plant state.
+Loops, each on the discrete true iiwa 7 plant at 1 kHz, simulated by a Drake ``Simulator``:
 
-Real-time factors come from uninstrumented runs: wall time and CPU time of this process, over the whole run and for the
-best of its half-second blocks (the machine is shared: the best block is the least disturbed). The loops run in
-``--repeats`` interleaved rounds (learned, peer, nominal, IDC, learned, ...); each figure is the median over the rounds,
-and the learned/peer ratio is the median of the rounds' ratios (both measured in the same round). **Ablation**: the same
-loop built up one system at a time (ideal sensing; each row adds one system to the previous: the C++ FL law on the plant
-state, + the Python estimator, the sampler in its place, + the learner with a 2-point GP, + the 200-point GP), CPU time
-around ``Simulator.AdvanceTo``; the differences are what each system costs per period. **Profile**: one more learned run
-under :mod:`cProfile`: the exclusive time of every Python function summed by the module it lives in
-(``fl_drake/systems/<module>.py`` → that system; ``fl_drake/learning`` → the GP); the rest -- the simulator loop, the
-plant step and every C++ block -- is what the profile attributes to ``Simulator.AdvanceTo`` itself. Profiling inflates
-Python time, so that table gives shares of the profiled period, scaled to the uninstrumented CPU time per period.
+* **peer** (no Python system): a ``MultibodyPlant`` (:func:`fl_drake.models.add_iiwa7`), Drake's C++
+  ``InverseDynamicsController`` on the perturbed nominal model
+  (:func:`fl_drake.controller.drake_idc.make_drake_idc` on
+  :func:`fl_drake.controller.iiwa_controller.nominal_model`; as Drake ships it, its ``PidController`` carries inert
+  integral states), fed by the plant state directly, the default task ``q_d = c − A cos(mω0 t)`` from Drake's
+  ``Sine``, ``Adder``, ``Multiplexer`` and ``ConstantVectorSource`` blocks, and one logger of the plant state;
+* **learned**: ``build_tracking_diagram(IiwaTrackingConfig())`` as a user gets it (the plant-free learned
+  controller: reference, estimator, pairing, GP learner with its 200-point window, FL law; 20 % mismatch), with the
+  builder's world and logger; **nominal** and **oracle**: the same with those controllers.
 
-Usage: ``python benchmarks/bench_tracking.py [--duration 5] [--repeats 3] [--encoder-bits N] [--no-ablation]
-[--out PATH]``
+**ControllerLoop**: the learned controller stepped by :class:`fl_drake.controller.ControllerLoop` against its own
+discrete plant Simulator (the plant alone, its actuation input fixed each step): µs per 1-ms step of ``loop.step``
+alone (wall time around each call) and of the loop plus the plant step (CPU time of the whole run).
+
+Real-time factors come from uninstrumented runs: CPU time of this process over the run (the figure reported), wall
+time, and the best of its half-second blocks (the machine may be shared: the best block is the least disturbed). The
+loops run in ``--repeats`` alternating rounds (learned, peer, nominal, oracle, ControllerLoop, learned, ...); each
+figure is the median over the rounds and the learned/peer ratio is the median of the rounds' ratios (both measured in
+the same round). **Profile**: one more learned run (and one ControllerLoop run) under :mod:`cProfile`: the exclusive
+time of every function, a Python function's charged to the controller system whose module defines it (``learner``,
+``pairing``, ``estimator``, ``law``, ``trajectory``), to the GP (``fl_drake.learning``) or to its ``fl_drake``
+module, and a pydrake / numpy call's shared among the callers it was made from; what the profile attributes to
+``Simulator.AdvanceTo`` itself is Drake (the simulator loop, the plant step, every C++ block, the logger). Profiling
+inflates Python time, so those tables give shares of the profiled period, scaled to the uninstrumented CPU time.
+
+Usage: ``python benchmarks/bench_tracking.py [--duration 5] [--repeats 5] [--loop-duration S] [--encoder-bits N]
+[--no-profile] [--out PATH]``
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
-import json
+import math
 import os
 import platform
 import pstats
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from _common import add_out_argument, write_json  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 from pydrake.systems.analysis import Simulator  # noqa: E402
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, MatrixGain, Multiplexer  # noqa: E402
+from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Multiplexer, Sine  # noqa: E402
 
+import fl_drake  # noqa: E402
 from fl_drake.config import SensingConfig  # noqa: E402
+from fl_drake.controller import ControllerLoop, build_iiwa_controller  # noqa: E402
 from fl_drake.controller.drake_idc import make_drake_idc  # noqa: E402
-from fl_drake.controller.fl_law import FeedbackLinearizationLaw  # noqa: E402
-from fl_drake.controller.trajectory_source import SinusoidalTrajectorySource  # noqa: E402
-from fl_drake.diagrams.tracking import build_tracking_diagram  # noqa: E402
-from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig  # noqa: E402
-from fl_drake.learning import OnlineGaussianProcess  # noqa: E402
+from fl_drake.controller.iiwa_controller import nominal_model  # noqa: E402
+from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig  # noqa: E402
+from fl_drake.diagrams import build_tracking_diagram  # noqa: E402
+from fl_drake.experiments import IiwaTrackingConfig  # noqa: E402
 from fl_drake.models import add_iiwa7  # noqa: E402
-from fl_drake.reporting.tables import markdown_table  # noqa: E402
-from fl_drake.residual.finite_difference import FiniteDifferenceEstimator  # noqa: E402
-from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig  # noqa: E402
-from fl_drake.residual.residual_targets import ResidualTargetConfig  # noqa: E402
-from fl_drake.residual.torque_residual_sampler import TorqueResidualSampler  # noqa: E402
+from fl_drake.reporting.benchmarks import tracking_speed_table  # noqa: E402
+from fl_drake.world.joint_encoder import JointEncoder  # noqa: E402
 
 _WARM_UP_S = 0.5  # the GP fills its 200-point window in the first 0.2 s
 _BLOCK_S = 0.5
-_ABLATION = ("C++ FL law on the plant state (no Python)", "+ Python estimator (the nominal loop)",
-             "estimator and residual target (sampler) instead", "+ learner, GP of 2 points",
-             "+ learner, GP of 200 points (the learned loop)")
+_PEER = "peer"
+_LOOPS = {"learned": "learned (build_tracking_diagram, FL + GP, 200 points)",
+          _PEER: "peer: plant + Drake's C++ InverseDynamicsController + C++ Sine reference",
+          "nominal": "nominal (build_tracking_diagram, FL, no GP)",
+          "oracle": "oracle (build_tracking_diagram, FL on the true model)"}
+_RATIO_TARGET, _RATIO_GOAL, _STEP_TARGET_US = 0.35, 0.5, 300.0
+_DRAKE = "Drake: Simulator.AdvanceTo (simulator loop, plant step, C++ blocks, logger)"
+_SMALL_US = 0.5
+_ROOT = Path(fl_drake.__file__).resolve().parent
 
 
 def _advance(simulator: Simulator, until: float, period: float) -> dict[str, float]:
     """Advance in blocks; whole-run and best-block wall and CPU time per period."""
     start = simulator.get_context().get_time()
-    wall, cpu, best = time.perf_counter(), time.process_time(), np.inf
+    wall, cpu, best = time.perf_counter(), time.process_time(), math.inf
     t = start
     while t < until - 1e-12:
         stop = min(t + _BLOCK_S, until)
@@ -87,7 +98,8 @@ def _advance(simulator: Simulator, until: float, period: float) -> dict[str, flo
             "best_block_real_time_factor": 1.0 / best}
 
 
-def _simulator(config: IiwaTrackingConfig):
+# ---------------------------------------------------------------------------------------------------------- loops
+def _tracking_simulator(config: IiwaTrackingConfig):
     tracking = build_tracking_diagram(config)
     simulator = Simulator(tracking.diagram)
     tracking.set_initial_state(simulator.get_mutable_context())
@@ -96,136 +108,247 @@ def _simulator(config: IiwaTrackingConfig):
     return tracking, simulator
 
 
-def _timed(config: IiwaTrackingConfig) -> dict[str, float]:
-    tracking, simulator = _simulator(config)
+def _tracking(config: IiwaTrackingConfig) -> dict[str, float]:
+    tracking, simulator = _tracking_simulator(config)
     result = _advance(simulator, config.duration_s, config.period_s)
     gp = tracking.gp(simulator.get_context())
     return {**result, "gp_samples": 0 if gp is None else gp.n_samples}
 
 
-def _peer(config: IiwaTrackingConfig) -> dict[str, float]:
-    reference = build_tracking_diagram(replace(config, controller="nominal"))  # the same perturbed nominal model
+def _cpp_reference(builder: DiagramBuilder, trajectory: SinusoidalTrajectoryConfig):
+    """``(q_d, q̇_d, q̈_d)`` (3n) of ``q_d = c − A cos(mω0 t) = c + A sin(mω0 t − π/2)`` from Drake's C++ blocks."""
+    n = trajectory.num_joints
+    sine = builder.AddSystem(Sine(np.asarray(trajectory.amplitude), trajectory.angular_frequencies,
+                                  np.full(n, -math.pi / 2)))
+    center = builder.AddSystem(ConstantVectorSource(np.asarray(trajectory.center)))
+    position = builder.AddSystem(Adder(2, n))
+    builder.Connect(center.get_output_port(), position.get_input_port(0))
+    builder.Connect(sine.get_output_port(0), position.get_input_port(1))
+    desired = builder.AddSystem(Multiplexer([n, n, n]))
+    builder.Connect(position.get_output_port(), desired.get_input_port(0))
+    builder.Connect(sine.get_output_port(1), desired.get_input_port(1))
+    builder.Connect(sine.get_output_port(2), desired.get_input_port(2))
+    return desired.get_output_port(0)
+
+
+def _peer_simulator(config: IiwaTrackingConfig):
+    """The pure C++ loop; returns the simulator and what must outlive it (Drake keeps a reference to the model)."""
+    nominal, nominal_context, _, _ = nominal_model(config.resolved())
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(config.period_s))
     add_iiwa7(plant)
     plant.Finalize()
-    controller = builder.AddSystem(make_drake_idc(reference.nominal_plant, reference.nominal_context, config.gains))
-    trajectory = builder.AddSystem(SinusoidalTrajectorySource(config.trajectory))
+    controller = builder.AddSystem(make_drake_idc(nominal, nominal_context, config.gains))
+    desired = _cpp_reference(builder, config.trajectory)
     builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
-    builder.Connect(trajectory.get_desired_state_output_port(), controller.GetInputPort("desired_state"))
+    builder.Connect(desired, controller.GetInputPort("desired_state"))
     builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
     LogVectorOutput(plant.get_state_output_port(), builder, config.period_s)
-    simulator = Simulator(builder.Build())
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
-                                    reference.initial_state)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    q0, v0, _ = config.trajectory.evaluate(0.0)
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), np.concatenate((q0, v0)))
+    context.SetTime(0.3)  # the C++ reference is the task's
+    reference = desired.Eval(diagram.GetSubsystemContext(desired.get_system(), context))
+    np.testing.assert_allclose(reference, np.concatenate(config.trajectory.evaluate(0.3)), rtol=0, atol=1e-12)
+    context.SetTime(0.0)
     simulator.Initialize()
     simulator.AdvanceTo(_WARM_UP_S)
+    return simulator, (nominal, nominal_context, diagram)
+
+
+def _peer(config: IiwaTrackingConfig) -> dict[str, float]:
+    simulator, _keep = _peer_simulator(config)
     return {**_advance(simulator, config.duration_s, config.period_s), "gp_samples": 0}
 
 
-def _ablation_loop(config: IiwaTrackingConfig, stage: int) -> Simulator:
-    """The learned loop (ideal sensing) with the systems of ``_ABLATION[:stage + 1]`` (the builder's wiring)."""
-    reference = build_tracking_diagram(replace(config, sensing=replace(config.sensing, encoder_bits=None)).resolved())
-    n, tc = 7, config.period_s
+def _loop_setup(config: IiwaTrackingConfig):
+    """ControllerLoop on the learned controller and the plant alone in its own Simulator, at t = 0."""
     builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(tc))
-    add_iiwa7(plant)
+    plant = builder.AddSystem(MultibodyPlant(config.plant_time_step))
+    config.add_model(plant)
     plant.Finalize()
-    trajectory = builder.AddSystem(SinusoidalTrajectorySource(config.trajectory))
-    law = builder.AddSystem(FeedbackLinearizationLaw(reference.nominal_plant, reference.nominal_context,
-                                                     config.gains))
-    builder.Connect(trajectory.get_desired_state_output_port(), law.GetInputPort("desired_state"))
-    builder.Connect(law.GetOutputPort("actuation"), plant.get_actuation_input_port())
-    correction = builder.AddSystem(ConstantVectorSource(np.zeros(n))).get_output_port()
-    u = law.GetOutputPort("commanded_acceleration")
-    estimate = plant.get_state_output_port()
-    if stage >= 1:
-        encoder = builder.AddSystem(MatrixGain(np.hstack([np.eye(n), np.zeros((n, n))])))
-        builder.Connect(plant.get_state_output_port(), encoder.get_input_port())
-        resolved = reference.config
-        if stage == 1:
-            estimator = builder.AddSystem(FiniteDifferenceEstimator(n, resolved.estimator, period_s=tc))
-        else:
-            target_config = ResidualTargetConfig.for_estimator(resolved.estimator, tc, resolved.learning)
-            estimator = builder.AddSystem(TorqueResidualSampler(reference.nominal_plant, reference.nominal_context,
-                                                                resolved.estimator, target_config,
-                                                                packed_applied=True))
-        builder.Connect(encoder.get_output_port(), estimator.get_measured_position_input_port())
-        estimate = estimator.get_estimated_state_output_port()
-        if stage >= 3:
-            template = reference.learner.template_gp
-            gp = template if stage == 4 else OnlineGaussianProcess(
-                3 * n, n, template.kernel, replace(template.config, capacity=2), template.input_scale,
-                template.output_scale)
-            learner = builder.AddSystem(GaussianProcessResidualLearner(gp, ResidualLearnerConfig(
-                period_s=tc, packed_input=True)))
-            correction = learner.get_prediction_output_port()
-            sample = builder.AddSystem(Multiplexer([4 * n + 1, 2 * n, n]))
-            for i, port in enumerate((estimator.get_training_pair_output_port(), estimate, u)):
-                builder.Connect(port, sample.get_input_port(i))
-            builder.Connect(sample.get_output_port(0), learner.get_learning_sample_input_port())
-        if stage >= 2:
-            applied = builder.AddSystem(Multiplexer([2 * n, n, n, n]))
-            for i, port in enumerate((estimate, u, correction, law.GetOutputPort("requested_force"))):
-                builder.Connect(port, applied.get_input_port(i))
-            builder.Connect(applied.get_output_port(0), estimator.get_applied_input_port())
-    builder.Connect(estimate, law.GetInputPort("estimated_state"))
-    builder.Connect(correction, law.GetInputPort("correction"))
-    signals = (plant.get_state_output_port(), trajectory.get_desired_state_output_port(),
-               law.GetOutputPort("generalized_force"), correction, u)
-    stack = builder.AddSystem(Multiplexer([port.size() for port in signals]))
-    for i, port in enumerate(signals):
-        builder.Connect(port, stack.get_input_port(i))
-    LogVectorOutput(stack.get_output_port(0), builder, tc)
-    simulator = Simulator(builder.Build())
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
-                                    reference.initial_state)
+    builder.ExportInput(plant.get_actuation_input_port(), "actuation")
+    world = builder.Build()
+    simulator = Simulator(world)
+    context = simulator.get_mutable_context()
+    q0, v0, _ = config.trajectory.evaluate(0.0)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositionsAndVelocities(plant_context, np.concatenate((q0, v0)))
     simulator.Initialize()
-    simulator.AdvanceTo(_WARM_UP_S)
-    return simulator
+    loop = ControllerLoop(build_iiwa_controller(config))
+    sensing = config.resolved().sensing
+    encoder = None if sensing.is_ideal else JointEncoder(plant.num_positions(), sensing, period_s=config.period_s,
+                                                         seed=config.seed)
+    return loop, simulator, world.get_input_port(0), plant, plant_context, encoder
 
 
-def _ablation(config: IiwaTrackingConfig) -> list[list]:
-    rows, previous = [], None
-    for stage, name in enumerate(_ABLATION):
-        result = _advance(_ablation_loop(config, stage), config.duration_s, config.period_s)
-        cost = result["best_block_us_per_period"]
-        rows.append([name, cost, None if previous is None else cost - previous, result["best_block_real_time_factor"]])
-        previous = cost
-    return rows
+def _run_loop(setup, steps: int, first: int, timed: bool) -> dict[str, float]:
+    """Steps ``first .. first + steps − 1`` of the loop + plant; per-step ``loop.step`` times when ``timed``.
+
+    Each ``loop.step`` is timed in CPU time of this thread (what the call costs; a descheduled call does not count)
+    and in wall time (what a real-time loop would see on this shared machine).
+    """
+    loop, simulator, actuation, plant, plant_context, encoder = setup
+    context, tc = simulator.get_mutable_context(), loop.period_s
+    walls, cpus = np.empty(steps), np.empty(steps)
+    clock, thread = time.perf_counter, time.thread_time
+    wall, cpu = clock(), time.process_time()
+    for i in range(steps):
+        k = first + i
+        q = plant.GetPositions(plant_context)
+        if encoder is not None:
+            q = encoder.measure(q, k)
+        c, w = thread(), clock()
+        torque = loop.step(k * tc, q)
+        walls[i], cpus[i] = clock() - w, thread() - c
+        actuation.FixValue(context, torque)
+        simulator.AdvanceTo((k + 1) * tc)
+    wall, cpu = clock() - wall, time.process_time() - cpu
+    if not timed:
+        return {}
+    return {"step_us": 1e6 * float(cpus.mean()), "step_us_median": 1e6 * float(np.median(cpus)),
+            "step_wall_us_mean": 1e6 * float(walls.mean()), "step_wall_us_median": 1e6 * float(np.median(walls)),
+            "step_wall_us_p99": 1e6 * float(np.quantile(walls, 0.99)), "step_wall_us_max": 1e6 * float(walls.max()),
+            "loop_and_plant_us": 1e6 * cpu / steps, "loop_and_plant_wall_us": 1e6 * wall / steps,
+            "real_time_factor": steps * tc / cpu, "steps": steps}
 
 
-def _group(filename: str) -> str:
-    path = filename.replace("\\", "/")
-    if "/fl_drake/learning/" in path:
-        return "learner: GP (fl_drake.learning)"
-    if "/fl_drake/systems/" in path:
-        return f"system: {Path(path).stem}"
-    if "/fl_drake/" in path:
-        return f"fl_drake: {Path(path).stem}"
-    return "Python and numpy glue"
+def _controller_loop(config: IiwaTrackingConfig, duration_s: float) -> dict[str, float]:
+    setup = _loop_setup(config)
+    loop = setup[0]
+    loop.reset(setup[3].GetPositions(setup[4]))
+    warm = round(_WARM_UP_S / config.period_s)
+    _run_loop(setup, warm, 0, timed=False)
+    result = _run_loop(setup, round(duration_s / config.period_s), warm, timed=True)
+    return {**result, "gp_samples": loop.controller.gp(loop.context).n_samples}
 
 
-def _profiled_costs(config: IiwaTrackingConfig, cpu_us_per_period: float) -> dict[str, float]:
-    _, simulator = _simulator(config)
+# ------------------------------------------------------------------------------------------------------- profile
+def _system_modules(config: IiwaTrackingConfig) -> dict[str, str]:
+    """Source file → group for the systems of the learned controller, the GP and ControllerLoop.
+
+    A system's group holds the modules of its class and of the ``fl_drake`` base classes no other system shares;
+    every other ``fl_drake`` module (helpers: formulas, step indices, validation, ...) is charged to its callers.
+    """
+    controller = build_iiwa_controller(config)
+    users: dict[str, set[str]] = defaultdict(set)
+    for name, system in controller.systems.items():
+        for cls in type(system).__mro__:
+            module = sys.modules.get(cls.__module__)
+            path = getattr(module, "__file__", None)
+            if path and Path(path).resolve().is_relative_to(_ROOT):
+                users[str(Path(path).resolve())].add(f"system: {name} ({type(system).__name__})")
+    out = {path: next(iter(names)) for path, names in users.items() if len(names) == 1}
+    for path in (_ROOT / "learning").rglob("*.py"):
+        out[str(path.resolve())] = "GP (fl_drake.learning)"
+    out[str(Path(sys.modules[ControllerLoop.__module__].__file__).resolve())] = "ControllerLoop (Python)"
+    out[str(Path(__file__).resolve())] = "benchmark driver"
+    return out
+
+
+def _owner(filename: str, systems: dict[str, str]) -> str | None:
+    """The group of a Python function's file; None for code charged to its callers (helpers, libraries, bindings)."""
+    if filename == "~" or not filename.endswith(".py"):
+        return None
+    return systems.get(str(Path(filename).resolve()))
+
+
+def _short(name: str) -> str:
+    """``AdvanceTo`` of ``<built-in method pydrake.systems.analysis.AdvanceTo>`` or ``<method 'copy' of ...>``."""
+    if name.count("'") >= 2:
+        return name.split("'")[1]
+    return name.strip("<>").split(" ")[-1].split(".")[-1]
+
+
+_ENTRY_POINTS = ("ControllerLoop (Python)", "benchmark driver")
+"""Callers whose direct pydrake / numpy calls are shown one by one (``<caller>: <call>``), not charged to them."""
+
+
+def _grouped(stats: pstats.Stats, systems: dict[str, str]) -> dict[str, float]:
+    """Exclusive time per group: a function's own group, or shared among its callers' by the time it spent for each.
+
+    A built-in called straight from an entry point (``Simulator.AdvanceTo``, ``Eval``, ``FixValue``) is its own row.
+    """
+    memo: dict[tuple, dict[str, float]] = {}
+
+    def shares(func: tuple, seen: frozenset) -> dict[str, float]:
+        if func in memo:
+            return memo[func]
+        filename, _line, name = func
+        group = _owner(filename, systems)
+        if group is not None:
+            return {group: 1.0}
+        callers = stats.stats[func][4]
+        total = sum(c[2] for c in callers.values())
+        if func in seen or not callers or total <= 0.0:
+            return {"Python, numpy and pydrake glue (no fl_drake caller)": 1.0}
+        out: dict[str, float] = defaultdict(float)
+        for caller, c in callers.items():
+            caller_group = _owner(caller[0], systems)
+            if filename == "~" and caller_group in _ENTRY_POINTS:
+                out[f"{caller_group}: {_short(name)}"] += c[2] / total
+                continue
+            for group, share in shares(caller, seen | {func}).items():
+                out[group] += share * c[2] / total
+        memo[func] = dict(out)
+        return memo[func]
+
+    times: dict[str, float] = defaultdict(float)
+    for func, (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
+        for group, share in shares(func, frozenset()).items():
+            times[group] += share * tottime
+    return times
+
+
+def _scaled(times: dict[str, float], us_per_period: float, names: dict[str, str]) -> dict[str, float]:
+    """Times renamed by ``names`` (to "" drops), scaled to sum to ``us_per_period``, largest first."""
+    times = {names.get(k, k): t for k, t in times.items() if names.get(k, k)}  # "" drops a row (profiler calls)
+    total = sum(times.values())
+    scaled = {k: us_per_period * t / total for k, t in sorted(times.items(), key=lambda x: -x[1])}
+    out = {k: t for k, t in scaled.items() if t >= _SMALL_US}
+    rest = sum(t for t in scaled.values() if t < _SMALL_US)
+    if rest >= 0.05:
+        out[f"the rest (each < {_SMALL_US:g} µs)"] = rest
+    return out
+
+
+def _profiled(run: Callable[[], None], systems: dict[str, str]) -> dict[str, float]:
     profile = cProfile.Profile()
     profile.enable()
-    simulator.AdvanceTo(config.duration_s)
+    run()
     profile.disable()
-    shares: dict[str, float] = defaultdict(float)
-    for (filename, _line, name), (_cc, _nc, tottime, _ct, _callers) in pstats.Stats(profile).stats.items():
-        if filename == "~" and "AdvanceTo" in name:
-            shares["Drake: simulator, plant step, C++ blocks, loggers"] += tottime
-        elif filename == "~":
-            shares["pydrake bindings (Eval, contexts, ...)"] += tottime
-        else:
-            shares[_group(filename)] += tottime
-    total = sum(shares.values())
-    return {name: cpu_us_per_period * value / total for name, value in sorted(shares.items(), key=lambda x: -x[1])}
+    return _grouped(pstats.Stats(profile), systems)
+
+
+def _profile_diagram(config: IiwaTrackingConfig, systems: dict[str, str], us_per_period: float) -> dict[str, float]:
+    _, simulator = _tracking_simulator(config)
+    times = _profiled(lambda: simulator.AdvanceTo(config.duration_s), systems)
+    return _scaled(times, us_per_period, {"benchmark driver: AdvanceTo": _DRAKE, "benchmark driver": "",
+                                          "benchmark driver: disable": ""})
+
+
+def _profile_loop(config: IiwaTrackingConfig, duration_s: float, systems: dict[str, str],
+                  us_per_step: float) -> dict[str, float]:
+    setup = _loop_setup(config)
+    setup[0].reset(setup[3].GetPositions(setup[4]))
+    warm = round(_WARM_UP_S / config.period_s)
+    _run_loop(setup, warm, 0, timed=False)
+    times = _profiled(lambda: _run_loop(setup, round(duration_s / config.period_s), warm, timed=False), systems)
+    return _scaled(times, us_per_step, {
+        "benchmark driver: AdvanceTo": "Drake: the plant's Simulator.AdvanceTo (plant step)",
+        "ControllerLoop (Python): AdvanceTo": "Drake: the controller's Simulator.AdvanceTo (events, C++ blocks)",
+        "benchmark driver": "benchmark driver (encoder, per-step timing)", "benchmark driver: disable": ""})
+
+
+# ---------------------------------------------------------------------------------------------------------- main
+def _median(rounds: list[dict], name: str) -> dict[str, float]:
+    return {key: float(np.median([r[name][key] for r in rounds])) for key in rounds[0][name]}
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark, print the tables and write the JSON file; return 0.
+    """Run the benchmark, print the tables and write the JSON report; return 0.
 
     Parameters
     ----------
@@ -233,69 +356,68 @@ def main(argv: list[str] | None = None) -> int:
         Command-line arguments (default ``sys.argv[1:]``).
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run (5)")
+    parser.add_argument("--duration", type=float, default=5.0,
+                        help="simulated seconds per run, after a 0.5 s warm-up (5)")
+    parser.add_argument("--loop-duration", type=float, default=None,
+                        help="simulated seconds per ControllerLoop run (default: --duration)")
+    parser.add_argument("--repeats", type=int, default=5, help="alternating rounds of every loop (5)")
     parser.add_argument("--encoder-bits", type=int, default=None, help="stated encoder resolution (ideal)")
-    parser.add_argument("--repeats", type=int, default=3, help="interleaved rounds of every loop (3)")
-    parser.add_argument("--no-ablation", action="store_true", help="skip the system-by-system table")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bench_tracking.json")
+    parser.add_argument("--no-profile", action="store_true", help="skip the per-system profiles")
+    add_out_argument(parser, "bench_tracking.json")
     args = parser.parse_args(argv)
-    config = IiwaTrackingConfig(duration_s=args.duration, controller="learned",
-                                sensing=SensingConfig(encoder_bits=args.encoder_bits))
-    loops = {"learned (FL + GP, 200 points)": lambda: _timed(config),
-             "peer: Drake's C++ InverseDynamicsController": lambda: _peer(config),
-             "nominal (FL, no GP)": lambda: _timed(replace(config, controller="nominal")),
-             "Drake IDC in the tracking builder (Python estimator)": lambda: _timed(replace(config,
-                                                                                       controller="drake_idc"))}
-    rounds = [{name: run() for name, run in loops.items()} for _ in range(max(1, args.repeats))]
-    runs = {name: {key: float(np.median([r[name][key] for r in rounds])) for key in rounds[0][name]}
-            for name in loops}
-    learned = runs["learned (FL + GP, 200 points)"]
-    per_round = [(r["learned (FL + GP, 200 points)"], r["peer: Drake's C++ InverseDynamicsController"])
-                 for r in rounds]
-    ablation = [] if args.no_ablation else _ablation(config)
-    costs = _profiled_costs(config, learned["us_per_period"])
+    duration = _WARM_UP_S + args.duration
+    loop_duration = args.duration if args.loop_duration is None else args.loop_duration
+    config = IiwaTrackingConfig(duration_s=duration, sensing=SensingConfig(encoder_bits=args.encoder_bits))
+    runs: dict[str, Callable[[], dict]] = {
+        "learned": lambda: _tracking(config), _PEER: lambda: _peer(config),
+        "nominal": lambda: _tracking(replace(config, controller="nominal")),
+        "oracle": lambda: _tracking(replace(config, controller="oracle")),
+        "controller_loop": lambda: _controller_loop(config, loop_duration)}
+    rounds = []
+    for i in range(max(1, args.repeats)):
+        rounds.append({name: run() for name, run in runs.items()})
+        print(f"round {i + 1}: learned / peer (CPU) "
+              f"{rounds[-1]['learned']['cpu_real_time_factor'] / rounds[-1][_PEER]['cpu_real_time_factor']:.3f}, "
+              f"loop.step {rounds[-1]['controller_loop']['step_us']:.0f} µs (CPU)", file=sys.stderr)
+    medians = {name: _median(rounds, name) for name in runs}
+
+    def ratio(key: str) -> float:
+        return float(np.median([r["learned"][key] / r[_PEER][key] for r in rounds]))
+
+    loop = medians["controller_loop"]
+    systems, loop_systems = {}, {}
+    if not args.no_profile:
+        modules = _system_modules(config)
+        systems = _profile_diagram(config, modules, medians["learned"]["us_per_period"])
+        loop_systems = _profile_loop(config, loop_duration, modules, loop["loop_and_plant_us"])
+    report = {
+        "loops": {key: {"name": name, "real_time_factor": medians[key]["cpu_real_time_factor"],
+                        "us_per_period": medians[key]["us_per_period"]} for key, name in _LOOPS.items()},
+        "peer": _PEER,
+        "learned_over_peer": ratio("cpu_real_time_factor"),
+        "learned_over_peer_target": _RATIO_TARGET, "learned_over_peer_goal": _RATIO_GOAL,
+        "learned_over_peer_wall": ratio("real_time_factor"),
+        "learned_over_peer_best_blocks": ratio("best_block_real_time_factor"),
+        "controller_loop": {key: loop[key] for key in ("step_us", "step_us_median", "step_wall_us_median",
+                                                        "step_wall_us_p99", "loop_and_plant_us", "real_time_factor")}
+        | {"step_target_us": _STEP_TARGET_US, "duration_s": loop_duration},
+        "systems": systems, "controller_loop_systems": loop_systems,
+        "real_time_factor_basis": "CPU time of this process over the run (wall and best block: runs[...]); "
+                                  "loop.step: CPU time of the thread around each call (wall: step_wall_*)",
+        "duration_s": args.duration, "warm_up_s": _WARM_UP_S, "encoder_bits": args.encoder_bits,
+        "repeats": len(rounds), "runs": medians, "rounds": rounds,
+        "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+                    "cpus": os.cpu_count(), "load_average": os.getloadavg(), "shared": True},
+    }
     print(f"iiwa 7, 1 kHz discrete plant, {args.duration:g} s simulated per run (after {_WARM_UP_S} s warm-up), "
           f"encoder {'ideal' if args.encoder_bits is None else f'{args.encoder_bits} bit'}; medians of "
-          f"{len(rounds)} interleaved rounds")
-    print(markdown_table(["loop", "real-time factor (wall)", "real-time factor (CPU)", "CPU µs per period",
-                          "best block: µs per period", "best block: real-time factor"],
-                         [[name, r["real_time_factor"], r["cpu_real_time_factor"], r["us_per_period"],
-                           r["best_block_us_per_period"], r["best_block_real_time_factor"]]
-                          for name, r in runs.items()]))
-    ratio = float(np.median([a["cpu_real_time_factor"] / b["cpu_real_time_factor"] for a, b in per_round]))
-    wall_ratio = float(np.median([a["real_time_factor"] / b["real_time_factor"] for a, b in per_round]))
-    best_ratio = float(np.median([a["best_block_real_time_factor"] / b["best_block_real_time_factor"]
-                                  for a, b in per_round]))
-    print(f"\nlearned / peer real-time factor, median of the rounds (CPU): {ratio:.3f}; (wall): {wall_ratio:.3f}; "
-          f"(best blocks): {best_ratio:.3f}\n")
-    if ablation:
-        print(markdown_table(["ablation: the loop built up one system at a time (ideal sensing)",
-                              "best block: CPU µs per period", "added by this system [µs]", "real-time factor"],
-                             ablation, spec=".1f"))
-        print()
-    print(markdown_table(["learned loop, per period (profiled shares of the CPU time)", "µs"],
-                         [[name, value] for name, value in costs.items()], spec=".1f"))
-    keys = dict(zip(runs, ("learned", "drake_idc_cpp", "nominal", "drake_idc_tracking"), strict=True))
-    loops = {keys[name]: {"name": name, "real_time_factor": r["cpu_real_time_factor"],
-                          "us_per_period": r["us_per_period"]} for name, r in runs.items()}
-    systems = {}
-    if ablation:  # the learned loop's systems, from the ablation's cumulative costs
-        cost = [row[1] for row in ablation]
-        systems = {"plant, C++ FL law, trajectory, logger": cost[0],
-                   "estimator and residual target (Python, one discrete event)": cost[2] - cost[0],
-                   "learner: event and a 2-point GP": cost[3] - cost[2],
-                   "learner: a 200-point window instead of 2": cost[4] - cost[3]}
-    out = {"loops": loops, "peer": "drake_idc_cpp", "systems": systems,
-           "real_time_factor_basis": "CPU time of this process over the run (the best block: runs[...])",
-           "duration_s": args.duration, "encoder_bits": args.encoder_bits, "repeats": len(rounds), "runs": runs,
-           "rounds": rounds, "learned_over_peer_cpu": ratio, "learned_over_peer_wall": wall_ratio,
-           "learned_over_peer_best_blocks": best_ratio,
-           "ablation_us_per_period": {row[0]: row[1] for row in ablation}, "per_period_cost_us": costs,
-           "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-                       "cpus": os.cpu_count(), "load_average": os.getloadavg()}}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2))
-    print(f"wrote {args.out}", file=sys.stderr)
+          f"{len(rounds)} alternating rounds\n")
+    print(tracking_speed_table(report))
+    print(f"\nlearned / peer real-time factor, median of the rounds: CPU {report['learned_over_peer']:.3f}, "
+          f"wall {report['learned_over_peer_wall']:.3f}, best blocks {report['learned_over_peer_best_blocks']:.3f}"
+          f"; ControllerLoop step: CPU mean {loop['step_us']:.0f} µs, wall median {loop['step_wall_us_median']:.0f} "
+          f"µs, wall p99 {loop['step_wall_us_p99']:.0f} µs\n")
+    write_json(args.out, report)
     return 0
 
 

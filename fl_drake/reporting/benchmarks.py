@@ -108,24 +108,43 @@ def robustness_tables(report: Mapping[str, object]) -> str:
 
 
 def tracking_speed_table(report: Mapping[str, object]) -> str:
-    """Real-time factor of each loop and the learned loop's ratio to the C++ peer, measured in one run.
+    """Real-time factor of each loop, the learned loop's ratio to the C++ peer and the ControllerLoop cost, in one run.
 
     Parameters
     ----------
     report : Mapping
-        The JSON of ``benchmarks/bench_tracking.py`` (``loops``: name → ``real_time_factor``,
-        ``us_per_period``; optional ``systems``: name → µs per period).
+        The JSON of ``benchmarks/bench_tracking.py``: ``loops`` (key → ``name``, ``real_time_factor``,
+        ``us_per_period``) and ``peer`` (a key of ``loops``); optional ``learned_over_peer`` (the median of the
+        rounds' ratios) with ``learned_over_peer_target`` / ``_goal``, ``controller_loop`` (``step_us``: CPU
+        µs per ``loop.step``, ``step_us_median``, ``step_wall_us_median``, ``step_wall_us_p99``,
+        ``loop_and_plant_us``, ``step_target_us``), ``systems`` and
+        ``controller_loop_systems`` (name → µs per period).
     """
     loops = report["loops"]
     peer = report.get("peer", "drake_idc_cpp")
-    rows = [[name, loop["real_time_factor"], loop["us_per_period"],
+    rows = [[loop.get("name", key), loop["real_time_factor"], loop["us_per_period"],
              loop["real_time_factor"] / loops[peer]["real_time_factor"] if peer in loops else None]
-            for name, loop in loops.items()]
-    table = markdown_table(["loop", "real-time factor", "µs per 1-ms period", "ratio to the C++ peer"], rows)
-    systems = report.get("systems")
-    if systems:
-        table += "\n\n" + markdown_table(["system (learned loop)", "µs per period"], list(systems.items()))
-    return table
+            for key, loop in loops.items()]
+    parts = [markdown_table(["loop", "real-time factor", "µs per 1-ms period", "ratio to the C++ peer"], rows)]
+    if report.get("learned_over_peer") is not None:
+        target, goal = report.get("learned_over_peer_target"), report.get("learned_over_peer_goal")
+        parts.append(markdown_table(["learned / peer real-time factor (median of the rounds)", "target", "goal"],
+                                    [[report["learned_over_peer"], target, goal]]))
+    loop = report.get("controller_loop")
+    if loop:
+        target = loop.get("step_target_us")
+        parts.append(markdown_table(
+            ["ControllerLoop, learned controller, per 1-ms step", "µs", "target [µs]"],
+            [["loop.step (CPU, mean)", loop["step_us"], target],
+             ["loop.step (CPU, median)", loop.get("step_us_median"), None],
+             ["loop.step (wall, median)", loop.get("step_wall_us_median"), None],
+             ["loop.step (wall, 99th percentile)", loop.get("step_wall_us_p99"), None],
+             ["loop.step + plant step (CPU, mean)", loop["loop_and_plant_us"], None]]))
+    for key, title in (("systems", "learned loop (build_tracking_diagram), per period (profiled shares)"),
+                       ("controller_loop_systems", "ControllerLoop + plant, per step (profiled shares)")):
+        if report.get(key):
+            parts.append(markdown_table([title, "µs"], list(report[key].items())))
+    return "\n\n".join(parts)
 
 
 def gp_table(report: Mapping[str, object]) -> str:
