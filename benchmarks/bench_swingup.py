@@ -31,8 +31,8 @@ from fl_drake.reporting.benchmarks import swingup_seeds_table  # noqa: E402
 
 
 def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
-               cost: str | None, learn: bool = True, paper: bool = False) -> PendubotSwingUpConfig:
-    """The run of one seed.
+               cost: str | None, *, learn: bool = True, paper: bool = False) -> PendubotSwingUpConfig:
+    """The run of one seed (also used by ``bench_pendubot_costs.py``).
 
     Parameters
     ----------
@@ -54,14 +54,16 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
         Start from :meth:`PendubotSwingUpConfig.paper` (the paper's loop: GPs only) instead of the defaults.
     """
     base = PendubotSwingUpConfig.paper() if paper else PendubotSwingUpConfig()
-    planner = base.planner if cost is None else dataclasses.replace(base.planner, cost=cost)
-    true = PendubotParameters.named(robot)
+    planning = base.planning
+    if cost is not None:
+        planning = dataclasses.replace(planning, planner=dataclasses.replace(planning.planner, cost=cost))
     return dataclasses.replace(base, mismatch=mismatch, seed=seed, max_iterations=max_iterations,
-                               sensing=dataclasses.replace(base.sensing, encoder_bits=encoder_bits),
-                               true_parameters=true, planner=planner, learn=learn)
+                               true_parameters=PendubotParameters.named(robot),
+                               sensing=dataclasses.replace(base.sensing, encoder_bits=encoder_bits), learn=learn,
+                               planning=planning)
 
 
-def run_benchmark(seeds: list[int], robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
+def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iterations: int, encoder_bits: int | None,
                   cost: str | None, baseline: bool, paper: bool = False) -> dict[str, object]:
     """Run the learning loop (and optionally the no-learning baseline) for every seed; return the JSON report.
 
@@ -79,14 +81,14 @@ def run_benchmark(seeds: list[int], robot: str, mismatch: float, max_iterations:
     runs, baselines = [], []
     for seed in seeds:
         start = time.perf_counter()
-        result = run_pendubot_swingup(config_for(seed, robot, mismatch, max_iterations, encoder_bits, cost,
-                                                 paper=paper),
-                                      progress=lambda p, s=seed: print(f"seed {s}: {p.line()}", file=sys.stderr,
-                                                                       flush=True))
+        run = config_for(seed, robot, mismatch=mismatch, max_iterations=max_iterations, encoder_bits=encoder_bits,
+                         cost=cost, paper=paper)
+        result = run_pendubot_swingup(run, progress=lambda p, s=seed: print(f"seed {s}: {p.line()}", file=sys.stderr,
+                                                                            flush=True))
         runs.append(result.summary())
         if baseline:
-            base = run_pendubot_swingup(config_for(seed, robot, mismatch, 1, encoder_bits, cost, learn=False,
-                                                   paper=paper))
+            base = run_pendubot_swingup(config_for(seed, robot, mismatch=mismatch, max_iterations=1,
+                                                   encoder_bits=encoder_bits, cost=cost, learn=False, paper=paper))
             baselines.append(base.summary())
         print(f"seed {seed}: success={result.success} trials={result.iterations_to_success} "
               f"score={runs[-1]['score_v2']} ({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
@@ -134,8 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     add_out_argument(parser, "bench_swingup.json")
     args = parser.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    report = run_benchmark(seeds, args.robot, args.mismatch, args.max_iterations, args.encoder_bits, args.cost,
-                           args.baseline, args.paper)
+    report = run_benchmark(seeds, args.robot, mismatch=args.mismatch, max_iterations=args.max_iterations,
+                           encoder_bits=args.encoder_bits, cost=args.cost, baseline=args.baseline, paper=args.paper)
     print(swingup_seeds_table(report))
     write_json(args.out, report)
     return 0

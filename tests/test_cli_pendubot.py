@@ -23,7 +23,8 @@ def test_defaults_are_the_configs():
     assert (args.mismatch, args.seed, args.max_iterations) == (default.mismatch, default.seed, default.max_iterations)
     assert args.distribution == default.distribution
     config = config_from_args(args)
-    assert config.planner == default.planner and config.sensing == default.sensing
+    assert config.planning == default.planning and config.sensing == default.sensing
+    assert config.trial_settings == default.trial_settings and config.offline == default.offline
     assert config.true_parameters == PendubotParameters()
 
 
@@ -35,7 +36,8 @@ def test_choices_come_from_the_enums_and_reach_theconfig_from_args():
     config = config_from_args(_parse("--robot", "dfki_c0", "--cost", "effort", "--encoder-bits", "16", "--perturbation",
                             "uniform"))
     assert config.true_parameters == PendubotParameters.dfki_c0()
-    assert config.planner.cost is PlannerCost.EFFORT and config.sensing.encoder_bits == 16
+    assert config.planning.planner.cost is PlannerCost.EFFORT and config.sensing.encoder_bits == 16
+    assert config.planning.seed_cost == PendubotSwingUpConfig().planning.seed_cost  # only the cost changed
     assert config.distribution is Distribution.UNIFORM
 
 
@@ -49,8 +51,8 @@ def test_bad_values_are_rejected():
 def test_paper_flag_and_disturbance_flags_reach_the_config():
     config = config_from_args(_parse("--paper", "--torque-noise", "0.2", "--delay", "0.002", "--damping", "-0.05",
                                      "--seed", "4"))
-    assert not config.trial_data.refit_nominal and config.actuated.acceleration_input == "measured"
-    assert config.planner.cost == "effort" and config.seed_cost is None
+    assert not config.offline.trial_data.refit_nominal and config.actuated.acceleration_input == "measured"
+    assert config.planning.planner.cost == "effort" and config.planning.seed_cost is None
     d = config.disturbances
     assert (d.torque_noise_std, d.delay_s, d.damping, d.seed) == (0.2, 0.002, -0.05, 4)
-    assert config_from_args(_parse()).trial_data.refit_nominal  # the default loop refits the model
+    assert config_from_args(_parse()).offline.trial_data.refit_nominal  # the default loop refits the model

@@ -79,18 +79,21 @@ def test_a_reduced_sweep_runs_and_summarises(tmp_path):
     config = PendubotSwingUpConfig().resolved()
     nominal = nominal_parameters(config.true_parameters, 0.3, 0, "signs")
     dynamics = PendubotDynamics(nominal)
-    plan = SwingUpPlanner(dynamics, replace(config.planner, seed=0)).plan()
-    policy = SwingUpPolicy(plan=plan, schedule=swing_up_feedback(dynamics, plan, config.feedback), actuated_gp=None,
-                           passive_gp=None, nominal_parameters=nominal, period_s=config.period_s)
+    plan = SwingUpPlanner(dynamics, replace(config.planning.planner, seed=0)).plan()
+    policy = SwingUpPolicy(plan=plan, schedule=swing_up_feedback(dynamics, plan, config.planning.feedback),
+                           actuated_gp=None, passive_gp=None, nominal_parameters=nominal,
+                           settings=config.trial_settings)
     folder = policy.save(tmp_path / "policy")
     points = [replace(p, trial=replace(p.trial, duration_s=0.3))
               for p in robustness_points("frozen", policy_path=str(folder), conditions=("torque_noise",),
                                          num_values=2)]
-    with ThreadPoolExecutor(1) as pool:
+    with ThreadPoolExecutor(1) as pool, pytest.warns(UserWarning, match="0.3 s long, shorter than the benchmark"):
         records = run_sweep(points, executor=pool, progress=False, runner=run_robustness_point,
                             results=tmp_path / "sweep.jsonl")
     assert all(r.ok for r in records), [r.error for r in records]
     assert [r.result["value"] for r in records] == [0.0, 1.1]
+    # the score counts the benchmark's criterion of each trial
+    assert all(r.result["success"] is r.result["trial"]["benchmark_success"] for r in records)
     summary = summarize_robustness(records)
     assert summary["fractions"] == {"torque_noise": 0.0}  # 0.3 s is no swing-up
     json.dumps(summary)

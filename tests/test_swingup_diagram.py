@@ -13,6 +13,7 @@ from fl_drake.config import SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.diagrams.swingup import SwingUpTrialConfig, build_swingup_diagram, nominal_pendubot_plant
 from fl_drake.experiments.pendubot_learning import nominal_parameters
+from fl_drake.experiments.pendubot_settings import TrialSettings
 from fl_drake.learning import OnlineGaussianProcess, SquaredExponentialKernel
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.perturbation import perturb_inertial_parameters
@@ -61,6 +62,17 @@ def _config(**changes) -> SwingUpTrialConfig:
                                  "actuated_gp": gp, **changes})
 
 
+def test_trial_config_holds_the_shared_settings_resolved():
+    stated = TrialSettings(sensing=SensingConfig(encoder_bits=16))
+    config = _config(settings=stated)
+    assert config.settings == stated.resolved() and config.settings.estimator.smoothing_window is not None
+    # what the builder reads are the settings' own objects
+    assert config.period_s == stated.period_s and config.sensing is config.settings.sensing
+    assert config.estimator is config.settings.estimator and config.actuated is config.settings.actuated
+    with pytest.raises(TypeError):
+        SwingUpTrialConfig(PendubotParameters(), PendubotParameters(), _schedule())  # keyword arguments only
+
+
 def test_systems_are_named_ports_exported_and_loggers_returned():
     trial = build_swingup_diagram(_config())
     names = {s.get_name() for s in trial.diagram.GetSystems()}
@@ -76,15 +88,16 @@ def test_systems_are_named_ports_exported_and_loggers_returned():
 
 @pytest.mark.parametrize("delay_steps", [0, 2])
 def test_a_stated_delay_shifts_the_pairing_by_its_periods(delay_steps):
-    trial = build_swingup_diagram(_config(sensing=SensingConfig(delay_s=delay_steps * 1e-3)))
+    trial = build_swingup_diagram(_config(settings=TrialSettings(sensing=SensingConfig(delay_s=delay_steps * 1e-3))))
     assert trial.encoder.delay_steps == delay_steps
     assert trial.target.config.lag == trial.estimator.lag + delay_steps
 
 
 def test_trial_config_pickles():
-    config = _config(sensing=SensingConfig(encoder_bits=16), disturbances=Disturbances(torque_noise_std=0.1))
+    config = _config(settings=TrialSettings(sensing=SensingConfig(encoder_bits=16)),
+                     disturbances=Disturbances(torque_noise_std=0.1))
     again = pickle.loads(pickle.dumps(config))
-    assert again.sensing == config.sensing and again.disturbances == config.disturbances
+    assert again.settings == config.settings and again.disturbances == config.disturbances
     assert np.array_equal(again.schedule.gains, config.schedule.gains)
 
 
@@ -115,8 +128,10 @@ def test_disturbance_stages_are_wired_on_the_true_plant_only():
 
 
 def test_bad_trial_config_is_rejected():
-    with pytest.raises(ValueError, match="SwingUpTrialConfig.period_s"):
-        _config(period_s="1e-3")
+    with pytest.raises(ValueError, match="TrialSettings.period_s"):
+        _config(settings=TrialSettings(period_s="1e-3"))
+    with pytest.raises(ValueError, match="SwingUpTrialConfig.settings"):
+        _config(settings=None)
     with pytest.raises(ValueError, match="SwingUpTrialConfig.schedule"):
         _config(schedule=None)
     with pytest.raises(ValueError, match="SwingUpTrialConfig.actuated_gp"):

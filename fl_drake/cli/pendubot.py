@@ -14,7 +14,6 @@ from fl_drake.cli._disturbance_args import add_disturbance_arguments, disturbanc
 __all__ = ["add_parser", "config_from_args", "run"]
 
 
-
 def _default(name: str) -> object:
     from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 
@@ -70,13 +69,15 @@ def config_from_args(args: argparse.Namespace):
     from fl_drake.models import PendubotParameters
 
     base = PendubotSwingUpConfig.paper() if args.paper else PendubotSwingUpConfig()
-    planner = base.planner if args.cost is None else dataclasses.replace(base.planner, cost=args.cost)
-    true = PendubotParameters.named(args.robot)
+    planning = base.planning
+    if args.cost is not None:
+        planning = dataclasses.replace(planning, planner=dataclasses.replace(planning.planner, cost=args.cost))
     return dataclasses.replace(base, mismatch=args.mismatch, seed=args.seed, max_iterations=args.max_iterations,
+                               true_parameters=PendubotParameters.named(args.robot),
                                sensing=dataclasses.replace(base.sensing, encoder_bits=args.encoder_bits),
-                               distribution=args.distribution, true_parameters=true, planner=planner,
+                               disturbances=disturbances_from_args(args), distribution=args.distribution,
                                learn=not args.no_learning, compare_without_residual=not args.no_learning,
-                               disturbances=disturbances_from_args(args))
+                               planning=planning)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -99,11 +99,13 @@ def run(args: argparse.Namespace) -> int:
     client, executor = _executor(args)
     try:
         if args.robot == Robot.PENDUBOT:
-            report = run_pendubot_robustness(out, args.variants, args.quick, executor, args.workers, args.policy,
-                                             args.seed, say)
+            report = run_pendubot_robustness(out, variants=args.variants, quick=args.quick, executor=executor,
+                                             max_workers=args.workers, policy=args.policy, seed=args.seed,
+                                             progress=say)
             table = pendubot_table(report["summaries"])
         else:
-            report = run_iiwa_robustness(out, args.quick, executor, args.workers, say)
+            report = run_iiwa_robustness(out, quick=args.quick, executor=executor, max_workers=args.workers,
+                                         progress=say)
             table = iiwa_table(report["rows"])
     finally:
         if client is not None:

@@ -37,7 +37,6 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, VectorLogSink
 
 from fl_drake import _validation as v
-from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
 from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
@@ -47,6 +46,7 @@ from fl_drake.diagrams.disturbances import (
     add_measurement_disturbances,
     add_velocity_noise,
 )
+from fl_drake.experiments.pendubot_settings import TrialSettings
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
@@ -59,9 +59,13 @@ from fl_drake.world.plant_disturbances import add_rotor_actuators, apply_rotor_i
 __all__ = ["SwingUpDiagram", "SwingUpTrialConfig", "build_swingup_diagram", "nominal_pendubot_plant"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SwingUpTrialConfig:
-    """Everything :func:`build_swingup_diagram` needs, as plain picklable data.
+    """Everything :func:`build_swingup_diagram` needs, as plain picklable data (keyword arguments only).
+
+    The robot the trial runs on, the plan it follows and the GP it starts from are the trial's own; how it senses,
+    estimates and learns ε_a is the :class:`~fl_drake.experiments.pendubot_settings.TrialSettings` it shares with
+    the loop and the policy (``settings``).
 
     Parameters
     ----------
@@ -71,18 +75,14 @@ class SwingUpTrialConfig:
         The controller's model (e.g. perturbed by the mismatch).
     schedule : FeedbackSchedule
         The plan and its gains as arrays (:func:`fl_drake.planning.swing_up_feedback`).
+    settings : TrialSettings
+        Period, stated sensor, estimator and ε_a training-pair choices (``acceleration_input``, ``state_source``,
+        ``skip_saturated``); stored resolved (:meth:`~fl_drake.experiments.pendubot_settings.TrialSettings.resolved`:
+        the estimator None → the sensor-aware rule).
     actuated_gp : OnlineGaussianProcess or None
         Initial ε_a GP, input (q, q̇, q̈_a or u) (5,), output (1,) [N·m]; None = no ε_a (a zero residual).
     learn_online : bool
         Whether the ε_a learner adds samples during the trial (False = prediction from ``actuated_gp`` only).
-    period_s : float
-        Control and plant period Tc [s], > 0.
-    sensing : SensingConfig
-        The stated position sensor (resolution, noise, delay).
-    estimator : EstimatorConfig
-        The finite-difference estimator (already resolved; see ``PendubotSwingUpConfig.resolved``).
-    actuated : ResidualLearningConfig
-        Training-pair choices of ε_a (``acceleration_input``, ``state_source``, ``skip_saturated``).
     disturbances : Disturbances
         Conditions the controller is not told about.
     seed : int
@@ -92,12 +92,9 @@ class SwingUpTrialConfig:
     true_parameters: PendubotParameters
     nominal_parameters: PendubotParameters
     schedule: FeedbackSchedule
+    settings: TrialSettings = field(default_factory=TrialSettings)
     actuated_gp: OnlineGaussianProcess | None = None
     learn_online: bool = True
-    period_s: float = 1e-3
-    sensing: SensingConfig = field(default_factory=SensingConfig)
-    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-    actuated: ResidualLearningConfig = field(default_factory=ResidualLearningConfig)
     disturbances: Disturbances = field(default_factory=Disturbances)
     seed: int = 0
 
@@ -106,18 +103,21 @@ class SwingUpTrialConfig:
         v.instance(o, "true_parameters", self.true_parameters, PendubotParameters)
         v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters)
         v.instance(o, "schedule", self.schedule, FeedbackSchedule)
+        v.instance(o, "settings", self.settings, TrialSettings)
+        object.__setattr__(self, "settings", self.settings.trial_settings.resolved())
         v.instance(o, "actuated_gp", self.actuated_gp, OnlineGaussianProcess, optional=True)
         if self.actuated_gp is not None and (self.actuated_gp.input_dim, self.actuated_gp.output_dim) != (5, 1):
             raise v.fail(o, "actuated_gp", "a GP with input_dim 5 and output_dim 1", self.actuated_gp)
         object.__setattr__(self, "learn_online", v.boolean(o, "learn_online", self.learn_online))
-        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        v.instance(o, "sensing", self.sensing, SensingConfig)
-        v.instance(o, "estimator", self.estimator, EstimatorConfig)
-        v.instance(o, "actuated", self.actuated, ResidualLearningConfig)
         v.instance(o, "disturbances", self.disturbances, Disturbances)
         object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
-        self.sensing.delay_steps(self.period_s)
         self.disturbances.delay_steps(self.period_s)
+
+    # What build_swingup_diagram reads of the settings.
+    period_s = property(lambda self: self.settings.period_s, doc="Control and plant period Tc [s] (``settings``).")
+    sensing = property(lambda self: self.settings.sensing, doc="The stated sensor (``settings``).")
+    estimator = property(lambda self: self.settings.estimator, doc="The resolved estimator (``settings``).")
+    actuated = property(lambda self: self.settings.actuated, doc="ε_a training-pair settings (``settings``).")
 
 
 @dataclass(frozen=True)

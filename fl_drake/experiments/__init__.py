@@ -1,70 +1,69 @@
-"""Experiments as plain functions returning result dataclasses (the CLI and notebooks are thin layers on them)."""
+"""Experiments as plain functions returning result dataclasses (the CLI and notebooks are thin layers on them).
 
-from fl_drake.experiments.iiwa_baselines import BASELINE_SCENARIOS, BASELINES, baseline_config, run_iiwa_baselines
-from fl_drake.experiments.iiwa_payload import run_iiwa_payload
-from fl_drake.experiments.iiwa_results import IiwaComparison, PayloadMetrics, TrackingResult
-from fl_drake.experiments.iiwa_reuse import ReuseResult, other_task, run_iiwa_reuse
-from fl_drake.experiments.iiwa_robustness import (
-    iiwa_robustness_configs,
-    iiwa_robustness_points,
-    summarize_iiwa_robustness,
-)
-from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_comparison, run_iiwa_tracking
-from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig, TrialDataConfig
-from fl_drake.experiments.pendubot_learning import IterationProgress, run_pendubot_swingup
-from fl_drake.experiments.pendubot_policy import (
-    PolicyTrialConfig,
-    PolicyTrialRecord,
-    SwingUpPolicy,
-    run_policy_trial,
-    run_policy_trial_config,
-)
-from fl_drake.experiments.pendubot_results import IterationResult, SwingUpResult, TrialRecord
-from fl_drake.experiments.pendubot_robustness import (
-    dfki_learning_config,
-    robustness_points,
-    run_robustness_point,
-    summarize_robustness,
-)
-from fl_drake.experiments.pendubot_samples import actuated_residual_samples, passive_residual_samples
-from fl_drake.experiments.robustness_runs import run_iiwa_robustness, run_pendubot_robustness
+The names below are imported on first access (so that the configs can be imported by the diagram builders without
+importing every experiment first).
+"""
 
-__all__ = [
-    "BASELINES",
-    "BASELINE_SCENARIOS",
-    "IiwaComparison",
-    "IiwaTrackingConfig",
-    "IterationProgress",
-    "IterationResult",
-    "PayloadMetrics",
-    "PendubotSwingUpConfig",
-    "PolicyTrialConfig",
-    "PolicyTrialRecord",
-    "ReuseResult",
-    "SwingUpPolicy",
-    "SwingUpResult",
-    "TrackingResult",
-    "TrialDataConfig",
-    "TrialRecord",
-    "actuated_residual_samples",
-    "baseline_config",
-    "dfki_learning_config",
-    "iiwa_robustness_configs",
-    "iiwa_robustness_points",
-    "other_task",
-    "passive_residual_samples",
-    "robustness_points",
-    "run_iiwa_baselines",
-    "run_iiwa_comparison",
-    "run_iiwa_payload",
-    "run_iiwa_reuse",
-    "run_iiwa_robustness",
-    "run_iiwa_tracking",
-    "run_pendubot_robustness",
-    "run_pendubot_swingup",
-    "run_policy_trial",
-    "run_policy_trial_config",
-    "run_robustness_point",
-    "summarize_iiwa_robustness",
-    "summarize_robustness",
-]
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "BASELINES": "fl_drake.experiments.iiwa_baselines",
+    "BASELINE_SCENARIOS": "fl_drake.experiments.iiwa_baselines",
+    "baseline_config": "fl_drake.experiments.iiwa_baselines",
+    "run_iiwa_baselines": "fl_drake.experiments.iiwa_baselines",
+    "run_iiwa_payload": "fl_drake.experiments.iiwa_payload",
+    "IiwaComparison": "fl_drake.experiments.iiwa_results",
+    "PayloadMetrics": "fl_drake.experiments.iiwa_results",
+    "TrackingResult": "fl_drake.experiments.iiwa_results",
+    "ReuseResult": "fl_drake.experiments.iiwa_reuse",
+    "other_task": "fl_drake.experiments.iiwa_reuse",
+    "run_iiwa_reuse": "fl_drake.experiments.iiwa_reuse",
+    "iiwa_robustness_configs": "fl_drake.experiments.iiwa_robustness",
+    "iiwa_robustness_points": "fl_drake.experiments.iiwa_robustness",
+    "summarize_iiwa_robustness": "fl_drake.experiments.iiwa_robustness",
+    "IiwaTrackingConfig": "fl_drake.experiments.iiwa_tracking",
+    "run_iiwa_comparison": "fl_drake.experiments.iiwa_tracking",
+    "run_iiwa_tracking": "fl_drake.experiments.iiwa_tracking",
+    "PendubotSwingUpConfig": "fl_drake.experiments.pendubot_config",
+    "SuccessCriteria": "fl_drake.experiments.pendubot_settings",
+    "TrialSettings": "fl_drake.experiments.pendubot_settings",
+    "OfflineLearningConfig": "fl_drake.experiments.pendubot_stages",
+    "ReplanningConfig": "fl_drake.experiments.pendubot_stages",
+    "TrialDataConfig": "fl_drake.experiments.pendubot_stages",
+    "TrialLengthConfig": "fl_drake.experiments.pendubot_stages",
+    "IterationProgress": "fl_drake.experiments.pendubot_learning",
+    "run_pendubot_swingup": "fl_drake.experiments.pendubot_learning",
+    "PolicyTrialConfig": "fl_drake.experiments.pendubot_policy",
+    "PolicyTrialRecord": "fl_drake.experiments.pendubot_policy",
+    "SwingUpPolicy": "fl_drake.experiments.pendubot_policy",
+    "run_policy_trial": "fl_drake.experiments.pendubot_policy",
+    "run_policy_trial_config": "fl_drake.experiments.pendubot_policy",
+    "IterationResult": "fl_drake.experiments.pendubot_results",
+    "SwingUpResult": "fl_drake.experiments.pendubot_results",
+    "TrialRecord": "fl_drake.experiments.pendubot_results",
+    "dfki_learning_config": "fl_drake.experiments.pendubot_robustness",
+    "robustness_points": "fl_drake.experiments.pendubot_robustness",
+    "run_robustness_point": "fl_drake.experiments.pendubot_robustness",
+    "summarize_robustness": "fl_drake.experiments.pendubot_robustness",
+    "actuated_residual_samples": "fl_drake.experiments.pendubot_samples",
+    "passive_residual_samples": "fl_drake.experiments.pendubot_samples",
+    "run_iiwa_robustness": "fl_drake.experiments.robustness_runs",
+    "run_pendubot_robustness": "fl_drake.experiments.robustness_runs",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> object:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -2,7 +2,7 @@
 
 Public as ``fl_drake.experiments.pendubot_config.DEFAULT_ACCELERATION_SCALE``, ``default_actuated_learning``,
 ``default_passive_learning`` and ``default_planner``: the default factories of
-:class:`~fl_drake.experiments.PendubotSwingUpConfig`'s ``actuated``, ``passive`` and ``planner`` fields.
+:class:`~fl_drake.experiments.PendubotSwingUpConfig`'s ``actuated``, ``offline.passive`` and ``planning.planner``.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def default_planner() -> SwingUpConfig:
     ===========  ==============  ==============
 
     The leaderboard cost's cold starts sometimes end in slow pumping plans (T ≈ 3.5–7 s) that score 0.3–0.5; with
-    ``PendubotSwingUpConfig.seed_cost`` = effort (the default: plan with the effort cost first, then warm-start the
+    ``ReplanningConfig.seed_cost`` = effort (the default: plan with the effort cost first, then warm-start the
     leaderboard cost from it) the 10 seeds of the DFKI C.0 robot scored 0.669–0.677, the default robot's median
     0.58 (``python benchmarks/bench_swingup.py [--robot dfki_c0]``). With 2 starts instead of 6 the DFKI minimum
     fell to 0.42.

@@ -9,17 +9,20 @@ iteration:
    SwingUpPlanner`, warm-started from the previous plan, cold multi-start fallback); by default the decision input is
    q̈_a and the torque bound applies to τ = M̄u + n̄ + ε_a with the offline ε_a GP of the previous trials, i.e. to
    the torque the PFL will need, densely along every interval. The durations are searched in the horizons
-   ``horizons_s`` first (a short swing-up scores better and its local optima are not found from long initial
-   guesses), then up to ``planner.max_duration``; if no plan is found, once more with the bound at the knots only.
-   With ``seed_cost`` each solve is a continuation: first that cost (effort: reliable short swing-ups), then the
-   planner's own (the leaderboard score) warm-started from it;
+   ``planning.horizons_s`` first (a short swing-up scores better and its local optima are not found from long
+   initial guesses), then up to ``planner.max_duration``; if no plan is found, once more with the bound at the knots
+   only. With ``planning.seed_cost`` each solve is a continuation: first that cost (effort: reliable short
+   swing-ups), then the planner's own (the leaderboard score) warm-started from it;
 2. compute time-varying LQR gains along it and the goal LQR on the same model
    (:func:`~fl_drake.planning.swing_up_feedback`);
-3. execute one trial (:func:`~fl_drake.experiments.pendubot_trial.run_swingup_trial`) for
-   max(T + ``balance_duration``, ``trial_duration_s``) -- at least the benchmark's 10-s window;
-4. score it (:func:`~fl_drake.experiments.pendubot_results.evaluate_trial`): our strict success (goal tolerances at T,
-   then the tip above ``height_fraction``·(l1 + l2) to the end), the benchmark's final-state success and the v2
-   leaderboard score of the executed true trajectory; report it through ``progress``;
+3. execute one trial of the iteration's :class:`~fl_drake.experiments.SwingUpPolicy`
+   (:func:`~fl_drake.experiments.pendubot_trial.run_swingup_trial`, the loop's
+   :class:`~fl_drake.experiments.pendubot_settings.TrialSettings`) for ``trial_length.duration(T)`` -- at least the
+   benchmark's 10-s window;
+4. score it (:func:`~fl_drake.experiments.pendubot_results.evaluate_trial`): the loop's ``success`` (the
+   ``criteria``: goal tolerances at T, then the tip above ``height_fraction``·(l1 + l2) to the end), the benchmark's
+   final-state ``benchmark_success`` and the v2 leaderboard score of the executed true trajectory; report it through
+   ``progress``;
 5. otherwise take the trial's samples (:func:`~fl_drake.experiments.pendubot_samples.trial_samples`, kept across
    trials), refit the nominal model's planar base parameters on all of them
    (:func:`~fl_drake.experiments.pendubot_identification.refit_parameters`, ``TrialDataConfig.refit_nominal``;
@@ -42,13 +45,13 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from fl_drake import _validation as v
 from fl_drake.choices import InputKind, PlannerCost
-from fl_drake.diagrams.swingup import SwingUpTrialConfig
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_identification import refit_parameters
 from fl_drake.experiments.pendubot_policy import SwingUpPolicy
 from fl_drake.experiments.pendubot_results import (
     IterationResult,
     SwingUpResult,
+    TrialRecord,
     evaluate_trial,
     failed_iteration,
 )
@@ -71,7 +74,7 @@ from fl_drake.planning.swing_up import PlanningError, SwingUpPlan, SwingUpPlanne
 __all__ = ["IterationProgress", "nominal_parameters", "run_pendubot_swingup"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class IterationProgress:
     """What the learning loop reports as each iteration ends.
 
@@ -83,8 +86,10 @@ class IterationProgress:
         Planner wall time of the iteration [s].
     plan_duration : float or None
         The plan's T [s] (None if planning failed).
-    success, benchmark_success : bool
-        Our strict success; the benchmark's final-state success.
+    success : bool
+        The loop's criterion (the config's :class:`~fl_drake.experiments.pendubot_settings.SuccessCriteria`).
+    benchmark_success : bool
+        The DFKI robustness benchmark's: the state at t = 10 s within (0.35, 0.35, 1, 1) of the goal.
     final_state_error : numpy.ndarray
         (4,) x(T) − x_goal.
     score : float or None
@@ -179,9 +184,10 @@ class _Datasets:
         self.fit = self.gp = TrialSamples.empty()
 
     def add(self, samples: TrialSamples) -> None:
-        d = self.config.trial_data
+        offline = self.config.offline
+        d = offline.trial_data
         self.fit = self.fit.join(samples, d.refit_capacity)
-        self.gp = self.gp.join(samples.take(evenly(samples.size, d.points_per_trial)), self.config.passive.gp.capacity)
+        self.gp = self.gp.join(samples.take(evenly(samples.size, d.points_per_trial)), offline.passive.gp.capacity)
 
 
 def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
@@ -208,9 +214,9 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
     config = config.resolved()
     report = progress or ((lambda p: print(p.line(), file=sys.stderr, flush=True)) if config.verbose else None)
     start = time.perf_counter()
-    true = config.true_parameters
+    true, settings, planning = config.true_parameters, config.trial_settings, config.planning
     initial = model = nominal_parameters(true, config.mismatch, config.seed, config.distribution)
-    planner_config = replace(config.planner, seed=config.seed)
+    planner_config = replace(planning.planner, seed=config.seed)
     data = _Datasets(config)
     passive_gp = planner_actuated_gp = None
     actuated_gp = online_actuated_gp(config.actuated) if config.learn else None
@@ -218,74 +224,78 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
     iterations: list[IterationResult] = []
     policy = without = None
     limit = config.max_iterations if config.learn else 1
+
+    def progressed(iteration: int, planner_time: float, **fields: object) -> None:
+        if report is not None:
+            report(IterationProgress(iteration=iteration, max_iterations=limit, planner_time=planner_time,
+                                     elapsed_s=time.perf_counter() - start, **fields))
+
     for iteration in range(1, limit + 1):
         dynamics = PendubotDynamics(model, passive_gp, planner_actuated_gp)
         t0 = time.perf_counter()
         message = None
         try:
-            plan, fallback = _plan(dynamics, planner_config, previous, config.horizons_s, config.seed_cost)
+            plan, fallback = _plan(dynamics, planner_config, previous, planning.horizons_s, planning.seed_cost)
         except PlanningError as error:
             message = str(error)
         planner_time = time.perf_counter() - t0
         if message is None:
             try:
-                schedule = swing_up_feedback(dynamics, plan, config.feedback)
+                schedule = swing_up_feedback(dynamics, plan, planning.feedback)
             except ValueError as error:  # the Riccati equation along the plan could not be integrated
                 message = f"feedback: {error}"
         if message is not None:
             iterations.append(failed_iteration(iteration, message, planner_time, data.gp.size))
-            if report is not None:
-                report(IterationProgress(iteration, limit, planner_time, None, False, False, np.full(4, np.nan),
-                                         None, message, time.perf_counter() - start))
+            progressed(iteration, planner_time, plan_duration=None, success=False, benchmark_success=False,
+                       final_state_error=np.full(4, np.nan), score=None, planning_error=message)
             break
-        trial = SwingUpTrialConfig(true_parameters=true, nominal_parameters=model, schedule=schedule,
-                                   actuated_gp=actuated_gp, learn_online=config.learn, period_s=config.period_s,
-                                   sensing=config.sensing, estimator=config.estimator, actuated=config.actuated,
-                                   disturbances=config.disturbances, seed=config.seed)
-        duration = config.trial_duration(plan.duration)
-        record, learned = run_swingup_trial(trial, duration)
-        outcome = _evaluate(config, record, plan, duration)
-        result = IterationResult(iteration, plan, None, planner_time, record, outcome, data.gp.size, fallback, model)
-        iterations.append(result)
         policy = SwingUpPolicy(plan=plan, schedule=schedule, actuated_gp=actuated_gp, passive_gp=passive_gp,
-                               nominal_parameters=model, period_s=config.period_s, sensing=config.sensing,
-                               estimator=config.estimator, actuated=config.actuated, learned_on=true)
-        if report is not None:
-            lb = outcome.leaderboard
-            report(IterationProgress(iteration, limit, planner_time, plan.duration, outcome.success,
-                                     outcome.benchmark_success, outcome.final_state_error,
-                                     None if lb is None else lb.score, None, time.perf_counter() - start))
+                               nominal_parameters=model, settings=settings, learned_on=true)
+        trial = policy.trial_config(disturbances=config.disturbances, learn_online=config.learn, seed=config.seed)
+        duration = config.trial_length.duration(plan.duration)
+        record, learned = run_swingup_trial(trial, duration)
+        result = _iteration(config, iteration=iteration, plan=plan, planner_time=planner_time, record=record,
+                            duration=duration, num_points=data.gp.size, fallback=fallback, model=model)
+        iterations.append(result)
+        lb = result.leaderboard
+        progressed(iteration, planner_time, plan_duration=plan.duration, success=result.success,
+                   benchmark_success=result.benchmark_success, final_state_error=result.outcome.final_state_error,
+                   score=None if lb is None else lb.score, planning_error=None)
         if iteration == 1 and config.compare_without_residual and config.learn:
             record0, _ = run_swingup_trial(replace(trial, actuated_gp=None), duration)
-            without = IterationResult(iteration, plan, None, planner_time, record0,
-                                      _evaluate(config, record0, plan, duration), data.gp.size, False, model)
+            without = _iteration(config, iteration=iteration, plan=plan, planner_time=planner_time, record=record0,
+                                 duration=duration, num_points=data.gp.size, fallback=False, model=model)
         if result.success or not config.learn:
             break
-        if learned is not None and config.trial_data.carry_actuated_dataset:
+        if learned is not None and config.offline.trial_data.carry_actuated_dataset:
             actuated_gp = learned
         refit = _learn_between_trials(config, record, data, model)
         if refit is not model:  # the carried ε_a targets were formed with the old model
             model, actuated_gp = refit, online_actuated_gp(config.actuated)
         passive_gp, planner_actuated_gp = _fit_offline(config, data, model, passive_gp, planner_actuated_gp)
-        previous = plan if config.warm_start else None
+        previous = plan if planning.warm_start else None
     success_at = next((it.iteration for it in iterations if it.success), None)
     return SwingUpResult(config=config, iterations=tuple(iterations), success=success_at is not None,
                          iterations_to_success=success_at, true_parameters=true, nominal_parameters=initial,
                          without_residual=without, wall_time=time.perf_counter() - start, policy=policy)
 
 
-def _evaluate(config: PendubotSwingUpConfig, record, plan: SwingUpPlan, duration: float):
-    return evaluate_trial(record, plan.duration, duration, config.planner.x_goal, config.true_parameters,
-                          config.position_tolerance, config.velocity_tolerance, config.height_fraction)
+def _iteration(config: PendubotSwingUpConfig, *, iteration: int, plan: SwingUpPlan, planner_time: float,
+               record: TrialRecord, duration: float, num_points: int, fallback: bool,
+               model: PendubotParameters) -> IterationResult:
+    """The :class:`IterationResult` of an executed trial, scored with the config's criteria."""
+    outcome = evaluate_trial(record, plan.duration, planned_end=duration, goal=config.planning.planner.x_goal,
+                             true_parameters=config.true_parameters, criteria=config.criteria)
+    return IterationResult(iteration=iteration, plan=plan, planner_time=planner_time, record=record, outcome=outcome,
+                           num_passive_points=num_points, planner_fallback=fallback, nominal_parameters=model)
 
 
-def _learn_between_trials(config: PendubotSwingUpConfig, record, data: _Datasets,
+def _learn_between_trials(config: PendubotSwingUpConfig, record: TrialRecord, data: _Datasets,
                           model: PendubotParameters) -> PendubotParameters:
     """Add the trial's samples to the datasets; return the refitted model (``model`` itself if not refitted)."""
-    d = config.trial_data
-    samples = trial_samples(record.times, record.states, record.reference, record.measured, record.torque,
-                            config.period_s, d.smoothing_window, d.smoothing_polyorder, d.data_error_limit,
-                            2.0 * config.planner.velocity_bound, d.sample_velocity)
+    d = config.offline.trial_data
+    samples = trial_samples(record, period_s=config.period_s, smoothing=d.smoothing, error_limit=d.data_error_limit,
+                            velocity_limit=2.0 * config.planning.planner.velocity_bound)
     if samples.size < 2:
         return model
     data.add(samples)
@@ -302,7 +312,8 @@ def _fit_offline(config: PendubotSwingUpConfig, data: _Datasets, model: Pendubot
     if data.gp.size < 2:
         return passive_gp, planner_actuated_gp
     X, Y_u, Y_a = residual_targets(PendubotDynamics(model), data.gp)
-    passive_gp = fit_offline_gp(config.passive, X, Y_u, config.seed)
-    if config.trial_data.plan_with_actuated_residual:
-        planner_actuated_gp = fit_offline_gp(config.passive, X, Y_a, config.seed)
+    passive = config.offline.passive
+    passive_gp = fit_offline_gp(passive, X, Y_u, config.seed)
+    if config.offline.trial_data.plan_with_actuated_residual:
+        planner_actuated_gp = fit_offline_gp(passive, X, Y_a, config.seed)
     return passive_gp, planner_actuated_gp

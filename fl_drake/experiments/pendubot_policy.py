@@ -1,13 +1,14 @@
 """A learned swing-up policy you can keep: :class:`SwingUpPolicy` (save / load) and :func:`run_policy_trial`.
 
 A policy is what one trial of the learning loop executed: the plan and its feedback schedule (plain arrays), the ε_a
-GP the trial started from, the ε_u GP the plan was made with, the nominal parameters the controller assumes, the
-control period and the sensing, estimator and ε_a settings it was learned with. :meth:`SwingUpPolicy.save` writes a
-directory of ``policy.json`` (settings and parameters), ``plan.npz`` and ``schedule.npz`` (arrays, no pickle) and the
-GPs in their own versioned format (:meth:`~fl_drake.learning.OnlineGaussianProcess.save`); no pydrake object is
-stored. :func:`run_policy_trial` runs one trial of a policy on any true Pendubot with any disturbances, with the
-online ε_a on or frozen, and returns the benchmark's record: the 2-ms grid over 10 s, its final-state success and our
-strict one, and the v2 leaderboard score. :class:`PolicyTrialConfig` is the picklable form for sweeps.
+GP the trial started from, the ε_u GP the plan was made with, the nominal parameters the controller assumes and the
+:class:`~fl_drake.experiments.pendubot_settings.TrialSettings` it was learned with (period, sensing, estimator, ε_a,
+success criteria). :meth:`SwingUpPolicy.save` writes a directory of ``policy.json`` (settings and parameters),
+``plan.npz`` and ``schedule.npz`` (arrays, no pickle) and the GPs in their own versioned format
+(:meth:`~fl_drake.learning.OnlineGaussianProcess.save`); no pydrake object is stored. :func:`run_policy_trial` runs
+one trial of a policy on any true Pendubot with any disturbances, with the online ε_a on or frozen, and returns the
+benchmark's record: the 2-ms grid over 10 s, the loop's ``success`` and the benchmark's ``benchmark_success``, and
+the v2 leaderboard score. :class:`PolicyTrialConfig` is the picklable form for sweeps.
 """
 
 from __future__ import annotations
@@ -19,11 +20,12 @@ from pathlib import Path
 import numpy as np
 
 from fl_drake import _validation as v
-from fl_drake.analysis import LeaderboardScores, benchmark_final_state_success, resample_record
+from fl_drake.analysis import LeaderboardScores, resample_record
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.diagrams.swingup import SwingUpTrialConfig
-from fl_drake.experiments.pendubot_results import TrialRecord, evaluate_trial
+from fl_drake.experiments.pendubot_results import TrialOutcome, TrialRecord, evaluate_trial
+from fl_drake.experiments.pendubot_settings import SuccessCriteria, TrialSettings
 from fl_drake.experiments.pendubot_trial import run_swingup_trial
 from fl_drake.learning import GPConfig, OnlineGaussianProcess
 from fl_drake.models import PendubotParameters
@@ -73,14 +75,9 @@ class SwingUpPolicy:
         The ε_u GP the plan was made with (input (q, q̇, q̈_a), output [rad/s²]).
     nominal_parameters : PendubotParameters
         The model the controller assumes.
-    period_s : float
-        Control period [s].
-    sensing : SensingConfig
-        The sensor it was learned with.
-    estimator : EstimatorConfig
-        The estimator it was learned with.
-    actuated : ResidualLearningConfig
-        The ε_a training-pair settings (for online learning during a trial).
+    settings : TrialSettings
+        The settings it was learned with and every trial of it uses: period, sensor, estimator, ε_a training pairs,
+        success criteria (stored resolved, :meth:`~fl_drake.experiments.pendubot_settings.TrialSettings.resolved`).
     learned_on : PendubotParameters or None
         The true Pendubot it was learned on (the default true plant of :func:`run_policy_trial`).
     """
@@ -90,10 +87,7 @@ class SwingUpPolicy:
     actuated_gp: OnlineGaussianProcess | None
     passive_gp: OnlineGaussianProcess | None
     nominal_parameters: PendubotParameters
-    period_s: float
-    sensing: SensingConfig = field(default_factory=SensingConfig)
-    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-    actuated: ResidualLearningConfig = field(default_factory=ResidualLearningConfig)
+    settings: TrialSettings = field(default_factory=TrialSettings)
     learned_on: PendubotParameters | None = None
 
     def __post_init__(self) -> None:
@@ -103,11 +97,31 @@ class SwingUpPolicy:
         v.instance(o, "actuated_gp", self.actuated_gp, OnlineGaussianProcess, optional=True)
         v.instance(o, "passive_gp", self.passive_gp, OnlineGaussianProcess, optional=True)
         v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters)
-        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        v.instance(o, "sensing", self.sensing, SensingConfig)
-        v.instance(o, "estimator", self.estimator, EstimatorConfig)
-        v.instance(o, "actuated", self.actuated, ResidualLearningConfig)
+        v.instance(o, "settings", self.settings, TrialSettings)
+        object.__setattr__(self, "settings", self.settings.trial_settings.resolved())
         v.instance(o, "learned_on", self.learned_on, PendubotParameters, optional=True)
+
+    def trial_config(self, *, true_parameters: PendubotParameters | None = None,
+                     disturbances: Disturbances | None = None, learn_online: bool = True,
+                     seed: int = 0) -> SwingUpTrialConfig:
+        """The :class:`~fl_drake.diagrams.SwingUpTrialConfig` of one trial of this policy, from rest hanging down.
+
+        Parameters
+        ----------
+        true_parameters : PendubotParameters, optional
+            The simulated robot; None = the robot the policy was learned on (else its nominal model).
+        disturbances : Disturbances, optional
+            Conditions the policy is not told about; None = none.
+        learn_online : bool
+            Keep learning ε_a during the trial (False = the policy's ε_a GP frozen).
+        seed : int
+            Seed of the encoder noise (>= 0).
+        """
+        true = true_parameters or self.learned_on or self.nominal_parameters
+        return SwingUpTrialConfig(true_parameters=true, nominal_parameters=self.nominal_parameters,
+                                  schedule=self.schedule, settings=self.settings, actuated_gp=self.actuated_gp,
+                                  learn_online=learn_online,
+                                  disturbances=Disturbances() if disturbances is None else disturbances, seed=seed)
 
     def save(self, path: str | Path) -> Path:
         """Write the policy to the directory ``path`` (created; files in it are replaced).
@@ -131,13 +145,15 @@ class SwingUpPolicy:
         for name, filename in _GP_FILES.items():
             gp = getattr(self, name)
             if gp is not None:
-                gp.save(folder / filename, metadata={"policy": FORMAT_NAME, "role": name, "period_s": self.period_s})
+                gp.save(folder / filename, metadata={"policy": FORMAT_NAME, "role": name,
+                                                     "period_s": self.settings.period_s})
                 gps[name] = filename
-        meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "period_s": self.period_s,
+        settings = self.settings
+        meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "period_s": settings.period_s,
                 "nominal_parameters": self.nominal_parameters.as_dict(),
                 "learned_on": None if self.learned_on is None else self.learned_on.as_dict(),
-                "sensing": _plain(self.sensing), "estimator": _plain(self.estimator),
-                "actuated": _plain(self.actuated), "gps": gps}
+                "sensing": _plain(settings.sensing), "estimator": _plain(settings.estimator),
+                "actuated": _plain(settings.actuated), "criteria": _plain(settings.criteria), "gps": gps}
         (folder / "policy.json").write_text(json.dumps(meta, indent=2))
         return folder
 
@@ -171,14 +187,16 @@ class SwingUpPolicy:
             schedule = FeedbackSchedule(**{k: data[k].copy() for k in data.files})
         gps = {name: OnlineGaussianProcess.load(folder / filename) for name, filename in meta["gps"].items()}
         learned_on = meta.get("learned_on")
+        settings = TrialSettings(period_s=meta["period_s"], sensing=SensingConfig(**meta["sensing"]),
+                                 estimator=EstimatorConfig(**meta["estimator"]),
+                                 actuated=_learning_from(meta["actuated"]),
+                                 criteria=SuccessCriteria(**meta.get("criteria", {})))
         return cls(plan=plan, schedule=schedule, actuated_gp=gps.get("actuated_gp"), passive_gp=gps.get("passive_gp"),
-                   nominal_parameters=PendubotParameters(**meta["nominal_parameters"]),
-                   period_s=meta["period_s"], sensing=SensingConfig(**meta["sensing"]),
-                   estimator=EstimatorConfig(**meta["estimator"]), actuated=_learning_from(meta["actuated"]),
+                   nominal_parameters=PendubotParameters(**meta["nominal_parameters"]), settings=settings,
                    learned_on=None if learned_on is None else PendubotParameters(**learned_on))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PolicyTrialRecord:
     """One trial of a policy, on the benchmark's grid.
 
@@ -190,35 +208,46 @@ class PolicyTrialRecord:
         (N, 4) true state (q1, q2, q̇1, q̇2) [rad, rad/s].
     torques : numpy.ndarray
         (N,) shoulder torque applied over [t_k, t_k+1) [N·m].
-    success : bool
-        The robustness benchmark's criterion: the final state within (0.35, 0.35, 1, 1) of (π, 0, 0, 0).
-    success_strict : bool
-        Ours: within (0.05 rad, 0.5 rad/s) of the goal at the plan's end and the tip above 0.9 (l1 + l2) after.
-    leaderboard : LeaderboardScores or None
-        v2 criteria and score of the trial.
     record : TrialRecord
         The full-rate logs.
+    outcome : TrialOutcome
+        Its metrics (:func:`~fl_drake.experiments.pendubot_results.evaluate_trial` with the policy's criteria).
     """
 
     times: np.ndarray
     states: np.ndarray
     torques: np.ndarray
-    success: bool
-    success_strict: bool
-    leaderboard: LeaderboardScores | None
     record: TrialRecord
+    outcome: TrialOutcome
+
+    @property
+    def success(self) -> bool:
+        """The loop's criterion (the policy's :class:`~fl_drake.experiments.pendubot_settings.SuccessCriteria`):
+        within the goal tolerances at the plan's end, then the tip above ``height_fraction``·(l1 + l2) to the end."""
+        return self.outcome.success
+
+    @property
+    def benchmark_success(self) -> bool:
+        """The DFKI robustness benchmark's criterion: the state at t = 10 s within (0.35, 0.35, 1, 1) of
+        (π, 0, 0, 0) (False for a record shorter than the 10-s window)."""
+        return self.outcome.benchmark_success
+
+    @property
+    def leaderboard(self) -> LeaderboardScores | None:
+        """v2 criteria and score of the trial (None for an empty record)."""
+        return self.outcome.leaderboard
 
     def summary(self) -> dict[str, object]:
         """JSON-ready metrics (no time series)."""
         final = self.record.states[-1].tolist() if self.record.times.size else None
-        return {"success": self.success, "success_strict": self.success_strict, "final_state": final,
+        return {"success": self.success, "benchmark_success": self.benchmark_success, "final_state": final,
                 "duration_s": float(self.record.times[-1]) if self.record.times.size else 0.0,
                 "leaderboard": None if self.leaderboard is None else self.leaderboard.as_dict()}
 
 
-def run_policy_trial(policy: SwingUpPolicy, true_parameters: PendubotParameters | None = None,
+def run_policy_trial(policy: SwingUpPolicy, *, true_parameters: PendubotParameters | None = None,
                      disturbances: Disturbances | None = None, learn_online: bool = True, duration_s: float = 10.0,
-                     *, seed: int = 0) -> PolicyTrialRecord:
+                     seed: int = 0) -> PolicyTrialRecord:
     """Run one trial of ``policy`` on a true Pendubot, from rest hanging down.
 
     Parameters
@@ -232,7 +261,7 @@ def run_policy_trial(policy: SwingUpPolicy, true_parameters: PendubotParameters 
     learn_online : bool
         Keep learning ε_a during the trial (False = the policy's ε_a GP frozen).
     duration_s : float
-        Simulated time [s], > 0 (the benchmark: 10).
+        Simulated time [s], > 0 (the benchmark: 10; a shorter trial warns that it has no ``benchmark_success``).
     seed : int
         Seed of the encoder noise (>= 0).
 
@@ -240,25 +269,19 @@ def run_policy_trial(policy: SwingUpPolicy, true_parameters: PendubotParameters 
     -------
     PolicyTrialRecord
     """
-    v.instance("run_policy_trial", "policy", policy, SwingUpPolicy)
-    true = true_parameters or policy.learned_on or policy.nominal_parameters
-    v.instance("run_policy_trial", "true_parameters", true, PendubotParameters)
-    disturbances = Disturbances() if disturbances is None else disturbances
-    trial = SwingUpTrialConfig(true_parameters=true, nominal_parameters=policy.nominal_parameters,
-                               schedule=policy.schedule, actuated_gp=policy.actuated_gp,
-                               learn_online=v.boolean("run_policy_trial", "learn_online", learn_online),
-                               period_s=policy.period_s, sensing=policy.sensing, estimator=policy.estimator,
-                               actuated=policy.actuated, disturbances=disturbances, seed=seed)
-    duration = v.positive("run_policy_trial", "duration_s", duration_s, unit="s")
+    o = "run_policy_trial"
+    v.instance(o, "policy", policy, SwingUpPolicy)
+    v.instance(o, "true_parameters", true_parameters, PendubotParameters, optional=True)
+    trial = policy.trial_config(true_parameters=true_parameters, disturbances=disturbances,
+                                learn_online=v.boolean(o, "learn_online", learn_online), seed=seed)
+    duration = v.positive(o, "duration_s", duration_s, unit="s")
     record, _ = run_swingup_trial(trial, duration)
-    outcome = evaluate_trial(record, policy.plan.duration, duration, tuple(policy.schedule.goal_state), true,
-                             0.05, 0.5, 0.9)
-    ended = record.times.size > 1 and record.times[-1] >= duration - 1e-9
-    success = bool(ended and benchmark_final_state_success(record.states[-1]))
+    outcome = evaluate_trial(record, policy.plan.duration, planned_end=duration,
+                             goal=tuple(policy.schedule.goal_state), true_parameters=trial.true_parameters,
+                             criteria=policy.settings.criteria)
     times, states, torques = resample_record(record.times, record.states, record.torque, t_final=duration) \
         if record.times.size > 1 else (np.zeros(0), np.zeros((0, 4)), np.zeros(0))
-    return PolicyTrialRecord(times=times, states=states, torques=torques, success=success,
-                             success_strict=outcome.success, leaderboard=outcome.leaderboard, record=record)
+    return PolicyTrialRecord(times=times, states=states, torques=torques, record=record, outcome=outcome)
 
 
 @dataclass(frozen=True)
@@ -320,5 +343,6 @@ def run_policy_trial_config(config: PolicyTrialConfig) -> dict[str, object]:
     """
     v.instance("run_policy_trial_config", "config", config, PolicyTrialConfig)
     policy = SwingUpPolicy.load(config.policy_path)
-    return run_policy_trial(policy, config.true_parameters, config.disturbances, config.learn_online,
-                            config.duration_s, seed=config.seed).summary()
+    return run_policy_trial(policy, true_parameters=config.true_parameters, disturbances=config.disturbances,
+                            learn_online=config.learn_online, duration_s=config.duration_s,
+                            seed=config.seed).summary()

@@ -1,8 +1,9 @@
 """Results of the Pendubot swing-up and the success metrics of one trial (numpy only, no simulation).
 
 * :class:`TrialRecord` -- the logs of one executed trial at the control period;
-* :func:`evaluate_trial` -- tracking errors, our strict success (goal tolerances at the plan's end, then the tip kept
-  above ``height_fraction``·(l1 + l2) to the end of the record), the benchmark's final-state success
+* :func:`evaluate_trial` -- tracking errors, the loop's ``success`` (the
+  :class:`~fl_drake.experiments.pendubot_settings.SuccessCriteria`: goal tolerances at the plan's end, then the tip
+  kept above ``height_fraction``·(l1 + l2) to the end of the record), the benchmark's ``benchmark_success``
   (:func:`~fl_drake.analysis.benchmark_final_state_success`, (0.35, 0.35, 1, 1) at t = 10 s) and the leaderboard
   criteria and v2 score of the executed true trajectory (:func:`~fl_drake.analysis.leaderboard_scores`, on the
   benchmark's 2-ms grid over 10 s);
@@ -12,6 +13,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,10 +25,17 @@ from fl_drake.analysis import (
     leaderboard_scores,
 )
 from fl_drake.controller.trajectory_stabilizer import wrap_angle
+from fl_drake.experiments.pendubot_settings import SuccessCriteria
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.plan import SwingUpPlan
 
 __all__ = ["IterationResult", "SwingUpResult", "TrialOutcome", "TrialRecord", "evaluate_trial", "failed_iteration"]
+
+_SUCCESS_DOC = ("The loop's criterion (:class:`~fl_drake.experiments.pendubot_settings.SuccessCriteria`): within the "
+                "goal tolerances at the plan's end, then the tip above ``height_fraction``·(l1 + l2) to the end of "
+                "the record.")
+_BENCHMARK_DOC = ("The DFKI robustness benchmark's criterion: the state at t = 10 s within (0.35, 0.35, 1, 1) of the "
+                  "goal (False for a record shorter than the 10-s window).")
 
 
 @dataclass(frozen=True)
@@ -62,11 +71,11 @@ class TrialRecord:
     @classmethod
     def empty(cls) -> TrialRecord:
         """A record of no samples (a trial that was never run)."""
-        return cls(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 4)),
-                   np.zeros(0))
+        return cls(times=np.zeros(0), states=np.zeros((0, 4)), measured=np.zeros((0, 2)), torque=np.zeros(0),
+                   residual=np.zeros(0), reference=np.zeros((0, 4)), saturated=np.zeros(0))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TrialOutcome:
     """The metrics of one trial (see :func:`evaluate_trial`).
 
@@ -78,10 +87,13 @@ class TrialOutcome:
         (4,) x(T) − x_goal at the plan's end (positions wrapped); inf if the record ends before T.
     min_tip_height : float
         Lowest tip height from T to the end of the record [m] (−inf if the record ends early).
-    reached_goal, balanced, success : bool
-        Goal tolerances met at T; tip above the threshold from T to the planned end; both (ours, strict).
+    reached_goal, balanced : bool
+        Goal tolerances met at T; tip above the threshold from T to the planned end.
+    success : bool
+        Both: the loop's criterion (:class:`~fl_drake.experiments.pendubot_settings.SuccessCriteria`).
     benchmark_success : bool
-        The robustness benchmark's criterion: the state at 10 s within (0.35, 0.35, 1, 1) of (π, 0, 0, 0).
+        The DFKI robustness benchmark's criterion: the state at t = 10 s within (0.35, 0.35, 1, 1) of (π, 0, 0, 0)
+        (False for a record shorter than the 10-s window).
     saturation_fraction : float
         Fraction of steps with a clipped torque.
     leaderboard : LeaderboardScores or None
@@ -99,11 +111,27 @@ class TrialOutcome:
     saturation_fraction: float
     leaderboard: LeaderboardScores | None
 
+    @classmethod
+    def none(cls, final_state_error: float = math.inf) -> TrialOutcome:
+        """The outcome of no trial (an empty record, or planning failed): every criterion False.
 
-def evaluate_trial(record: TrialRecord, plan_duration: float, planned_end: float, goal: tuple[float, ...],
-                   true_parameters: PendubotParameters, position_tolerance: float, velocity_tolerance: float,
-                   height_fraction: float) -> TrialOutcome:
-    """Tracking errors, our strict success, the benchmark's success and the v2 leaderboard score of one trial.
+        Parameters
+        ----------
+        final_state_error : float
+            Value of the (4,) final-state error (inf: the record ended early; nan: no trial was run).
+        """
+        nan2 = np.full(2, np.nan)
+        return cls(tracking_rms=nan2, tracking_max=nan2.copy(), final_state_error=np.full(4, final_state_error),
+                   min_tip_height=-math.inf, reached_goal=False, balanced=False, success=False,
+                   benchmark_success=False, saturation_fraction=0.0, leaderboard=None)
+
+
+def evaluate_trial(record: TrialRecord, plan_duration: float, *, planned_end: float, goal: tuple[float, ...],
+                   true_parameters: PendubotParameters, criteria: SuccessCriteria | None = None) -> TrialOutcome:
+    """Tracking errors, the loop's success, the benchmark's success and the v2 leaderboard score of one trial.
+
+    Warns (``UserWarning``) when the trial was run for less than the benchmark's 10-s window: its
+    ``benchmark_success`` is then False and its leaderboard score 0 whatever it did.
 
     Parameters
     ----------
@@ -117,15 +145,17 @@ def evaluate_trial(record: TrialRecord, plan_duration: float, planned_end: float
         (4,) goal state.
     true_parameters : PendubotParameters
         The true Pendubot (l1, l2 of the tip height).
-    position_tolerance, velocity_tolerance : float
-        Goal tolerances at T [rad], [rad/s].
-    height_fraction : float
-        Tip threshold as a fraction of l1 + l2.
+    criteria : SuccessCriteria, optional
+        The loop's success criterion; None = ``SuccessCriteria()``.
     """
+    criteria = SuccessCriteria() if criteria is None else criteria
     times, actual = record.times, record.states
+    if planned_end < BENCHMARK_T_FINAL - 1e-9:
+        warnings.warn(f"the trial record is {planned_end:g} s long, shorter than the benchmark's "
+                      f"{BENCHMARK_T_FINAL:g}-s window: benchmark_success is False and the v2 leaderboard score 0",
+                      UserWarning, stacklevel=3)
     if times.size < 2:
-        nan2 = np.full(2, np.nan)
-        return TrialOutcome(nan2, nan2, np.full(4, np.inf), -math.inf, False, False, False, False, 0.0, None)
+        return TrialOutcome.none()
     T = float(plan_duration)
     in_plan = times <= T + 1e-9
     error = wrap_angle(actual[:, :2] - record.reference[:, :2])
@@ -134,12 +164,13 @@ def evaluate_trial(record: TrialRecord, plan_duration: float, planned_end: float
     if times[-1] >= T - 1e-9:
         final = actual[int(np.searchsorted(times, T - 1e-9))] - np.asarray(goal, dtype=float)
         final[:2] = wrap_angle(final[:2])
-    reached = bool(np.all(np.abs(final[:2]) <= position_tolerance) and np.all(np.abs(final[2:]) <= velocity_tolerance))
+    reached = bool(np.all(np.abs(final[:2]) <= criteria.position_tolerance)
+                   and np.all(np.abs(final[2:]) <= criteria.velocity_tolerance))
     p = true_parameters
     tip = -p.l1 * np.cos(actual[:, 0]) - p.l2 * np.cos(actual[:, 0] + actual[:, 1])
     after = times >= T - 1e-9
     min_tip = float(tip[after].min()) if ended and after.any() else -math.inf
-    balanced = bool(ended and min_tip >= height_fraction * (p.l1 + p.l2))
+    balanced = bool(ended and min_tip >= criteria.height_fraction * (p.l1 + p.l2))
     window_ok = times[-1] >= BENCHMARK_T_FINAL - 1e-9
     bench = bool(window_ok and benchmark_final_state_success(
         [np.interp(BENCHMARK_T_FINAL, times, actual[:, i]) for i in range(4)]))
@@ -151,9 +182,13 @@ def evaluate_trial(record: TrialRecord, plan_duration: float, planned_end: float
         saturation_fraction=float(np.mean(record.saturated)) if record.saturated.size else 0.0, leaderboard=scores)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class IterationResult:
-    """One trial of the learning loop.
+    """One trial of the learning loop: its plan, its logs (``record``) and its metrics (``outcome``).
+
+    ``times``, ``actual``, ``torque``, ``success``, ``benchmark_success`` and ``leaderboard`` read the record and
+    the outcome; every other log and metric is in ``record`` (:class:`TrialRecord`) and ``outcome``
+    (:class:`TrialOutcome`).
 
     Attributes
     ----------
@@ -180,7 +215,7 @@ class IterationResult:
 
     iteration: int
     plan: SwingUpPlan | None
-    planning_error: str | None
+    planning_error: str | None = None
     planner_time: float
     record: TrialRecord
     outcome: TrialOutcome
@@ -188,34 +223,24 @@ class IterationResult:
     planner_fallback: bool = False
     nominal_parameters: PendubotParameters | None = None
 
-    # The record's and the outcome's fields, as attributes of the iteration (the names of the first release).
-    times = property(lambda self: self.record.times, doc="(N,) log times [s].")
-    actual = property(lambda self: self.record.states, doc="(N, 4) true plant state.")
-    reference = property(lambda self: self.record.reference, doc="(N, 4) reference state.")
-    torque = property(lambda self: self.record.torque, doc="(N,) applied shoulder torque [N·m].")
-    residual = property(lambda self: self.record.residual, doc="(N,) ε_a acting [N·m].")
-    tracking_rms = property(lambda self: self.outcome.tracking_rms, doc="(2,) RMS tracking error [rad].")
-    tracking_max = property(lambda self: self.outcome.tracking_max, doc="(2,) max tracking error [rad].")
-    final_state_error = property(lambda self: self.outcome.final_state_error, doc="(4,) x(T) − x_goal.")
-    min_tip_height = property(lambda self: self.outcome.min_tip_height, doc="Lowest tip height after T [m].")
-    reached_goal = property(lambda self: self.outcome.reached_goal, doc="Goal tolerances met at T.")
-    balanced = property(lambda self: self.outcome.balanced, doc="Tip kept up after T.")
-    success = property(lambda self: self.outcome.success, doc="Ours: reached_goal and balanced.")
-    benchmark_success = property(lambda self: self.outcome.benchmark_success, doc="The benchmark's criterion.")
-    saturation_fraction = property(lambda self: self.outcome.saturation_fraction, doc="Clipped fraction.")
+    times = property(lambda self: self.record.times, doc="(N,) log times [s] (``record.times``).")
+    actual = property(lambda self: self.record.states, doc="(N, 4) true plant state (``record.states``).")
+    torque = property(lambda self: self.record.torque, doc="(N,) applied shoulder torque [N·m] (``record.torque``).")
+    success = property(lambda self: self.outcome.success, doc=_SUCCESS_DOC)
+    benchmark_success = property(lambda self: self.outcome.benchmark_success, doc=_BENCHMARK_DOC)
     leaderboard = property(lambda self: self.outcome.leaderboard, doc="v2 leaderboard record (or None).")
 
     def summary(self) -> dict[str, object]:
         """JSON-ready metrics of the trial (no time series)."""
-        lb = self.leaderboard
+        o, lb = self.outcome, self.leaderboard
         return {
-            "iteration": self.iteration, "success": self.success, "benchmark_success": self.benchmark_success,
-            "reached_goal": self.reached_goal, "balanced": self.balanced, "planner_time_s": self.planner_time,
+            "iteration": self.iteration, "success": o.success, "benchmark_success": o.benchmark_success,
+            "reached_goal": o.reached_goal, "balanced": o.balanced, "planner_time_s": self.planner_time,
             "plan_cost": None if self.plan is None else self.plan.cost,
             "plan_duration_s": None if self.plan is None else self.plan.duration,
-            "planning_error": self.planning_error, "tracking_rms_rad": self.tracking_rms.tolist(),
-            "tracking_max_rad": self.tracking_max.tolist(), "final_state_error": self.final_state_error.tolist(),
-            "min_tip_height_m": self.min_tip_height, "saturation_fraction": self.saturation_fraction,
+            "planning_error": self.planning_error, "tracking_rms_rad": o.tracking_rms.tolist(),
+            "tracking_max_rad": o.tracking_max.tolist(), "final_state_error": o.final_state_error.tolist(),
+            "min_tip_height_m": o.min_tip_height, "saturation_fraction": o.saturation_fraction,
             "num_passive_points": self.num_passive_points, "planner_fallback": self.planner_fallback,
             "record_duration_s": float(self.times[-1]) if self.times.size else 0.0,
             "leaderboard": None if lb is None else lb.as_dict(),
@@ -237,10 +262,9 @@ def failed_iteration(iteration: int, message: str, planner_time: float, num_poin
     num_points : int
         ε_u dataset size at that iteration.
     """
-    empty = TrialRecord.empty()
-    nan2 = np.full(2, np.nan)
-    outcome = TrialOutcome(nan2, nan2, np.full(4, np.nan), -math.inf, False, False, False, False, 0.0, None)
-    return IterationResult(iteration, None, message, planner_time, empty, outcome, num_points)
+    return IterationResult(iteration=iteration, plan=None, planning_error=message, planner_time=planner_time,
+                           record=TrialRecord.empty(), outcome=TrialOutcome.none(math.nan),
+                           num_passive_points=num_points)
 
 
 @dataclass(frozen=True)
@@ -254,7 +278,7 @@ class SwingUpResult:
     iterations : tuple[IterationResult, ...]
         Every trial, in order.
     success : bool
-        Some iteration succeeded (ours, strict).
+        Some iteration succeeded (the loop's criterion, every record's ``success``).
     iterations_to_success : int or None
         1-based index of the first successful iteration.
     true_parameters, nominal_parameters : PendubotParameters
@@ -289,7 +313,7 @@ class SwingUpResult:
         return {
             "mismatch": c.mismatch, "seed": c.seed, "learn": c.learn, "encoder_bits": c.sensing.encoder_bits,
             "distribution": str(c.distribution), "max_iterations": c.max_iterations,
-            "planner_cost": str(c.planner.cost), "disturbances": c.disturbances.active,
+            "planner_cost": str(c.planning.planner.cost), "disturbances": c.disturbances.active,
             "success": self.success, "iterations_to_success": self.iterations_to_success,
             "score_v2": None if good is None or good.leaderboard is None else good.leaderboard.score,
             "true_parameters": self.true_parameters.as_dict(), "nominal_parameters": self.nominal_parameters.as_dict(),

@@ -189,10 +189,10 @@ def robustness_points(variant: RobustnessVariant | str, *, policy_path: str | No
         for value in _values(condition, num_pulse_runs if condition == "pulses" else num_values):
             d = condition_disturbances(condition, float(value), period)
             if variant == RobustnessVariant.RELEARN:
-                points.append(RobustnessPoint(variant, condition, float(value), learning=replace(learning,
-                                                                                                 disturbances=d)))
+                run = {"learning": replace(learning, disturbances=d)}
             else:
-                points.append(RobustnessPoint(variant, condition, float(value), trial=base.with_disturbances(d)))
+                run = {"trial": base.with_disturbances(d)}
+            points.append(RobustnessPoint(variant=variant, condition=condition, value=float(value), **run))
     return points
 
 
@@ -207,15 +207,16 @@ def run_robustness_point(point: RobustnessPoint) -> dict[str, object]:
     Returns
     -------
     dict
-        ``variant``, ``condition``, ``value``, ``success`` (benchmark criterion; for ``"relearn"``: learned within
-        the run's ``max_iterations``), and the trial's summary (``trial``) or the learning run's
-        (``iterations_to_success``, ``learning``).
+        ``variant``, ``condition``, ``value``, ``success`` -- what the robustness score counts: for ``"online"`` /
+        ``"frozen"`` the trial's ``benchmark_success`` (the benchmark's final-state criterion), for ``"relearn"``
+        the learning run's ``success`` (the loop's criterion met within ``max_iterations``) --, and the trial's
+        summary (``trial``) or the learning run's (``iterations_to_success``, ``learning``).
     """
     v.instance("run_robustness_point", "point", point, RobustnessPoint)
     head = {"variant": str(point.variant), "condition": str(point.condition), "value": point.value}
     if point.trial is not None:
         trial = run_policy_trial_config(point.trial)
-        return {**head, "success": trial["success"], "trial": trial}
+        return {**head, "success": trial["benchmark_success"], "trial": trial}
     result = run_pendubot_swingup(point.learning)
     summary = result.summary()
     return {**head, "success": result.success, "iterations_to_success": result.iterations_to_success,

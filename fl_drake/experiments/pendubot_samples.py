@@ -21,8 +21,9 @@ import numpy as np
 
 from fl_drake import _validation as v
 from fl_drake.choices import SampleVelocity
-from fl_drake.config import ResidualLearningConfig
+from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.controller.trajectory_stabilizer import wrap_angle
+from fl_drake.experiments.pendubot_results import TrialRecord
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.residual.finite_difference import savgol_derivatives
@@ -95,8 +96,8 @@ class TrialSamples:
             (self.q, other.q), (self.qd, other.qd), (self.qdd, other.qdd), (self.torque, other.torque))))
 
 
-def smoothed_samples(measured: np.ndarray, torque: np.ndarray, period_s: float, window: int, polyorder: int,
-                     sample_velocity: SampleVelocity | str = SampleVelocity.CENTRAL) -> TrialSamples:
+def smoothed_samples(measured: np.ndarray, torque: np.ndarray, period_s: float,
+                     smoothing: EstimatorConfig) -> TrialSamples:
     """Every sample of a trial, smoothed non-causally (centred Savitzky–Golay over the whole record).
 
     Parameters
@@ -109,21 +110,22 @@ def smoothed_samples(measured: np.ndarray, torque: np.ndarray, period_s: float, 
         the samples are index-aligned.
     period_s : float
         [s].
-    window, polyorder : int
-        Savitzky–Golay settings.
-    sample_velocity : SampleVelocity
+    smoothing : EstimatorConfig
+        The Savitzky–Golay window and degree (a ``smoothing_window`` is required) and the sample velocity:
         ``"central"`` (the centred derivative) or ``"backward"`` (q̇ − Tc/2·q̈: the state velocity of a discrete
         semi-implicit-Euler plant at the sample).
     """
-    backward = v.choice("smoothed_samples", "sample_velocity", sample_velocity, SampleVelocity) \
-        == SampleVelocity.BACKWARD
+    v.instance("smoothed_samples", "smoothing", smoothing, EstimatorConfig)
+    if smoothing.smoothing_window is None:
+        raise v.fail("smoothed_samples", "smoothing", "an EstimatorConfig with a smoothing_window", smoothing)
+    backward = smoothing.sample_velocity == SampleVelocity.BACKWARD
     measured = np.asarray(measured, dtype=float)
     torque = np.asarray(torque, dtype=float).ravel()
     if torque.shape[0] != measured.shape[0]:
         raise ValueError(
             f"torque: expected {measured.shape[0]} samples (one per measured position), received {torque.shape[0]}"
         )
-    q, qd, qdd = savgol_derivatives(measured, period_s, window, polyorder)
+    q, qd, qdd = savgol_derivatives(measured, period_s, smoothing.smoothing_window, smoothing.polyorder)
     return TrialSamples(q, qd - 0.5 * period_s * qdd if backward else qd, qdd, torque)
 
 
@@ -152,8 +154,8 @@ def residual_targets(dynamics: PendubotDynamics, samples: TrialSamples) -> tuple
     return X, Y_u, actuated_residual(samples.torque[:, None], m_bar, a[:, None], n_bar[:, None])
 
 
-def passive_residual_samples(dynamics: PendubotDynamics, measured: np.ndarray, period_s: float, window: int,
-                             polyorder: int) -> tuple[np.ndarray, np.ndarray]:
+def passive_residual_samples(dynamics: PendubotDynamics, measured: np.ndarray, period_s: float,
+                             smoothing: EstimatorConfig) -> tuple[np.ndarray, np.ndarray]:
     """ε_u samples of a whole trial: X_u = (q, q̇, q̈_a), Y_u = q̈_u − q̈_u^pred (nominal model, no residual).
 
     Parameters
@@ -164,21 +166,21 @@ def passive_residual_samples(dynamics: PendubotDynamics, measured: np.ndarray, p
         (N, 2) measured positions every ``period_s`` [rad].
     period_s : float
         [s].
-    window, polyorder : int
-        Savitzky–Golay settings (centred, non-causal).
+    smoothing : EstimatorConfig
+        The centred, non-causal Savitzky–Golay smoothing (see :func:`smoothed_samples`).
 
     Returns
     -------
     tuple[numpy.ndarray, numpy.ndarray]
         X (N, 5), Y (N, 1) [rad/s²].
     """
-    samples = smoothed_samples(measured, np.zeros(np.shape(measured)[0]), period_s, window, polyorder)
+    samples = smoothed_samples(measured, np.zeros(np.shape(measured)[0]), period_s, smoothing)
     X, Y_u, _ = residual_targets(dynamics, samples)
     return X, Y_u
 
 
 def actuated_residual_samples(dynamics: PendubotDynamics, measured: np.ndarray, torque: np.ndarray, period_s: float,
-                              window: int, polyorder: int) -> tuple[np.ndarray, np.ndarray]:
+                              smoothing: EstimatorConfig) -> tuple[np.ndarray, np.ndarray]:
     """Offline ε_a samples of a whole trial: X = (q, q̇, q̈_a), Y_a = τ − M̄(q) q̈_a − n̄(q, q̇) (nominal model).
 
     Parameters
@@ -191,22 +193,20 @@ def actuated_residual_samples(dynamics: PendubotDynamics, measured: np.ndarray, 
         (N,) applied (saturated) shoulder torque at the same steps [N·m] (see :func:`smoothed_samples`).
     period_s : float
         [s].
-    window, polyorder : int
-        Savitzky–Golay settings (centred, non-causal).
+    smoothing : EstimatorConfig
+        The centred, non-causal Savitzky–Golay smoothing (see :func:`smoothed_samples`).
 
     Returns
     -------
     tuple[numpy.ndarray, numpy.ndarray]
         X (N, 5), Y (N, 1) [N·m].
     """
-    X, _, Y_a = residual_targets(dynamics, smoothed_samples(measured, torque, period_s, window, polyorder))
+    X, _, Y_a = residual_targets(dynamics, smoothed_samples(measured, torque, period_s, smoothing))
     return X, Y_a
 
 
-def trial_samples(times: np.ndarray, states: np.ndarray, reference: np.ndarray, measured: np.ndarray,
-                  torque: np.ndarray, period_s: float, window: int, polyorder: int, error_limit: float,
-                  velocity_limit: float, sample_velocity: SampleVelocity | str = SampleVelocity.CENTRAL
-                  ) -> TrialSamples:
+def trial_samples(record: TrialRecord, *, period_s: float, smoothing: EstimatorConfig, error_limit: float,
+                  velocity_limit: float) -> TrialSamples:
     """The samples of one trial the offline fits may use.
 
     Samples are kept up to 0.2 s after the first time the tracking error exceeds ``error_limit`` (beyond, the
@@ -215,34 +215,31 @@ def trial_samples(times: np.ndarray, states: np.ndarray, reference: np.ndarray, 
 
     Parameters
     ----------
-    times : numpy.ndarray
-        (N,) [s].
-    states, reference : numpy.ndarray
-        (N, 4) true and reference states (for the tracking error).
-    measured : numpy.ndarray
-        (N, 2) measured positions [rad].
-    torque : numpy.ndarray
-        (N,) applied torque [N·m].
+    record : TrialRecord
+        The trial's logs (times, true and reference states for the tracking error, measured positions, torque).
     period_s : float
         [s].
-    window, polyorder : int
-        Offline Savitzky–Golay settings.
+    smoothing : EstimatorConfig
+        The offline smoothing (see :func:`smoothed_samples`; ``TrialDataConfig.smoothing`` once resolved).
     error_limit : float
         [rad].
     velocity_limit : float
         [rad/s].
-    sample_velocity : SampleVelocity
-        See :func:`smoothed_samples`.
 
     Returns
     -------
     TrialSamples
         Empty when the trial is shorter than the window.
     """
-    n = measured.shape[0]
+    v.instance("trial_samples", "record", record, TrialRecord)
+    v.instance("trial_samples", "smoothing", smoothing, EstimatorConfig)
+    if smoothing.smoothing_window is None:
+        raise v.fail("trial_samples", "smoothing", "an EstimatorConfig with a smoothing_window", smoothing)
+    times, states, reference, measured = record.times, record.states, record.reference, record.measured
+    n, window = measured.shape[0], smoothing.smoothing_window
     if n < window:
         return TrialSamples.empty()
-    samples = smoothed_samples(measured, torque[:n], period_s, window, polyorder, sample_velocity)
+    samples = smoothed_samples(measured, record.torque[:n], period_s, smoothing)
     error = np.abs(wrap_angle(states[:n, :2] - reference[:n, :2])).max(axis=1)
     beyond = np.flatnonzero(error > error_limit)
     t_end = times[beyond[0]] + 0.2 if beyond.size else times[n - 1]

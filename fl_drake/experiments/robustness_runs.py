@@ -28,8 +28,8 @@ def _say(progress: Callable[[str], None] | None, message: str) -> None:
         progress(message)
 
 
-def run_pendubot_robustness(out: str | Path, variants: Sequence[str] = values(RobustnessVariant), quick: bool = False,
-                            executor: cf.Executor | None = None, max_workers: int | None = None,
+def run_pendubot_robustness(out: str | Path, *, variants: Sequence[str] = values(RobustnessVariant),
+                            quick: bool = False, executor: cf.Executor | None = None, max_workers: int | None = None,
                             policy: str | Path | None = None, seed: int = 0,
                             progress: Callable[[str], None] | None = None) -> dict[str, object]:
     """The benchmark's robustness protocol on the learned Pendubot controller (see the module docstring).
@@ -115,7 +115,7 @@ def run_pendubot_robustness(out: str | Path, variants: Sequence[str] = values(Ro
     return report
 
 
-def run_iiwa_robustness(out: str | Path, quick: bool = False, executor: cf.Executor | None = None,
+def run_iiwa_robustness(out: str | Path, *, quick: bool = False, executor: cf.Executor | None = None,
                         max_workers: int | None = None, progress: Callable[[str], None] | None = None
                         ) -> dict[str, object]:
     """The iiwa grid of :mod:`~fl_drake.experiments.iiwa_robustness` (nominal, learned, oracle at every point).
