@@ -123,4 +123,20 @@ class ControllerDiagram:
         if name not in self.learners:
             raise v.fail("ControllerDiagram.gp", "name", f"one of {sorted(self.learners)}", name)
         learner = self.learners[name]
-        return learner.gp_in(learner.GetMyContextFromRoot(context))
+        return learner.gp_in(self.subsystem_context(learner, context))
+
+    def subsystem_context(self, system: System, context: Context) -> Context:
+        """The (mutable) context of one of the controller's systems in ``context``.
+
+        Parameters
+        ----------
+        system : System
+            A system of :attr:`diagram`.
+        context : Context
+            A context of :attr:`diagram` itself (e.g. :attr:`ControllerLoop.context`, also when the Diagram sits
+            in another one) or a root context of a Diagram that contains it.
+        """
+        try:
+            return self.diagram.GetMutableSubsystemContext(system, context)
+        except RuntimeError:  # not this Diagram's own context: a root context that contains it
+            return system.GetMyMutableContextFromRoot(context)

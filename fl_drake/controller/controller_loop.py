@@ -105,8 +105,8 @@ class ControllerLoop:
             raise v.fail("ControllerLoop.reset", "t0", f"a whole multiple of the period {self._period:g} s", t0)
         fresh = self._controller.diagram.CreateDefaultContext()
         for learner in self._controller.learners.values():  # keep what was learned
-            gp = learner.gp_in(learner.GetMyContextFromRoot(self._context))
-            learner.reset_dataset(learner.GetMyMutableContextFromRoot(fresh), gp)
+            gp = learner.gp_in(self._controller.subsystem_context(learner, self._context))
+            learner.reset_dataset(self._controller.subsystem_context(learner, fresh), gp)
         for name in self._controller.extra_inputs:
             port = self._controller.diagram.GetInputPort(name)
             port.FixValue(fresh, np.zeros(port.size()))
