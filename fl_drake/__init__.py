@@ -49,7 +49,6 @@ _EXPORTS = {
     "TorqueResidualTarget": "fl_drake.residual",
     "ActuatedResidualTarget": "fl_drake.residual",
     "GaussianProcessResidualLearner": "fl_drake.residual",
-    "ResidualLearnerConfig": "fl_drake.residual",
     "SinusoidalTrajectory": "fl_drake.controller",
     "SinusoidalTrajectoryConfig": "fl_drake.controller",
     "TrajectoryStabilizer": "fl_drake.controller",

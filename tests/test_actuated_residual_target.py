@@ -8,6 +8,7 @@ from pydrake.systems.analysis import Simulator
 
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.diagrams.swingup import SwingUpTrialConfig, build_swingup_diagram, nominal_pendubot_plant
+from fl_drake.experiments.pendubot_settings import TrialSettings
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
@@ -96,10 +97,10 @@ def test_closed_loop_pairs_are_exact_with_the_true_model(acceleration_input):
     """With nominal = true model, Y_a must vanish for every sample: only the correctly delayed torque does that."""
     params = PendubotParameters()
     gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0,) * 5), GPConfig(capacity=1000))
+    settings = TrialSettings(estimator=EstimatorConfig(), actuated=ResidualLearningConfig(
+        acceleration_input=acceleration_input, skip_saturated=False))
     trial = build_swingup_diagram(SwingUpTrialConfig(
-        true_parameters=params, nominal_parameters=params, schedule=_schedule(), actuated_gp=gp,
-        estimator=EstimatorConfig(), actuated=ResidualLearningConfig(acceleration_input=acceleration_input,
-                                                                     skip_saturated=False)))
+        true_parameters=params, nominal_parameters=params, schedule=_schedule(), actuated_gp=gp, settings=settings))
     simulator = Simulator(trial.diagram)
     simulator.AdvanceTo(0.5)
     data = trial.learner.gp_in(trial.learner.GetMyContextFromRoot(simulator.get_context()))

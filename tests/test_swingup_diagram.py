@@ -76,14 +76,17 @@ def test_trial_config_holds_the_shared_settings_resolved():
 def test_systems_are_named_ports_exported_and_loggers_returned():
     trial = build_swingup_diagram(_config())
     names = {s.get_name() for s in trial.diagram.GetSystems()}
-    assert {"plant", "encoder", "estimator", "stabilizer", "controller", "residual_target", "learner", "query"} <= names
+    assert {"plant", "encoder", "controller", "to_actuators"} <= names
+    inside = {s.get_name() for s in trial.controller.diagram.GetSystems()}
+    assert {"estimator", "stabilizer", "law", "pairing", "learner", "query", "to_joints"} <= inside
     assert trial.diagram.get_name() == "swingup"
-    for port, size in (("plant_state", 4), ("actuation", 1), ("reference_state", 4)):
+    for port, size in (("plant_state", 4), ("torque", 2), ("reference_state", 4)):
         assert trial.diagram.GetOutputPort(port).size() == size
     assert set(trial.loggers) == {"state", "measured", "torque", "residual", "command", "reference", "saturated"}
+    assert set(trial.controller.learners) == {"actuated"}
     plain = build_swingup_diagram(_config(actuated_gp=None))
-    assert plain.learner is None and plain.target is None
-    assert "zero_residual" in {s.get_name() for s in plain.diagram.GetSystems()}
+    assert plain.learner is None and plain.target is None and not plain.controller.learners
+    assert "zero_residual" in {s.get_name() for s in plain.controller.diagram.GetSystems()}
 
 
 @pytest.mark.parametrize("delay_steps", [0, 2])

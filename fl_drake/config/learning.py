@@ -2,7 +2,7 @@
 
 One :class:`ResidualLearningConfig` per residual, shared by both robots: the iiwa's torque residual ε
 (``IiwaTrackingConfig.learning``), the Pendubot's online actuated residual ε_a and its passive residual ε_u fitted
-between trials (``PendubotSwingUpConfig.actuated`` / ``.passive``). The GP's own numerics are one
+between trials (``PendubotSwingUpConfig.actuated`` / ``.offline.passive``). The GP's own numerics are one
 :class:`~fl_drake.learning.GPConfig`; left as None it is chosen from what the run states about its sensors
 (:meth:`fl_drake.config.SensingConfig.recommended_gp`), so a user who states a 16-bit encoder gets GP noise settings
 that fit it.

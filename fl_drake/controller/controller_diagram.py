@@ -35,7 +35,7 @@ from pydrake.systems.framework import Context, Diagram, InputPort, OutputPort, S
 
 from fl_drake import _validation as v
 from fl_drake.learning import OnlineGaussianProcess
-from fl_drake.residual._gp_learner_new import GaussianProcessResidualLearner
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 
 __all__ = ["ControllerDiagram"]
 

@@ -39,8 +39,8 @@ from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 from fl_drake.controller.model_change_correction import ModelChangeCorrection
 from fl_drake.controller.trajectory_source import SinusoidalTrajectory
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
-from fl_drake.residual._gp_learner_new import GaussianProcessResidualLearner, ResidualLearnerConfig
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 
 __all__ = ["FL_LAWS", "IiwaController", "build_iiwa_controller", "nominal_model"]
@@ -190,7 +190,7 @@ def build_iiwa_controller(config: object, *, estimate_perturbation: bool = False
         pairing = systems["pairing"] = builder.AddNamedSystem(
             "pairing", TorqueResidualTarget(nominal, context, target_config))
         learner = systems["learner"] = learners["torque"] = builder.AddNamedSystem(
-            "learner", GaussianProcessResidualLearner(gp, ResidualLearnerConfig(period_s=tc)))
+            "learner", GaussianProcessResidualLearner(gp, period_s=tc))
         correction = learner.get_prediction_output_port()
         query = builder.AddNamedSystem("query", Multiplexer([2 * n, n]))
         builder.Connect(estimate, query.get_input_port(0))

@@ -36,55 +36,11 @@ from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
-from fl_drake.residual._gp_learner_new import GaussianProcessResidualLearner, ResidualLearnerConfig
 from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 
-__all__ = ["PendubotControllerParts", "build_pendubot_controller", "nominal_pendubot_plant"]
-
-
-@dataclass(frozen=True)
-class PendubotControllerParts:
-    """What the Pendubot's controller is made of, as plain picklable data (a policy or a trial provides it).
-
-    Parameters
-    ----------
-    nominal_parameters : PendubotParameters
-        The controller's model (its torque limit is the law's clip).
-    schedule : FeedbackSchedule
-        The plan and its gains as arrays (:func:`fl_drake.planning.swing_up_feedback`).
-    actuated_gp : OnlineGaussianProcess or None
-        ε_a GP, input (q, q̇, q̈_a or u) (5,), output (1,) [N·m]; None = no ε_a (a zero residual).
-    period_s : float
-        Control period Tc [s], > 0.
-    sensing : SensingConfig
-        The stated position sensor (a stated delay shifts the pairing).
-    estimator : EstimatorConfig
-        The finite-difference estimator (resolved).
-    actuated : ResidualLearningConfig
-        Training-pair choices of ε_a (``acceleration_input``, ``state_source``, ``skip_saturated``).
-    """
-
-    nominal_parameters: PendubotParameters
-    schedule: FeedbackSchedule
-    actuated_gp: OnlineGaussianProcess | None
-    period_s: float
-    sensing: SensingConfig
-    estimator: EstimatorConfig
-    actuated: ResidualLearningConfig
-
-    def __post_init__(self) -> None:
-        o = type(self).__name__
-        v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters)
-        v.instance(o, "schedule", self.schedule, FeedbackSchedule)
-        v.instance(o, "actuated_gp", self.actuated_gp, OnlineGaussianProcess, optional=True)
-        if self.actuated_gp is not None and (self.actuated_gp.input_dim, self.actuated_gp.output_dim) != (5, 1):
-            raise v.fail(o, "actuated_gp", "a GP with input_dim 5 and output_dim 1", self.actuated_gp)
-        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        v.instance(o, "sensing", self.sensing, SensingConfig)
-        v.instance(o, "estimator", self.estimator, EstimatorConfig)
-        v.instance(o, "actuated", self.actuated, ResidualLearningConfig)
-        self.sensing.delay_steps(self.period_s)
+__all__ = ["build_pendubot_controller", "nominal_pendubot_plant"]
 
 
 def nominal_pendubot_plant(parameters: PendubotParameters) -> tuple[MultibodyPlant, Context]:
@@ -101,15 +57,36 @@ def nominal_pendubot_plant(parameters: PendubotParameters) -> tuple[MultibodyPla
     return plant, plant.CreateDefaultContext()
 
 
-def _parts(source: object) -> PendubotControllerParts:
-    """The controller's parts from a :class:`PendubotControllerParts` or an object that provides them."""
-    if isinstance(source, PendubotControllerParts):
-        return source
-    provide = getattr(source, "controller_parts", None)
-    if not callable(provide):
-        raise v.fail("build_pendubot_controller", "policy", "a SwingUpPolicy, a SwingUpTrialConfig or "
-                     "PendubotControllerParts", type(source).__name__)
-    return provide()
+@dataclass(frozen=True)
+class _Parts:
+    nominal_parameters: PendubotParameters
+    schedule: FeedbackSchedule
+    actuated_gp: OnlineGaussianProcess | None
+    period_s: float
+    sensing: SensingConfig
+    estimator: EstimatorConfig
+    actuated: ResidualLearningConfig
+
+
+def _parts(policy: object) -> _Parts:
+    """What the controller is made of, read from a policy or a trial config (checked, with named errors)."""
+    o = "build_pendubot_controller"
+    settings = getattr(policy, "settings", None)
+    missing = [name for name in ("nominal_parameters", "schedule", "actuated_gp") if not hasattr(policy, name)]
+    if missing or settings is None:
+        raise v.fail(o, "policy", "a SwingUpPolicy or a SwingUpTrialConfig (nominal_parameters, schedule, "
+                     "actuated_gp, settings)", type(policy).__name__)
+    v.instance(o, "policy.nominal_parameters", policy.nominal_parameters, PendubotParameters)
+    v.instance(o, "policy.schedule", policy.schedule, FeedbackSchedule)
+    gp = v.instance(o, "policy.actuated_gp", policy.actuated_gp, OnlineGaussianProcess, optional=True)
+    if gp is not None and (gp.input_dim, gp.output_dim) != (5, 1):
+        raise v.fail(o, "policy.actuated_gp", "a GP with input_dim 5 and output_dim 1", gp)
+    estimator = v.instance(o, "policy.settings.estimator", settings.estimator, EstimatorConfig)
+    return _Parts(nominal_parameters=policy.nominal_parameters, schedule=policy.schedule, actuated_gp=gp,
+                  period_s=v.positive(o, "policy.settings.period_s", settings.period_s, unit="s"),
+                  sensing=v.instance(o, "policy.settings.sensing", settings.sensing, SensingConfig),
+                  estimator=estimator,
+                  actuated=v.instance(o, "policy.settings.actuated", settings.actuated, ResidualLearningConfig))
 
 
 def build_pendubot_controller(policy: object, learn_online: bool = True, *,
@@ -118,9 +95,10 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
 
     Parameters
     ----------
-    policy : SwingUpPolicy or SwingUpTrialConfig or PendubotControllerParts
-        The plan, its gains, the nominal model, the ε_a GP and the sensing / estimator / pairing settings
-        (anything with a ``controller_parts()`` method returning :class:`PendubotControllerParts`).
+    policy : SwingUpPolicy or SwingUpTrialConfig
+        The plan and its gains (``schedule``), the nominal model (``nominal_parameters``), the ε_a GP
+        (``actuated_gp``) and the settings of its trials (``settings``: period, stated sensor, resolved estimator,
+        ε_a training pairs).
     learn_online : bool
         Whether ε_a adds samples during the run (False: prediction from the policy's GP only).
     estimate_perturbation : bool
@@ -132,6 +110,7 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
         With ``learners = {"actuated": learner}`` when the policy has an ε_a GP.
     """
     parts = _parts(policy)
+    parts.sensing.delay_steps(parts.period_s)
     learn_online = v.boolean("build_pendubot_controller", "learn_online", learn_online)
     tc = parts.period_s
     nominal, context = nominal_pendubot_plant(parts.nominal_parameters)
@@ -164,8 +143,7 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
         pairing = systems["pairing"] = builder.AddNamedSystem(
             "pairing", ActuatedResidualTarget(nominal, context, target_config))
         learner = systems["learner"] = learners["actuated"] = builder.AddNamedSystem(
-            "learner", GaussianProcessResidualLearner(parts.actuated_gp, ResidualLearnerConfig(
-                period_s=tc, learn=learn_online)))
+            "learner", GaussianProcessResidualLearner(parts.actuated_gp, period_s=tc, learn=learn_online))
         query = builder.AddNamedSystem("query", Multiplexer([4, 1]))
         builder.Connect(estimator.get_sample_output_port(), pairing.get_sample_input_port())
         builder.Connect(estimator.get_sample_valid_output_port(), pairing.get_sample_valid_input_port())

@@ -1,28 +1,25 @@
-"""One Pendubot swing-up trial: true discrete plant, sensing, collocated PFL + plan stabilizer, online ε_a.
+"""One Pendubot swing-up trial: the true plant and its world, joined to the plant-free controller by two ports.
 
 :func:`build_swingup_diagram` takes one picklable :class:`SwingUpTrialConfig` (as
-:func:`~fl_drake.diagrams.build_tracking_diagram` takes its config) and names every system. Signal flow (one control
-period Tc; every block is a direct-feedthrough function of its input plus its own memory, so the torque at t_k uses
-q_k)::
+:func:`~fl_drake.diagrams.build_tracking_diagram` takes its config) and composes, and only composes::
 
-    plant ─state─▶ encoder ─q─▶ [delay, position noise] ─▶ estimator ─(q, q̇)_k─▶ [velocity noise] ─▶ stabilizer
-      ▲                                                        │ sample (q, q̇, q̈)_{k−lag}          │ u_k
-      │                                                        ▼                                   ▼
-      │                              residual_target ◀── (q̂, τ, u, saturated)_k ── controller (PFL) ◀── ε_a
-      │                                    │ X, Y_a of step k − lag                     │ τ_k        ▲
-      │                                    ▼                                            ▼            │
-      │                                 learner ◀── query (q̂_k, u_k) ──────────────────┘     prediction (ZOH)
-      └── [friction, pulses] ── [torque response, torque noise, rotor padding] ◀── τ_k
+    ┌──────────────────────────── world ─────────────────────────────┐      ┌──────── controller ────────┐
+    true plant ─state─▶ encoder ─▶ [delay, position noise] ─────────────┼─ measured_position ─▶ (build_pendubot_│
+    (the true parameters, scaled; rotor inertia; friction, pulses)      │                       controller)  │
+      ▲                                                                 │                                    │
+      └── actuation ◀─ [ZOH if continuous] ◀─ [torque response, noise] ◀┼────── torque (τ_a, 0) ◀────────────┘
 
-The learner's update at t_k adds the pair of step k − lag and predicts ε_a at (q̂_k, u_k); that prediction is held
-and acts from step k + 1 on. The target pairs each sample with the actuation that acted over its step, so the
-one-step hold does not corrupt the pairs. The bracketed stages are the :class:`~fl_drake.Disturbances` of the trial
-(:mod:`fl_drake.diagrams.disturbances`): conditions the controller is not told about. The residual target pairs the
-sample with the *commanded* actuation: a torque disturbance after it is part of what ε_a must learn.
+The controller (:func:`~fl_drake.controller.build_pendubot_controller`: estimator, plan stabilizer (TVLQR, then the
+balancing LQR), collocated PFL, ε_a pairing and learner) follows the contract of
+:mod:`fl_drake.controller.controller_diagram`: the torque on ``[t_k, t_{k+1})`` comes from the measurements up to
+``t_k``; its ε_a pairs the a-posteriori sample of step ``k − lag`` with the actuation it commanded over that step (a
+torque disturbance after it is part of what ε_a must learn). The bracketed stages are the
+:class:`~fl_drake.Disturbances` of the trial (:mod:`fl_drake.diagrams.disturbances`): conditions the controller is not
+told about; velocity noise perturbs what the controller believes and enters at its ``estimate_perturbation``.
 
 The controller's nominal plant is built from ``nominal_parameters`` (a continuous plant outside the Diagram); the true
 plant from ``true_parameters`` scaled by ``Disturbances.plant_scaling``, with the reflected rotor inertia of
-``Disturbances.rotor_inertia``.
+``Disturbances.rotor_inertia``, stepping at ``plant_time_step_s``.
 """
 
 from __future__ import annotations
@@ -33,26 +30,23 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, VectorLogSink
+from pydrake.systems.framework import Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import MatrixGain, VectorLogSink, ZeroOrderHold
 
 from fl_drake import _validation as v
 from fl_drake.config.disturbances import Disturbances
-from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
-from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
+from fl_drake.controller.controller_diagram import ControllerDiagram
+from fl_drake.controller.pendubot_controller import build_pendubot_controller, nominal_pendubot_plant
+from fl_drake.diagrams._tracking_stages import velocity_perturbation
 from fl_drake.diagrams.disturbances import (
     add_actuation_disturbances,
     add_generalized_force_disturbances,
     add_measurement_disturbances,
-    add_velocity_noise,
 )
 from fl_drake.experiments.pendubot_settings import TrialSettings
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
-from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
-from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
-from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
 from fl_drake.world.joint_encoder import JointEncoder
 from fl_drake.world.plant_disturbances import add_rotor_actuators, apply_rotor_inertia, scaled_pendubot_parameters
 
@@ -83,6 +77,9 @@ class SwingUpTrialConfig:
         Initial ε_a GP, input (q, q̇, q̈_a or u) (5,), output (1,) [N·m]; None = no ε_a (a zero residual).
     learn_online : bool
         Whether the ε_a learner adds samples during the trial (False = prediction from ``actuated_gp`` only).
+    plant_time_step_s : float or None
+        Time step of the simulated true plant [s]: None = the control period; a whole divisor of it; 0 = a
+        continuous plant (the torque reaches it through a ``ZeroOrderHold``).
     disturbances : Disturbances
         Conditions the controller is not told about.
     seed : int
@@ -95,6 +92,7 @@ class SwingUpTrialConfig:
     settings: TrialSettings = field(default_factory=TrialSettings)
     actuated_gp: OnlineGaussianProcess | None = None
     learn_online: bool = True
+    plant_time_step_s: float | None = None
     disturbances: Disturbances = field(default_factory=Disturbances)
     seed: int = 0
 
@@ -109,6 +107,13 @@ class SwingUpTrialConfig:
         if self.actuated_gp is not None and (self.actuated_gp.input_dim, self.actuated_gp.output_dim) != (5, 1):
             raise v.fail(o, "actuated_gp", "a GP with input_dim 5 and output_dim 1", self.actuated_gp)
         object.__setattr__(self, "learn_online", v.boolean(o, "learn_online", self.learn_online))
+        if self.plant_time_step_s is not None:
+            step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
+            ratio = self.period_s / step if step > 0.0 else 1.0
+            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                raise v.fail(o, "plant_time_step_s", f"None, 0 or a whole divisor of the period {self.period_s:g} s",
+                             self.plant_time_step_s)
+            object.__setattr__(self, "plant_time_step_s", step)
         v.instance(o, "disturbances", self.disturbances, Disturbances)
         object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
         self.disturbances.delay_steps(self.period_s)
@@ -119,6 +124,11 @@ class SwingUpTrialConfig:
     estimator = property(lambda self: self.settings.estimator, doc="The resolved estimator (``settings``).")
     actuated = property(lambda self: self.settings.actuated, doc="ε_a training-pair settings (``settings``).")
 
+    @property
+    def plant_time_step(self) -> float:
+        """The true plant's time step [s]: ``plant_time_step_s``, or the period when it is None (0: continuous)."""
+        return self.period_s if self.plant_time_step_s is None else self.plant_time_step_s
+
 
 @dataclass(frozen=True)
 class SwingUpDiagram:
@@ -127,25 +137,17 @@ class SwingUpDiagram:
     Attributes
     ----------
     diagram : Diagram
-        The whole trial, named ``"swingup"``; exported outputs ``plant_state`` (4,), ``actuation`` (1,) [N·m]
-        (the controller's saturated command) and ``reference_state`` (4,).
+        The whole trial, named ``"swingup"``; exported outputs ``plant_state`` (4,), ``torque`` (2,) [N·m] (the
+        controller's saturated command, passive entry 0) and ``reference_state`` (4,).
     plant : MultibodyPlant
-        The true (simulated) discrete plant, ``"plant"``.
-    nominal_plant : MultibodyPlant
-        The controller's continuous nominal plant (not in the Diagram).
-    nominal_context : Context
-        Its context (the nominal parameters).
-    controller : CollocatedPFLController
-        ``"controller"``.
-    stabilizer : TrajectoryStabilizer
-        ``"stabilizer"``.
-    encoder, estimator : LeafSystem
-        ``"encoder"``, ``"estimator"``.
-    target, learner : LeafSystem or None
-        ``"residual_target"`` and ``"learner"`` (None without ε_a).
+        The true (simulated) plant, ``"plant"``.
+    controller : ControllerDiagram
+        The plant-free controller (the subsystem ``"controller"``).
+    encoder : JointEncoder
+        ``"encoder"``, the world's position sensor.
     loggers : Mapping[str, VectorLogSink]
-        At Tc: ``"state"`` (4, true plant), ``"measured"`` (2, what the estimator receives), ``"torque"`` (1, the
-        commanded saturated torque), ``"residual"`` (1, ε_a acting), ``"command"`` (1, u), ``"reference"`` (4),
+        At Tc: ``"state"`` (4, true plant), ``"measured"`` (2, what the controller receives), ``"torque"`` (1, the
+        commanded saturated actuation), ``"residual"`` (1, ε_a acting), ``"command"`` (1, u), ``"reference"`` (4),
         ``"saturated"`` (1).
     scene_graph : SceneGraph or None
         Present when a Meshcat was given.
@@ -155,31 +157,34 @@ class SwingUpDiagram:
 
     diagram: Diagram
     plant: MultibodyPlant
-    nominal_plant: MultibodyPlant
-    nominal_context: Context
-    controller: CollocatedPFLController
-    stabilizer: TrajectoryStabilizer
+    controller: ControllerDiagram
     encoder: JointEncoder
-    estimator: FiniteDifferenceEstimator
-    target: ActuatedResidualTarget | None
-    learner: GaussianProcessResidualLearner | None
     loggers: Mapping[str, VectorLogSink]
     scene_graph: SceneGraph | None
     config: SwingUpTrialConfig
 
+    nominal_plant = property(lambda self: self.controller.nominal_plant, doc="The controller's nominal plant.")
+    nominal_context = property(lambda self: self.controller.nominal_context, doc="Its context (nominal parameters).")
 
-def nominal_pendubot_plant(parameters: PendubotParameters) -> tuple[MultibodyPlant, Context]:
-    """The controller's continuous Pendubot plant of ``parameters`` and its default context.
+    @property
+    def stabilizer(self) -> System:
+        """The controller's ``stabilizer``."""
+        return self.controller.systems["stabilizer"]
 
-    Parameters
-    ----------
-    parameters : PendubotParameters
-        The nominal model.
-    """
-    plant = MultibodyPlant(0.0)
-    add_pendubot(plant, parameters)
-    plant.Finalize()
-    return plant, plant.CreateDefaultContext()
+    @property
+    def estimator(self) -> System:
+        """The controller's ``estimator``."""
+        return self.controller.systems["estimator"]
+
+    @property
+    def target(self) -> System | None:
+        """The controller's ε_a ``pairing`` (None without ε_a)."""
+        return self.controller.systems.get("pairing")
+
+    @property
+    def learner(self) -> System | None:
+        """The controller's ε_a ``learner`` (None without ε_a)."""
+        return self.controller.systems.get("learner")
 
 
 def _named(builder: DiagramBuilder, system, name: str):
@@ -191,7 +196,7 @@ def _named(builder: DiagramBuilder, system, name: str):
 def _true_plant(builder: DiagramBuilder, config: SwingUpTrialConfig, scene_graph: SceneGraph | None
                 ) -> MultibodyPlant:
     d = config.disturbances
-    plant = MultibodyPlant(config.period_s)
+    plant = MultibodyPlant(config.plant_time_step)
     plant.set_name("plant")
     if scene_graph is not None:
         plant.RegisterAsSourceForSceneGraph(scene_graph)
@@ -203,20 +208,8 @@ def _true_plant(builder: DiagramBuilder, config: SwingUpTrialConfig, scene_graph
     return plant
 
 
-def _sensing(builder: DiagramBuilder, config: SwingUpTrialConfig, plant: MultibodyPlant):
-    tc = config.period_s
-    encoder = _named(builder, JointEncoder(2, config.sensing, period_s=tc, seed=config.seed), "encoder")
-    builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
-    measured = add_measurement_disturbances(builder, encoder.get_measured_position_output_port(),
-                                            config.disturbances, tc)
-    estimator = _named(builder, FiniteDifferenceEstimator(2, config.estimator, period_s=tc), "estimator")
-    builder.Connect(measured, estimator.get_measured_position_input_port())
-    estimate = add_velocity_noise(builder, estimator.get_estimated_state_output_port(), config.disturbances, tc)
-    return encoder, estimator, measured, estimate
-
-
 def build_swingup_diagram(config: SwingUpTrialConfig, meshcat: Meshcat | None = None) -> SwingUpDiagram:
-    """Build one swing-up trial (see the module docstring for the wiring and timing).
+    """Build one swing-up trial: world + plant-free controller (see the module docstring).
 
     Parameters
     ----------
@@ -232,69 +225,50 @@ def build_swingup_diagram(config: SwingUpTrialConfig, meshcat: Meshcat | None = 
     """
     v.instance("build_swingup_diagram", "config", config, SwingUpTrialConfig)
     tc, d = config.period_s, config.disturbances
+    noisy_velocity = bool(np.any(np.asarray(d.velocity_noise_std, dtype=float) > 0.0))
+    controller = build_pendubot_controller(config, config.learn_online, estimate_perturbation=noisy_velocity)
     builder = DiagramBuilder()
     scene_graph = _named(builder, SceneGraph(), "scene_graph") if meshcat is not None else None
     plant = _true_plant(builder, config, scene_graph)
-    nominal, nominal_context = nominal_pendubot_plant(config.nominal_parameters)
-    encoder, estimator, measured, estimate = _sensing(builder, config, plant)
-    s = config.schedule
-    stabilizer = _named(builder, TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, s.goal_state,
-                                                      s.goal_gain), "stabilizer")
-    controller = _named(builder, CollocatedPFLController(nominal, nominal_context), "controller")
-    builder.Connect(estimate, stabilizer.get_estimated_state_input_port())
-    builder.Connect(estimate, controller.get_estimated_state_input_port())
-    command = stabilizer.get_acceleration_command_output_port()
-    builder.Connect(command, controller.get_acceleration_command_input_port())
-    actuation = controller.get_actuation_output_port()
-    limits = (config.true_parameters.torque_limit,)
-    builder.Connect(add_actuation_disturbances(builder, actuation, plant, d, tc, limits),
-                    plant.get_actuation_input_port())
+    builder.AddNamedSystem("controller", controller.diagram)
+    encoder = _named(builder, JointEncoder(2, config.sensing, period_s=tc, seed=config.seed), "encoder")
+    builder.Connect(plant.get_state_output_port(), encoder.get_plant_state_input_port())
+    measured = add_measurement_disturbances(builder, encoder.get_measured_position_output_port(), d, tc)
+    builder.Connect(measured, controller.get_measured_position_input_port())
+    if noisy_velocity:
+        builder.Connect(velocity_perturbation(builder, d, 2, tc),
+                        controller.diagram.GetInputPort("estimate_perturbation"))
+    torque = controller.get_torque_output_port()
+    to_actuators = _named(builder, MatrixGain(controller.nominal_plant.MakeActuationMatrix().T), "to_actuators")
+    builder.Connect(torque, to_actuators.get_input_port())
+    commanded = to_actuators.get_output_port()
+    actuation = add_actuation_disturbances(builder, commanded, plant, d, tc, (config.true_parameters.torque_limit,))
+    if config.plant_time_step == 0.0:  # the world's D/A converter: τ_k over the closed step
+        hold = _named(builder, ZeroOrderHold(tc, actuation.size()), "torque_hold")
+        builder.Connect(actuation, hold.get_input_port())
+        actuation = hold.get_output_port()
+    builder.Connect(actuation, plant.get_actuation_input_port())
     force = add_generalized_force_disturbances(builder, plant, d)
     if force is not None:
         builder.Connect(force, plant.get_applied_generalized_force_input_port())
-    target = learner = None
-    if config.actuated_gp is None:
-        residual = _named(builder, ConstantVectorSource(np.zeros(1)), "zero_residual").get_output_port()
-    else:
-        a = config.actuated
-        target = _named(builder, ActuatedResidualTarget(nominal, nominal_context, ActuatedResidualTargetConfig
-                                                        .for_estimator(config.estimator, tc, a,
-                                                                       config.sensing.delay_steps(tc))),
-                        "residual_target")
-        learner = _named(builder, GaussianProcessResidualLearner(config.actuated_gp, ResidualLearnerConfig(
-            period_s=tc, learn=config.learn_online)), "learner")
-        query = _named(builder, Multiplexer([4, 1]), "query")
-        builder.Connect(estimator.get_sample_output_port(), target.get_sample_input_port())
-        builder.Connect(estimator.get_sample_valid_output_port(), target.get_sample_valid_input_port())
-        builder.Connect(estimate, target.get_applied_state_input_port())
-        builder.Connect(actuation, target.get_applied_actuation_input_port())
-        builder.Connect(command, target.get_acceleration_command_input_port())
-        builder.Connect(controller.get_saturated_output_port(), target.get_applied_saturated_input_port())
-        builder.Connect(target.get_training_input_output_port(), learner.get_training_input_input_port())
-        builder.Connect(target.get_training_target_output_port(), learner.get_training_target_input_port())
-        builder.Connect(target.get_training_valid_output_port(), learner.get_training_valid_input_port())
-        builder.Connect(estimate, query.get_input_port(0))
-        builder.Connect(command, query.get_input_port(1))
-        builder.Connect(query.get_output_port(0), learner.get_query_input_port())
-        residual = learner.get_prediction_output_port()
-    builder.Connect(residual, controller.get_residual_input_port())
-    logged = {"state": plant.get_state_output_port(), "measured": measured, "torque": actuation,
-              "residual": residual, "command": command, "reference": stabilizer.get_reference_state_output_port(),
-              "saturated": controller.get_saturated_output_port()}
+    logged = {"state": plant.get_state_output_port(), "measured": measured, "torque": commanded,
+              "residual": controller.get_output_port("correction"),
+              "command": controller.get_output_port("commanded_acceleration"),
+              "reference": controller.get_output_port("desired_state"),
+              "saturated": controller.get_output_port("saturated")}
     loggers = {}
     for name, port in logged.items():
         sink = _named(builder, VectorLogSink(port.size(), tc), f"log_{name}")
         builder.Connect(port, sink.get_input_port())
         loggers[name] = sink
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
-    builder.ExportOutput(actuation, "actuation")
-    builder.ExportOutput(stabilizer.get_reference_state_output_port(), "reference_state")
+    builder.ExportOutput(torque, "torque")
+    builder.ExportOutput(controller.get_output_port("desired_state"), "reference_state")
     if scene_graph is not None:
         builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
         builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name("swingup")
-    return SwingUpDiagram(diagram=diagram, plant=plant, nominal_plant=nominal, nominal_context=nominal_context,
-                          controller=controller, stabilizer=stabilizer, encoder=encoder, estimator=estimator,
-                          target=target, learner=learner, loggers=loggers, scene_graph=scene_graph, config=config)
+    return SwingUpDiagram(diagram=diagram, plant=plant, controller=controller, encoder=encoder, loggers=loggers,
+                          scene_graph=scene_graph, config=config)

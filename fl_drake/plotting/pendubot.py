@@ -57,12 +57,12 @@ def plot_swingup_iterations(result: SwingUpResult, path: str | Path) -> Path:
     first = trials[0]
     T1 = first.plan.duration
     mask = first.times <= T1
-    axes[0].plot(first.times[mask], np.abs(wrap_angle(first.actual[mask, 0] - first.reference[mask, 0])),
+    axes[0].plot(first.times[mask], np.abs(wrap_angle(first.actual[mask, 0] - first.record.reference[mask, 0])),
                  color="tab:blue", label="with ε_a")
     if result.without_residual is not None and result.without_residual.times.size:
         other = result.without_residual
         m2 = other.times <= T1
-        axes[0].plot(other.times[m2], np.abs(wrap_angle(other.actual[m2, 0] - other.reference[m2, 0])),
+        axes[0].plot(other.times[m2], np.abs(wrap_angle(other.actual[m2, 0] - other.record.reference[m2, 0])),
                      color="tab:red", label="without ε_a (PFL + feedback only)")
     axes[0].set_yscale("log")
     axes[0].set_title("iteration 1: |q_a − q_a,d|")
@@ -71,7 +71,7 @@ def plot_swingup_iterations(result: SwingUpResult, path: str | Path) -> Path:
     axes[0].legend(fontsize=8)
     for joint, ax in zip((0, 1), axes[1:], strict=True):
         for color, it in zip(colors, trials, strict=True):
-            ax.plot(it.times, it.reference[:, joint], "--", color=color, lw=1.2)
+            ax.plot(it.times, it.record.reference[:, joint], "--", color=color, lw=1.2)
             ax.plot(it.times, it.actual[:, joint], "-", color=color, lw=1.2,
                     label=f"iteration {it.iteration}" + (" ✓" if it.success else ""))
         ax.set_title(f"{'q_a (shoulder)' if joint == 0 else 'q_u (elbow)'}: reference dashed, actual solid")

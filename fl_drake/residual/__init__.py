@@ -2,7 +2,7 @@
 
 from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgol_derivatives
-from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 from fl_drake.residual.step_records import StepRecords, step_index
 
@@ -11,7 +11,6 @@ __all__ = [
     "ActuatedResidualTargetConfig",
     "FiniteDifferenceEstimator",
     "GaussianProcessResidualLearner",
-    "ResidualLearnerConfig",
     "StepRecords",
     "TorquePairingConfig",
     "TorqueResidualTarget",

@@ -1,69 +1,72 @@
-"""Drake LeafSystem that learns a residual online with :class:`~fl_drake.learning.OnlineGaussianProcess`."""
+"""Drake LeafSystem that learns a residual online with :class:`~fl_drake.learning.OnlineGaussianProcess`.
+
+**The step contract** (the one of every sampled system inside the plant-free controller,
+:mod:`fl_drake.controller.controller_diagram`). Steps are ``t_k = k Tc``. During step k -- from ``t_k`` until the
+next tick, before *and* after the updates at ``t_k`` -- the output ``prediction`` is ε_k, the posterior mean at the
+query of step k, ``(q̂_k, q̂̇_k, u_k)``, of the GP holding the pairs added up to ``t_{k−1}``:
+
+* before this system's update at ``t_k`` it is computed live from the ``query`` input (direct feedthrough), so a
+  discrete plant that steps at ``t_k`` -- in whatever phase -- and an outside loop that evaluates the controller at
+  ``t_k`` get ε_k;
+* the periodic *discrete* update at ``t_k`` holds ε_k with its step index in discrete state (the output is then the
+  held value until the next tick: an integrator or a finer plant step inside the period sees ε_k too), and only then
+  adds the training pair on the ``training_pair`` input (of step ``k − lag``, formed from what the controller
+  output; see :mod:`fl_drake.residual.residual_targets`).
+
+The update is a discrete (not an unrestricted) update because Drake copies a system's abstract state -- here the
+GP -- at every unrestricted update of that system, an O(n²) copy per tick.
+
+*Where the dataset lives.* Each context owns its own GP, held in an abstract-state box (``_GPHandle``), mutated *in
+place* by the discrete update (Drake does not see that write; nothing cached depends on it but this system's own
+prediction, which is keyed by the step). Guarantees: the ``gp`` passed in is copied at construction and never
+mutated (the template); every fresh context starts from an independent copy of the template; ``context.Clone()``
+deep-copies the dataset (once); :meth:`reset_dataset` puts a context back to a copy of the template.
+
+*The step's prediction in the box* (documented exception to "memory lives in the Context" state -- it lives in
+the context's own box, not in the system): the box keeps the prediction of the current step (step index, mean,
+std) from its first evaluation until the step changes. That saves the update a second prediction, and it is what
+keeps ε_k fixed through the tick: the GP is updated in place inside the discrete update, while other systems'
+discrete updates of the same tick (a world's ``ZeroOrderHold``) may still read this output. It is keyed by the
+step index alone: within a step the query is the step's (the contract). :meth:`reset_dataset` and a fresh context
+start without it. (Fixing a different query by hand at the same time without stepping would reuse it: step the
+Simulator instead.)
+
+Samples with non-finite entries are skipped (counted in :meth:`skipped_samples_in`).
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
 
-from fl_drake._validation import boolean, fail, instance, is_int, positive
+from fl_drake._sampling import step_index
+from fl_drake._validation import boolean, fail, instance, positive
 from fl_drake.learning.gaussian_process import OnlineGaussianProcess
 
-__all__ = ["GaussianProcessResidualLearner", "ResidualLearnerConfig"]
-
-
-@dataclass(frozen=True)
-class ResidualLearnerConfig:
-    """Settings of :class:`GaussianProcessResidualLearner`.
-
-    Parameters
-    ----------
-    period_s : float
-        Update/prediction period [s]; finite and > 0. The first tick is at t = 0.
-    learn : bool
-        ``False`` = prediction only from the given (pre-trained) GP; the dataset never changes.
-    output_std : bool
-        Declare the ``prediction_std`` output port.
-    packed_input : bool
-        One input port ``learning_sample`` ``(2d + p + 1,)`` = ``[x, y, valid, query]`` instead of the four
-        ``training_input``, ``training_target``, ``training_valid``, ``query`` (the layout of
-        :class:`~fl_drake.residual.residual_targets.TorqueResidualTargetBase`'s ``learning_sample``): one port
-        evaluation per tick instead of four.
-    """
-
-    period_s: float = 1e-3
-    learn: bool = True
-    output_std: bool = False
-    packed_input: bool = False
-
-    def __post_init__(self) -> None:
-        owner = "ResidualLearnerConfig"
-        object.__setattr__(self, "period_s", positive(owner, "period_s", self.period_s, unit="s"))
-        for name in ("learn", "output_std", "packed_input"):
-            object.__setattr__(self, name, boolean(owner, name, getattr(self, name)))
-
-
-def _finite(v: np.ndarray) -> bool:
-    """All entries finite (``|v|^2`` is finite only then; the exact check runs only if it is not)."""
-    return math.isfinite(v @ v) or bool(np.isfinite(v).all())
+__all__ = ["GaussianProcessResidualLearner"]
 
 
 class _GPHandle:
-    """Box around one context's GP, stored as the system's abstract state.
+    """Box around one context's GP (the system's abstract state), with the memo of the step's prediction.
 
     ``copy.deepcopy`` (what pydrake's ``Value[object].Clone()`` calls) returns a new box holding an independent
-    ``gp.copy()``. Drake clones abstract state only when a context is created or cloned (and for unrestricted
-    updates, which this system does not declare), so the per-step cost is zero.
+    ``gp.copy()`` and no memo.
     """
 
-    __slots__ = ("gp", "skipped")
+    __slots__ = ("gp", "skipped", "memo_step", "memo_mean", "memo_std")
 
     def __init__(self, gp: OnlineGaussianProcess, skipped: int = 0) -> None:
         self.gp = gp
         self.skipped = skipped
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the memoised prediction."""
+        self.memo_step = None
+        self.memo_mean = self.memo_std = None
 
     def __deepcopy__(self, memo: dict) -> _GPHandle:
         return _GPHandle(self.gp.copy(), self.skipped)
@@ -73,137 +76,101 @@ class _GPHandle:
 
 
 class GaussianProcessResidualLearner(LeafSystem):
-    """Online GP regression from a stream of samples ``(x, y)``, predicting a ZOH-held residual at a query.
+    """Online GP regression of a residual: ε_k at the query of step k, learning from the pairs of past steps.
 
-    At every periodic tick ``t_k = k * period_s`` (one discrete-update event) the system first adds the training
-    sample present on its inputs if ``training_valid > 0.5`` (and ``config.learn``), then predicts at ``query`` and
-    stores mean (and std) in its discrete state; the outputs hold these values until the next tick. Before the
-    first tick the outputs are the prior: mean 0 and std ``sqrt(signal_variance) * output_scale``.
-    Samples with non-finite entries are skipped (counted in :meth:`skipped_samples_in`).
-
-    With ZOH neighbours updated at the same period, the sample read at ``t_k`` is what they computed at ``t_{k-1}``.
-
-    *Where the dataset lives.* Each context owns its own GP, held in an abstract-state box (``_GPHandle``).
-    The box is mutated *in place* inside the discrete-update event (Drake does not see that write; nothing
-    cached depends on it, the outputs read the discrete state). Drake copies abstract state only when a context
-    is allocated or cloned -- never per step for discrete-update events -- so the O(n^2) update is the only
-    per-step cost. Guarantees:
-
-    - the ``gp`` passed in is copied at construction and never mutated; it is the template;
-    - every fresh context (``CreateDefaultContext``, ``SetDefaultContext``/``SetDefaultState``) starts from an
-      independent copy of the template, so two simulations never share data;
-    - ``context.Clone()`` deep-copies the dataset (an O(n^2) copy, once), so clones are independent too;
-    - :meth:`reset_dataset` puts a context back to a copy of the template.
-
-    Measured here (d = 21, p = 7, 1 kHz, ``benchmarks/bench_gp.py --quick``): a Simulator tick with learning costs
-    about 70 us at n = 200 and 120 us at n = 500 (the GP's own add + predict alone: about 55 and 130 us); a
-    prediction-only tick about 20 us. In the iiwa loop (``benchmarks/bench_tracking.py``) the learner with a
-    200-point GP adds about 90 us per period: between ticks the rest of the simulation evicts the inverse and the
-    interpreter's working set from the CPU caches, so every Python operation there costs about twice its isolated
-    time. With ``packed_input`` and no std the event reads one port, checks finiteness once and calls
-    :meth:`~fl_drake.learning.OnlineGaussianProcess.add_and_predict`.
-
-    Because the GP mutation is a side effect of the event, evaluating the discrete update by hand (for example
-    ``CalcForcedDiscreteVariableUpdate``) also adds the current sample. Use the Simulator.
+    Ports
+    -----
+    input ``training_pair`` : (d + p + 1,)
+        ``[X (d), Y (p), valid (1)]``, the layout of the residual targets' ``training_pair`` output; added at the
+        update of ``t_k`` when ``valid > 0.5`` (and ``config.learn``).
+    input ``query`` : (d,)
+        Where ε of the current step is predicted.
+    output ``prediction`` : (p,)
+        ε_k, posterior mean [units of the GP targets] (see the module docstring for the timing).
+    output ``prediction_std`` : (p,)
+        Its latent std (only with ``config.output_std``).
 
     Parameters
     ----------
     gp : OnlineGaussianProcess
         Initial dataset and hyperparameters (copied; the object passed in is never mutated).
-    config : ResidualLearnerConfig, optional
-        Period, learning switch and std port; defaults to ``ResidualLearnerConfig()``.
-    query_dim : int, optional
-        Size of the ``query`` port; must equal ``gp.input_dim`` (default) -- a cross-check for the wiring.
-
-    Notes
-    -----
-    Input ports: ``training_input`` ``(d,)``, ``training_target`` ``(p,)``, ``training_valid`` ``(1,)``,
-    ``query`` ``(d,)``; with ``config.packed_input`` the one port ``learning_sample`` ``(2d + p + 1,)`` instead.
-    Output ports: ``prediction`` ``(p,)`` and, if ``config.output_std``, ``prediction_std`` ``(p,)``; units are
-    those of the GP targets.
+    period_s : float
+        Control period Tc [s], finite and > 0 (keyword). The first tick is at t = 0.
+    learn : bool
+        ``False`` = prediction only from the given (pre-trained) GP; the dataset never changes (keyword).
+    output_std : bool
+        Declare the ``prediction_std`` output port (keyword).
     """
 
-    def __init__(
-        self,
-        gp: OnlineGaussianProcess,
-        config: ResidualLearnerConfig | None = None,
-        query_dim: int | None = None,
-    ) -> None:
+    def __init__(self, gp: OnlineGaussianProcess, *, period_s: float, learn: bool = True,
+                 output_std: bool = False) -> None:
         super().__init__()
         owner = "GaussianProcessResidualLearner"
         instance(owner, "gp", gp, OnlineGaussianProcess)
-        config = ResidualLearnerConfig() if config is None else instance(owner, "config", config, ResidualLearnerConfig)
         d, p = gp.input_dim, gp.output_dim
-        query_dim = d if query_dim is None else query_dim
-        if not is_int(query_dim) or query_dim != d:
-            raise fail(owner, "query_dim", f"None or gp.input_dim = {d}", query_dim)
-        self._config = config
-        self._template = gp.copy()
-        self._d, self._p = d, p
-
-        self._learn = config.learn
-        self._training_input = self._training_target = self._training_valid = self._query = None
-        self._learning_sample = None
-        if config.packed_input:
-            self._learning_sample = self.DeclareVectorInputPort("learning_sample", 2 * d + p + 1)
-        else:
-            self._training_input = self.DeclareVectorInputPort("training_input", d)
-            self._training_target = self.DeclareVectorInputPort("training_target", p)
-            self._training_valid = self.DeclareVectorInputPort("training_valid", 1)
-            self._query = self.DeclareVectorInputPort("query", d)
-
+        self._template, self._d, self._p = gp.copy(), d, p
+        self._period = positive(owner, "period_s", period_s, unit="s")
+        self._learn, self._std = boolean(owner, "learn", learn), boolean(owner, "output_std", output_std)
+        self._training_pair = self.DeclareVectorInputPort("training_pair", d + p + 1)
+        self._query = self.DeclareVectorInputPort("query", d)
         self._gp_index = self.DeclareAbstractState(AbstractValue.Make(_GPHandle(self._template.copy())))
-        self._mean_index = self.DeclareDiscreteState(np.zeros(p))
-        self._prediction = self.DeclareStateOutputPort("prediction", self._mean_index)
-        self._prior_std = math.sqrt(gp.kernel.signal_variance) * gp.output_scale
-        self._std_index = None
+        # [held step (−1: none), mean (p), std (p)]
+        self._held_index = self.DeclareDiscreteState(np.concatenate(([-1.0], np.zeros(2 * p))))
+        tickets = {self.time_ticket(), self._query.ticket(), self.discrete_state_ticket(self._held_index),
+                   self.abstract_state_ticket(self._gp_index)}
+        self._prediction = self.DeclareVectorOutputPort("prediction", p, self._calc_mean,
+                                                        prerequisites_of_calc=tickets)
         self._prediction_std = None
-        if config.output_std:
-            self._std_index = self.DeclareDiscreteState(BasicVector(self._prior_std))
-            self._prediction_std = self.DeclareStateOutputPort("prediction_std", self._std_index)
-        packed = config.packed_input and not config.output_std
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update_packed if packed else self._update)
+        if self._std:
+            self._prediction_std = self.DeclareVectorOutputPort("prediction_std", p, self._calc_std,
+                                                                prerequisites_of_calc=tickets)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
 
-    # ------------------------------------------------------------------ event
-    def _update_packed(self, context: Context, discrete_state) -> EventStatus:
-        """The event with ``packed_input`` and no std: one port evaluation, one finiteness check."""
+    # ------------------------------------------------------------------ the step's prediction
+    def _step_prediction(self, context: Context, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(mean, std)`` of step k: held after this system's update at ``t_k``, else live (memoised)."""
+        held = context.get_discrete_state(self._held_index).get_value()
+        p = self._p
+        if held[0] == k:
+            return held[1:1 + p], held[1 + p:] if self._std else None
         handle = context.get_abstract_state(self._gp_index).get_value()
-        sample = self._learning_sample.Eval(context)
-        d, p = self._d, self._p
-        gp = handle.gp
-        if not math.isfinite(sample @ sample):
-            return self._update(context, discrete_state, sample)
-        if self._learn and sample[d + p] > 0.5:
-            mean = gp.add_and_predict(sample[:d], sample[d:d + p], sample[d + p + 1:], validate=False)
+        if handle.memo_step == k:  # predicted at this step's query already (the query is the step's, by contract)
+            return handle.memo_mean, handle.memo_std
+        query = self._query.Eval(context)
+        if self._std:
+            mean, std = handle.gp.predict(query, return_std=True)
         else:
-            mean = gp.predict(sample[d + p + 1:], validate=False)
-        discrete_state.get_mutable_value(self._mean_index)[:] = mean
-        return EventStatus.Succeeded()
+            mean, std = handle.gp.predict(query, validate=False), None
+        handle.memo_step, handle.memo_mean, handle.memo_std = k, mean, std
+        return mean, std
 
-    def _inputs(self, context: Context, sample: np.ndarray | None = None) -> tuple:
-        """``(x, y, valid, query)`` from the four ports or the packed one (``sample`` if already evaluated)."""
-        if self._learning_sample is None:
-            return (self._training_input.Eval(context), self._training_target.Eval(context),
-                    self._training_valid.Eval(context)[0] > 0.5, self._query.Eval(context))
-        d, p = self._d, self._p
-        sample = self._learning_sample.Eval(context) if sample is None else sample
-        return sample[:d], sample[d:d + p], sample[d + p] > 0.5, sample[d + p + 1:]
+    def _calc_mean(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._step_prediction(context, step_index(context.get_time(), self._period))[0])
 
-    def _update(self, context: Context, discrete_state, sample: np.ndarray | None = None) -> EventStatus:
-        handle = context.get_abstract_state(self._gp_index).get_value()
-        gp = handle.gp
-        x, y, valid, query = self._inputs(context, sample)
-        if self._learn and valid:
-            if _finite(x) and _finite(y):
-                gp.add(x, y, validate=False)  # port sizes fix the shapes and finiteness is checked here
-            else:
-                handle.skipped += 1
-        if self._std_index is None:
-            discrete_state.get_mutable_vector(self._mean_index).SetFromVector(gp.predict(query))
-        else:
-            mean, std = gp.predict(query, return_std=True)
-            discrete_state.get_mutable_vector(self._mean_index).SetFromVector(mean)
-            discrete_state.get_mutable_vector(self._std_index).SetFromVector(std)
+    def _calc_std(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._step_prediction(context, step_index(context.get_time(), self._period))[1])
+
+    def _update(self, context: Context, discrete_state) -> EventStatus:
+        k = step_index(context.get_time(), self._period)
+        held = context.get_discrete_state(self._held_index).get_value()
+        if held[0] == k:  # this step was handled already (time did not advance)
+            return EventStatus.Succeeded()
+        mean, std = self._step_prediction(context, k)
+        out = discrete_state.get_mutable_value(self._held_index)
+        p = self._p
+        out[0] = k
+        out[1:1 + p] = mean
+        if std is not None:
+            out[1 + p:] = std
+        if self._learn:
+            pair = self._training_pair.Eval(context)
+            d = self._d
+            if pair[d + p] > 0.5:
+                handle = context.get_abstract_state(self._gp_index).get_value()
+                if math.isfinite(pair @ pair) or np.isfinite(pair).all():
+                    handle.gp.add(pair[:d], pair[d:d + p], validate=False)  # the memo of step k stays
+                else:
+                    handle.skipped += 1
         return EventStatus.Succeeded()
 
     # ------------------------------------------------------------------ context access
@@ -235,7 +202,7 @@ class GaussianProcessResidualLearner(LeafSystem):
         return context.get_abstract_state(self._gp_index).get_value().skipped
 
     def reset_dataset(self, context: Context, gp: OnlineGaussianProcess | None = None) -> None:
-        """Give a context a fresh copy of the template GP (or of ``gp``) and reset the held outputs to the prior.
+        """Give a context a fresh copy of the template GP (or of ``gp``) and forget the held prediction.
 
         Parameters
         ----------
@@ -250,9 +217,9 @@ class GaussianProcessResidualLearner(LeafSystem):
             raise fail("GaussianProcessResidualLearner.reset_dataset", "gp",
                        f"None or an OnlineGaussianProcess with input_dim {self._d} and output_dim {self._p}", gp)
         context.get_mutable_abstract_state(self._gp_index).set_value(_GPHandle(source.copy()))
-        context.get_mutable_discrete_state(self._mean_index).SetFromVector(np.zeros(self._p))
-        if self._std_index is not None:
-            context.get_mutable_discrete_state(self._std_index).SetFromVector(self._prior_std)
+        held = np.zeros(1 + 2 * self._p)
+        held[0] = -1.0
+        context.get_mutable_discrete_state(self._held_index).SetFromVector(held)
 
     @property
     def template_gp(self) -> OnlineGaussianProcess:
@@ -260,43 +227,30 @@ class GaussianProcessResidualLearner(LeafSystem):
         return self._template.copy()
 
     @property
-    def config(self) -> ResidualLearnerConfig:
-        """The learner configuration."""
-        return self._config
+    def period_s(self) -> float:
+        """The control period Tc [s]."""
+        return self._period
+
+    @property
+    def learns(self) -> bool:
+        """Whether the update adds the training pairs (False: prediction only)."""
+        return self._learn
 
     # ------------------------------------------------------------------ ports
-    def _port(self, port, name: str):
-        if port is None:
-            raise RuntimeError(f"{name} is not declared: the learner was built with ResidualLearnerConfig("
-                               f"packed_input={self._config.packed_input})")
-        return port
-
-    def get_training_input_input_port(self):
-        """Input port ``training_input`` ``(d,)``: GP input of the training sample (not with ``packed_input``)."""
-        return self._port(self._training_input, "training_input")
-
-    def get_training_target_input_port(self):
-        """Input port ``training_target`` ``(p,)``: GP target of the training sample (not with ``packed_input``)."""
-        return self._port(self._training_target, "training_target")
-
-    def get_training_valid_input_port(self):
-        """Input port ``training_valid`` ``(1,)``: the sample is used when > 0.5 (not with ``packed_input``)."""
-        return self._port(self._training_valid, "training_valid")
+    def get_training_pair_input_port(self):
+        """Input port ``training_pair`` ``(d + p + 1,)``: ``[X, Y, valid]``."""
+        return self._training_pair
 
     def get_query_input_port(self):
-        """Input port ``query`` ``(d,)``: where the residual is predicted (not with ``packed_input``)."""
-        return self._port(self._query, "query")
-
-    def get_learning_sample_input_port(self):
-        """Input port ``learning_sample`` ``(2d + p + 1,)`` = ``[x, y, valid, query]`` (``packed_input`` only)."""
-        return self._port(self._learning_sample, "learning_sample")
+        """Input port ``query`` ``(d,)``: where ε of the current step is predicted."""
+        return self._query
 
     def get_prediction_output_port(self):
-        """Output port ``prediction`` ``(p,)``: posterior mean at the last tick's query (ZOH)."""
+        """Output port ``prediction`` ``(p,)``: ε of the current step."""
         return self._prediction
 
     def get_prediction_std_output_port(self):
         """Output port ``prediction_std`` ``(p,)`` (latent std); raises ``RuntimeError`` if not declared."""
         if self._prediction_std is None:
-            raise RuntimeError("prediction_std is not declared: construct with ResidualLearnerConfig(output_std=True)")
+            raise RuntimeError("prediction_std is not declared: construct with output_std=True")
         return self._prediction_std

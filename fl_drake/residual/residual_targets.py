@@ -65,7 +65,7 @@ class TorquePairingConfig:
 
     Not the user-facing learning choices (:class:`fl_drake.config.ResidualLearningConfig`, from which
     :meth:`for_estimator` takes three fields) nor the learner's settings
-    (:class:`fl_drake.residual.ResidualLearnerConfig`): the period, lag and window of one pairing system.
+    (:class:`fl_drake.residual.GaussianProcessResidualLearner`): the period, lag and window of one pairing system.
 
     Parameters
     ----------
