@@ -65,6 +65,7 @@ _EXPORTS = {
     "ControllerDiagram": "fl_drake.controller",
     "ControllerLoop": "fl_drake.controller",
     "build_iiwa_controller": "fl_drake.controller",
+    "build_pendubot_controller": "fl_drake.controller",
     # diagrams
     "TrackingDiagramConfig": "fl_drake.diagrams",
     "build_tracking_diagram": "fl_drake.diagrams",
