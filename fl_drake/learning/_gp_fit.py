@@ -13,6 +13,7 @@ from typing import Self
 
 import numpy as np
 
+from fl_drake._blas import limit_for
 from fl_drake._validation import integer
 from fl_drake.learning._gp_types import GPConfig, SquaredExponentialKernel
 from fl_drake.learning._kernel_math import (
@@ -46,6 +47,7 @@ class GPHyperparameterMixin:
         noise = max(self._config.noise_variance, 1e-300)
         return np.log(np.r_[np.asarray(k.lengthscales), k.signal_variance, noise])
 
+    @limit_for
     def log_marginal_likelihood(self) -> float:
         """Log marginal likelihood of the current dataset (summed over outputs, scaled output units); O(n^3)."""
         core = self._core
@@ -56,6 +58,7 @@ class GPHyperparameterMixin:
         nll, _ = neg_log_marginal_likelihood(self._theta(), Zs, core.Ys[idx], self._config.jitter)
         return -nll
 
+    @limit_for
     def fit_hyperparameters(
         self,
         X: np.ndarray,

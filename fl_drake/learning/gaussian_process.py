@@ -10,6 +10,13 @@ refactorisation every ``GPConfig.refactor_every`` updates bounds round-off drift
 :class:`OnlineGaussianProcess` defines the dataset, prediction, state and property methods here; it inherits the
 mean gradients from :mod:`fl_drake.learning._gp_gradient`, the hyperparameter fit from
 :mod:`fl_drake.learning._gp_fit` and the ``.npz`` files from :mod:`fl_drake.learning._gp_io` (private mixins).
+
+BLAS threads: the ``O(n^3)`` and batch methods (``fit_hyperparameters``, ``log_marginal_likelihood``, ``refactor``,
+``add_batch``) run with one BLAS thread whatever ``OPENBLAS_NUM_THREADS`` says (:mod:`fl_drake._blas`), the
+per-sample ones (``add``, ``predict``, ``add_and_predict``, the gradients) do not: limiting and restoring the thread
+count costs tens of microseconds, a large part of one update, so the loop that calls them limits BLAS once around the
+whole run (``with fl_drake._blas.single_threaded_blas(): ...``), inside which the heavy methods' own limit is a
+nested, half-microsecond no-op.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import math
 
 import numpy as np
 
+from fl_drake._blas import limit_for
 from fl_drake._validation import boolean, fail, instance, integer
 from fl_drake.choices import Selection
 from fl_drake.learning._gp_fit import GPHyperparameterMixin
@@ -181,6 +189,7 @@ class OnlineGaussianProcess(GPGradientMixin, GPHyperparameterMixin, GPFileMixin)
         mean *= self._out_scale
         return mean
 
+    @limit_for
     def add_batch(self, X: np.ndarray, Y: np.ndarray) -> int:
         """Offer samples row by row (oldest first), each through :meth:`add`.
 
@@ -204,6 +213,7 @@ class OnlineGaussianProcess(GPGradientMixin, GPHyperparameterMixin, GPFileMixin)
         """Empty the dataset (and the decimation counter); hyperparameters are kept."""
         self._set_hyper(self._kernel, self._config)
 
+    @limit_for
     def refactor(self) -> None:
         """Recompute ``Kinv`` and ``alpha`` from scratch (Cholesky, ``O(n^3)``); what ``refactor_every`` schedules."""
         self._core.refactor()
