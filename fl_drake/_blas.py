@@ -42,7 +42,7 @@ from typing import Any, ParamSpec, TypeVar
 
 from threadpoolctl import ThreadpoolController
 
-__all__ = ["limit_for", "single_threaded_blas"]
+__all__ = ["limit_for", "single_threaded_blas", "tick_region"]
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -162,3 +162,55 @@ def limit_for(fn: Callable[_P, _R]) -> Callable[_P, _R]:
             return fn(*args, **kwargs)
 
     return limited
+
+
+_RECHECK_EVERY = 1000
+"""Tick regions between two checks of the thread counts when every BLAS library was found at one thread."""
+
+
+class _TickRegion:
+    """The region of :func:`tick_region`: nothing while the libraries are known to run one thread, else a region."""
+
+    __slots__ = ()
+
+    def __enter__(self) -> _TickRegion:
+        state = _STATE
+        if state.depth == 0:
+            known = getattr(state, "single_for", 0)
+            if known > 0:  # checked recently: every library runs one thread (e.g. OPENBLAS_NUM_THREADS=1)
+                state.single_for = known - 1
+                state.tick_open = False
+                return self
+            state.limiter = _limit_to_one()
+            if state.limiter is None:
+                state.single_for = _RECHECK_EVERY
+        state.depth += 1
+        state.tick_open = True
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        state = _STATE
+        if not getattr(state, "tick_open", False):
+            return
+        state.tick_open = state.depth > 1
+        _REGION.__exit__(*exc_info)
+
+
+_TICK = _TickRegion()
+
+
+def tick_region() -> _TickRegion:
+    """A :func:`single_threaded_blas` region for one control tick's BLAS work, cheap when nothing must change.
+
+    The learner's per-tick GP calls run in it, so that a user's own ``Simulator.AdvanceTo`` loop gets one BLAS
+    thread without ``OPENBLAS_NUM_THREADS``. Inside an outer region (an experiment, :class:`ControllerLoop`) it costs
+    the depth count; when every BLAS library was found at one thread it re-checks only every
+    ``_RECHECK_EVERY`` ticks (a fraction of a microsecond per tick); otherwise it sets and restores the counts
+    (the outermost-region cost of :func:`single_threaded_blas`).
+
+    Returns
+    -------
+    object
+        A reusable context manager (not re-entrant across Python threads' tick flags; one per thread).
+    """
+    return _TICK

@@ -11,7 +11,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from fl_drake.controller.drake_idc import make_drake_idc
-from fl_drake.controller.feedback_linearization import FeedbackLinearizationController, FLGains
+from fl_drake.controller.feedback_linearization import FLGains
+from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 from fl_drake.controller.trajectory_source import SinusoidalTrajectory, SinusoidalTrajectoryConfig
 from fl_drake.models import add_iiwa7
 
@@ -56,7 +57,7 @@ def test_actuation_equals_our_fl_controller_on_fixed_inputs(with_pid_integrator)
     plant, context = _nominal()
     gains = FLGains(kp=(80.0, 90, 100, 110, 120, 130, 140), kd=18.0)
     idc = make_drake_idc(plant, context, gains, with_pid_integrator=with_pid_integrator)
-    fl = FeedbackLinearizationController(plant, context, gains, "computed_torque")
+    fl = FeedbackLinearizationLaw(plant, context, gains, "computed_torque")
     rng = np.random.default_rng(0)
     saturated = []
     for scale in (1.0, 1.0, 300.0):  # the last one drives joints into the effort limits
@@ -79,7 +80,7 @@ def test_damping_and_actuator_order_as_our_fl_controller(with_pid_integrator):
     assert not np.array_equal(plant.MakeActuationMatrix(), np.eye(2))  # actuator order ≠ joint order
     context = plant.CreateDefaultContext()
     idc = make_drake_idc(plant, context, FLGains(kp=50.0, kd=(9.0, 11.0)), with_pid_integrator=with_pid_integrator)
-    fl = FeedbackLinearizationController(plant, context, FLGains(kp=50.0, kd=(9.0, 11.0)))
+    fl = FeedbackLinearizationLaw(plant, context, FLGains(kp=50.0, kd=(9.0, 11.0)))
     x, desired = np.array([0.3, -0.5, 2.0, -3.0]), np.array([0.2, -0.4, 1.0, -1.0, 0.5, 0.7])
     actuation, generalized, _ = _eval_idc(idc, x, desired)
     fl_actuation, fl_generalized, _, _ = _eval_fl(fl, x, desired)
@@ -136,7 +137,7 @@ def _closed_loop(controller_kind: str, duration: float = 1.0):
     nominal_context = nominal.CreateDefaultContext()  # the true model
     trajectory = builder.AddSystem(SinusoidalTrajectory(config))
     if controller_kind == "fl":
-        controller = builder.AddSystem(FeedbackLinearizationController(nominal, nominal_context))
+        controller = builder.AddSystem(FeedbackLinearizationLaw(nominal, nominal_context))
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(N)))
         builder.Connect(zero.get_output_port(), controller.get_correction_input_port())
     else:

@@ -7,11 +7,10 @@ import pytest
 from _helpers import damped_two_link_urdf, iiwa_plant, pendubot_plant, signs_perturbed_context, two_link_plant
 from pydrake.multibody.plant import MultibodyPlant
 
-from fl_drake.controller.feedback_linearization import FeedbackLinearizationController, FLGains
+from fl_drake.controller.feedback_linearization import FLGains
 from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 
-LAWS = pytest.mark.parametrize("law", [FeedbackLinearizationController, FeedbackLinearizationLaw],
-                               ids=["python", "cpp"])
+LAWS = pytest.mark.parametrize("law", [FeedbackLinearizationLaw], ids=["law"])
 
 # The damped two-link arm (damping: part of the nominal model n̂), both joints actuated in joint order.
 TWO_LINK_DAMPED = damped_two_link_urdf()
@@ -100,8 +99,8 @@ def test_saturation_clips_at_the_effort_limits(law):
     assert actuation[0] > 30.0
 
 
-def test_the_python_law_flags_saturation():
-    controller = FeedbackLinearizationController(_two_link())
+def test_the_law_flags_saturation():
+    controller = FeedbackLinearizationLaw(_two_link())
     context = controller.CreateDefaultContext()
     controller.get_estimated_state_input_port().FixValue(context, np.zeros(4))
     controller.get_desired_state_input_port().FixValue(context, np.zeros(6))
@@ -141,7 +140,7 @@ def test_u_does_not_feed_through_the_correction_but_tau_does(law):
 def test_callers_context_is_not_mutated():
     plant, context = _nominal_iiwa()
     before = plant.GetPositionsAndVelocities(context).copy()
-    controller = FeedbackLinearizationController(plant, context)
+    controller = FeedbackLinearizationLaw(plant, context)
     _evaluate(controller, np.ones(14), np.zeros(21), np.zeros(7))
     np.testing.assert_array_equal(plant.GetPositionsAndVelocities(context), before)
 
@@ -163,20 +162,20 @@ def test_bad_gains_raise(kwargs, match):
 def test_gains_of_the_wrong_dimension_raise():
     plant, context = _nominal_iiwa()
     with pytest.raises(ValueError, match=r"FLGains\.kp: expected 7 values"):
-        FeedbackLinearizationController(plant, context, FLGains(kp=(1.0, 2.0)))
+        FeedbackLinearizationLaw(plant, context, FLGains(kp=(1.0, 2.0)))
 
 
 def test_bad_plants_and_modes_raise():
     unfinalized = MultibodyPlant(0.0)
     with pytest.raises(ValueError, match="plant: expected a finalized"):
-        FeedbackLinearizationController(unfinalized)
+        FeedbackLinearizationLaw(unfinalized)
     pendubot = pendubot_plant()
     with pytest.raises(ValueError, match="plant: expected a fully actuated"):
-        FeedbackLinearizationController(pendubot)
-    with pytest.raises(ValueError, match="FeedbackLinearizationController.mode: expected one of"):
-        FeedbackLinearizationController(_two_link(), mode="sliding")
-    with pytest.raises(ValueError, match="FeedbackLinearizationController.gains: expected a FLGains"):
-        FeedbackLinearizationController(_two_link(), gains=(100.0, 20.0))
+        FeedbackLinearizationLaw(pendubot)
+    with pytest.raises(ValueError, match="FeedbackLinearizationLaw.mode: expected one of"):
+        FeedbackLinearizationLaw(_two_link(), mode="sliding")
+    with pytest.raises(ValueError, match="FeedbackLinearizationLaw.gains: expected a FLGains"):
+        FeedbackLinearizationLaw(_two_link(), gains=(100.0, 20.0))
     with pytest.raises(ValueError, match="FeedbackLinearizationLaw.mode: expected one of"):
         FeedbackLinearizationLaw(_two_link(), mode="sliding")
     with pytest.raises(ValueError, match="plant: expected a fully actuated"):

@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from fl_drake import _validation as v
+from fl_drake._blas import single_threaded_blas
 from fl_drake.controller.controller_diagram import ControllerDiagram
 
 __all__ = ["ControllerLoop"]
@@ -144,9 +145,10 @@ class ControllerLoop:
         if not v.is_real(t) or abs(float(t) - self._next_time) > _TIME_TOLERANCE:
             raise v.fail("ControllerLoop.step", "t", f"{self._next_time:.9g} s (the previous step + one period)", t)
         q = self._position("step", "q_measured", q_measured)
-        self._input.FixValue(self._context, q)
-        torque = self._torque.Eval(self._context).copy()
-        self._steps += 1
-        self._next_time = self._t0 + self._steps * self._period
-        self._simulator.AdvanceTo(self._next_time)
+        with single_threaded_blas():  # the step's GP work on one BLAS thread, whatever the environment says
+            self._input.FixValue(self._context, q)
+            torque = self._torque.Eval(self._context).copy()
+            self._steps += 1
+            self._next_time = self._t0 + self._steps * self._period
+            self._simulator.AdvanceTo(self._next_time)
         return torque

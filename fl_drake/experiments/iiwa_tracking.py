@@ -26,6 +26,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from fl_drake import _validation as v
+from fl_drake._blas import single_threaded_blas
 from fl_drake.choices import AccelerationInput, AccelerationScale, Controller
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.controller.feedback_linearization import effort_limits
@@ -141,14 +142,15 @@ def run_iiwa_tracking(config: IiwaTrackingConfig, progress: Callable[[float], No
     if attach is not None and attach <= 0.0:
         tracking.attach_payload(context)
         attach = None
-    for stop in stops:
-        if attach is not None and attach <= stop:
-            simulator.AdvanceTo(attach)
-            tracking.attach_payload(context)
-            attach = None
-        simulator.AdvanceTo(stop)
-        if progress is not None:
-            progress(stop / duration)
+    with single_threaded_blas():  # one BLAS thread for the loop's small GP matrices (fl_drake._blas)
+        for stop in stops:
+            if attach is not None and attach <= stop:
+                simulator.AdvanceTo(attach)
+                tracking.attach_payload(context)
+                attach = None
+            simulator.AdvanceTo(stop)
+            if progress is not None:
+                progress(stop / duration)
     wall = time.perf_counter() - start
     return _result(tracking, context, config, wall)
 

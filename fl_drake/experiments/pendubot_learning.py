@@ -44,6 +44,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from fl_drake import _validation as v
+from fl_drake._blas import limit_for
 from fl_drake.choices import InputKind, PlannerCost
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_identification import refit_parameters
@@ -190,6 +191,7 @@ class _Datasets:
         self.gp = self.gp.join(samples.take(evenly(samples.size, d.points_per_trial)), offline.passive.gp.capacity)
 
 
+@limit_for  # one BLAS thread for the trials, the planner's GP gradients and the fits (fl_drake._blas)
 def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
                          progress: Callable[[IterationProgress], None] | None = None) -> SwingUpResult:
     """Run the learning swing-up loop (see the module docstring).

@@ -7,6 +7,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from fl_drake import _validation as v
+from fl_drake._blas import single_threaded_blas
 from fl_drake.diagrams.swingup import SwingUpTrialConfig, build_swingup_diagram
 from fl_drake.experiments.pendubot_results import TrialRecord
 from fl_drake.learning import OnlineGaussianProcess
@@ -47,7 +48,8 @@ def run_swingup_trial(config: SwingUpTrialConfig, duration_s: float
 
     simulator.set_monitor(monitor)
     simulator.Initialize()
-    simulator.AdvanceTo(duration)
+    with single_threaded_blas():  # one BLAS thread for the loop's small GP matrices (fl_drake._blas)
+        simulator.AdvanceTo(duration)
     context = simulator.get_context()
     logs = {name: sink.FindLog(context) for name, sink in trial.loggers.items()}
     learned = None

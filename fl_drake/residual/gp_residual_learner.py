@@ -42,6 +42,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
 
+from fl_drake._blas import tick_region
 from fl_drake._sampling import step_index
 from fl_drake._validation import boolean, fail, instance, positive
 from fl_drake.learning.gaussian_process import OnlineGaussianProcess
@@ -137,10 +138,11 @@ class GaussianProcessResidualLearner(LeafSystem):
         if handle.memo_step == k:  # predicted at this step's query already (the query is the step's, by contract)
             return handle.memo_mean, handle.memo_std
         query = self._query.Eval(context)
-        if self._std:
-            mean, std = handle.gp.predict(query, return_std=True)
-        else:
-            mean, std = handle.gp.predict(query, validate=False), None
+        with tick_region():  # one BLAS thread without OPENBLAS_NUM_THREADS (fl_drake._blas)
+            if self._std:
+                mean, std = handle.gp.predict(query, return_std=True)
+            else:
+                mean, std = handle.gp.predict(query, validate=False), None
         handle.memo_step, handle.memo_mean, handle.memo_std = k, mean, std
         return mean, std
 
@@ -168,7 +170,8 @@ class GaussianProcessResidualLearner(LeafSystem):
             if pair[d + p] > 0.5:
                 handle = context.get_abstract_state(self._gp_index).get_value()
                 if math.isfinite(pair @ pair) or np.isfinite(pair).all():
-                    handle.gp.add(pair[:d], pair[d:d + p], validate=False)  # the memo of step k stays
+                    with tick_region():
+                        handle.gp.add(pair[:d], pair[d:d + p], validate=False)  # the memo of step k stays
                 else:
                     handle.skipped += 1
         return EventStatus.Succeeded()
