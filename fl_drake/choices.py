@@ -28,6 +28,7 @@ __all__ = [
     "Selection",
     "Solver",
     "StateSource",
+    "Transcription",
     "values",
 ]
 
@@ -109,6 +110,17 @@ class Solver(StrEnum):
 
     SNOPT = "snopt"
     IPOPT = "ipopt"
+
+
+class Transcription(StrEnum):
+    """Transcription of the swing-up planner's collocation program (see :class:`~fl_drake.planning.SwingUpConfig`).
+
+    ``FAST``: Hermite–Simpson with vectorised analytic Jacobians (the default); ``DRAKE``: Drake's
+    ``DirectCollocation`` of the same problem, the cross-check.
+    """
+
+    FAST = "fast"
+    DRAKE = "drake"
 
 
 class PlannerCost(StrEnum):

@@ -1,6 +1,9 @@
-"""Swing-up planning: closed-form Pendubot dynamics with learned residuals, Hermite–Simpson collocation, TVLQR."""
+"""Swing-up planning: closed-form Pendubot dynamics with learned residuals, Hermite–Simpson collocation (fast, or
+Drake's ``DirectCollocation`` as a cross-check), Drake's TVLQR."""
 
+from fl_drake.planning.collocation_base import CollocationProgram
 from fl_drake.planning.config import SwingUpConfig
+from fl_drake.planning.drake_transcription import DrakeCollocationTranscription
 from fl_drake.planning.gradient_check import GradientCheck, check_planner_gradients
 from fl_drake.planning.plan import PlanningAttempt, SwingUpPlan
 from fl_drake.planning.residual_dynamics import (
@@ -21,6 +24,8 @@ from fl_drake.planning.swing_up import (
 from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 __all__ = [
+    "CollocationProgram",
+    "DrakeCollocationTranscription",
     "FeedbackConfig",
     "FeedbackSchedule",
     "GradientCheck",

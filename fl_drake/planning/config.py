@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from fl_drake import _validation as v
-from fl_drake.choices import InputKind, PlannerCost, Solver
+from fl_drake.choices import InputKind, PlannerCost, Solver, Transcription
 
 __all__ = ["SwingUpConfig"]
 
@@ -16,7 +16,7 @@ class SwingUpConfig:
     """Settings of :class:`~fl_drake.planning.SwingUpPlanner`.
 
     Every field is checked in ``__post_init__``: a wrong type or value raises ``ValueError`` naming the field.
-    ``solver``, ``input_kind`` and ``cost`` accept their enum members or the plain strings.
+    ``solver``, ``input_kind``, ``cost`` and ``transcription`` accept their enum members or the plain strings.
 
     Parameters
     ----------
@@ -82,6 +82,21 @@ class SwingUpConfig:
         δ of the smooth |p| ≈ √(p² + δ²) − δ of the mechanical power p = q̇_a τ [W] (``energy``, ``leaderboard``);
         > 0. The smooth value is below |p| by at most δ; 0.3 W solved faster than 0.05 W on seed 0 of both robots
         (a smaller δ makes the cost nearly non-smooth where the power changes sign).
+    feasibility_tolerance : float
+        SNOPT's "Major feasibility tolerance" (> 0, < 1): the largest nonlinear constraint violation SNOPT accepts,
+        relative to the size of the solution vector, so the violation in physical units can be a few times larger
+        (measured up to 5e-6 at the default 1e-6 on rest-to-rest problems with |q̇| up to ~10 rad/s). IPOPT keeps
+        its own defaults.
+    transcription : Transcription
+        How the program is transcribed: ``"fast"`` (default) the Hermite–Simpson program of
+        :class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription` (one shared step, vectorised analytic
+        Jacobians); ``"drake"`` the same problem -- dynamics with ε_u, cost, bounds, torque bound points,
+        refinement, starts -- with Drake's ``DirectCollocation`` defects
+        (:class:`~fl_drake.planning.drake_transcription.DrakeCollocationTranscription`), a cross-check: 5–20× slower
+        per solve (measured with 100-point GPs: rest-to-rest moves on 21 knots 0.3–1 s against 0.05–0.12 s,
+        swing-ups on 41 knots 3–10 s against 0.3–0.5 s), and its cold starts hit ``max_solver_iterations`` more
+        often. From the same guess the two may end in different local optima of the swing-up; each keeps the
+        other's optimum when warm-started from it.
     """
 
     num_knots: int = 41
@@ -109,6 +124,8 @@ class SwingUpConfig:
     cost: PlannerCost = PlannerCost.EFFORT
     effort_regularization: float = 1e-3
     power_smoothing: float = 0.3
+    feasibility_tolerance: float = 1e-6
+    transcription: Transcription = Transcription.FAST
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -148,6 +165,9 @@ class SwingUpConfig:
         put("effort_regularization",
             v.positive(owner, "effort_regularization", self.effort_regularization, allow_zero=True))
         put("power_smoothing", v.positive(owner, "power_smoothing", self.power_smoothing, unit="W"))
+        put("feasibility_tolerance",
+            v.real(owner, "feasibility_tolerance", self.feasibility_tolerance, 0.0, 1.0, low_open=True, high_open=True))
+        put("transcription", v.choice(owner, "transcription", self.transcription, Transcription))
 
     @property
     def interior_torque_samples(self) -> int:

@@ -2,13 +2,28 @@
 
 Under an exact PFL the closed loop is ẋ = f(x, u) with q̈_a = u and q̈_u = q̈_u^pred(q, q̇, u) + ε_u
 (:meth:`~fl_drake.planning.residual_dynamics.PendubotDynamics.pfl_state_derivative`). Linearising along the plan
-(x_d(t), u_d(t) = planned q̈_a: the plan's input, or M̄⁻¹(τ_d − n̄) for a torque plan) gives A(t), B(t); the
-Riccati equation −Ṡ = Q + SA + AᵀS − S B R⁻¹ Bᵀ S is integrated backward from S(T) = S_goal (the goal LQR's
-cost-to-go), and K(t) = R⁻¹ Bᵀ S(t).
+(x_d(t), u_d(t) = planned q̈_a: the plan's input, or M̄⁻¹(τ_d − n̄) for a torque plan) gives A(t), B(t); Drake's
+``FiniteHorizonLinearQuadraticRegulator`` integrates the Riccati equation −Ṡ = Q + SA + AᵀS − S B R⁻¹ Bᵀ S
+backward from S(T) = S_goal (the goal LQR's cost-to-go) and returns K(t) = R⁻¹ Bᵀ S(t), sampled here into the
+schedule's arrays.
 
-A(t), B(t) are computed in one vectorised call (:func:`~fl_drake.planning.pendubot_derivatives.
-pfl_dynamics_and_jacobians`, analytic, GP gradients included) on a grid of half the schedule's sample period and
-interpolated linearly inside the adaptive Riccati integration, so the integrator never calls the model.
+Drake is given the linearisation, not the nonlinear model: A(t), B(t) are computed in one vectorised call
+(:func:`~fl_drake.planning.pendubot_derivatives.pfl_dynamics_and_jacobians`, analytic, GP gradients included) on a
+grid of half the schedule's sample period and enter a C++ ``TrajectoryLinearSystem`` (first-order holds of A and
+B), so Drake's Riccati integration never calls Python. The nonlinear route -- the same regulator on
+:class:`~fl_drake.planning.residual_dynamics.PendubotResidualDynamics_` with ``x0``, ``u0`` = the plan, Drake
+linearising by AutoDiffXd -- gives the same gains (to 1.1e-4 of the largest) but every Riccati evaluation is a
+Python AutoDiff call of the model (350–430 µs with a 300-point GP, whose gradient alone is ~120 µs): measured on a
+4.5-s plan (2 shared cores, drake 1.51.1) 1.3 s with ``runge_kutta5`` at 1e-5 and 4.7 s with Drake's default
+(``runge_kutta3`` at 1e-4, ~14,000 evaluations), against 0.14 s on the linearisation.
+
+Build time and accuracy (measured on four swing-ups with 300-point GPs, default and DFKI robots, effort and
+leaderboard costs, T = 3.4–6.3 s, largest gains 360–6200): Drake 0.14–0.33 s per schedule, the hand-written
+``solve_ivp`` Riccati ODE it replaces 0.05–0.08 s. The Riccati equation is stiff along some plans; Drake's error
+control is stricter than ``solve_ivp``'s at equal nominal tolerance, which is where the time goes (``runge_kutta5``
+needed 570–1500 steps, RK45 about 500). Against a DOP853 reference (rtol 1e-10) both are within 1e-4 of the largest gain
+(Drake at ``riccati_accuracy`` = 1e-5: 0.6–9e-5; the ODE: 4–8e-5), and they differ from each other by 0.8–1.0e-4 of
+the largest gain.
 """
 
 from __future__ import annotations
@@ -17,8 +32,14 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from pydrake.systems.controllers import LinearQuadraticRegulator
-from scipy.integrate import solve_ivp
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.controllers import (
+    FiniteHorizonLinearQuadraticRegulator,
+    FiniteHorizonLinearQuadraticRegulatorOptions,
+    LinearQuadraticRegulator,
+)
+from pydrake.systems.primitives import TrajectoryLinearSystem
+from pydrake.trajectories import PiecewisePolynomial
 
 from fl_drake import _validation as v
 from fl_drake.choices import InputKind
@@ -45,6 +66,9 @@ class FeedbackConfig:
         R of the goal LQR; > 0.
     sample_period : float
         Spacing of the gain schedule [s]; > 0.
+    riccati_accuracy : float
+        Accuracy of Drake's error-controlled ``runge_kutta5`` integration of the Riccati equation, in (0, 1)
+        (1e-5: gains within ~1e-4 of the largest gain of a tight reference, see the module docstring).
     """
 
     state_weights: tuple[float, float, float, float] = (50.0, 50.0, 1.0, 1.0)
@@ -52,6 +76,7 @@ class FeedbackConfig:
     goal_state_weights: tuple[float, float, float, float] = (10.0, 10.0, 1.0, 1.0)
     goal_input_weight: float = 0.1
     sample_period: float = 0.005
+    riccati_accuracy: float = 1e-5
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -60,6 +85,8 @@ class FeedbackConfig:
         for name in ("input_weight", "goal_input_weight"):
             object.__setattr__(self, name, v.positive(owner, name, getattr(self, name)))
         object.__setattr__(self, "sample_period", v.positive(owner, "sample_period", self.sample_period, unit="s"))
+        object.__setattr__(self, "riccati_accuracy", v.real(owner, "riccati_accuracy", self.riccati_accuracy, 0.0, 1.0,
+                                                            low_open=True, high_open=True))
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,10 +146,38 @@ def _reference(dynamics: PendubotDynamics, plan: SwingUpPlan, times: np.ndarray)
     return states, np.asarray(dynamics.actuated_acceleration(states.T, inputs), dtype=float), inputs
 
 
+def _linear_system(grid: np.ndarray, A_grid: np.ndarray, B_grid: np.ndarray) -> TrajectoryLinearSystem:
+    """The continuous system ẋ = A(t) x + B(t) u (no outputs), A and B first-order holds of their grid values."""
+    A = PiecewisePolynomial.FirstOrderHold(grid, list(A_grid))
+    B = PiecewisePolynomial.FirstOrderHold(grid, [b[:, None] for b in B_grid])
+    return TrajectoryLinearSystem(A, B, PiecewisePolynomial(np.zeros((0, 4))), PiecewisePolynomial(np.zeros((0, 1))))
+
+
+def _time_varying_gains(system: TrajectoryLinearSystem, duration: float, config: FeedbackConfig,
+                        S_final: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Drake's finite-horizon LQR of ``system`` on [0, duration] with S(T) = ``S_final``: K at ``times``, (m, 1, 4)."""
+    options = FiniteHorizonLinearQuadraticRegulatorOptions()
+    options.Qf = np.asarray(S_final)
+    options.simulator_config = SimulatorConfig(integration_scheme="runge_kutta5", max_step_size=0.1,
+                                               accuracy=config.riccati_accuracy, use_error_control=True)
+    context = system.CreateDefaultContext()
+    system.get_input_port().FixValue(context, [0.0])
+    try:
+        result = FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, duration, np.diag(config.state_weights),
+                                                       np.array([[config.input_weight]]), options)
+    except RuntimeError as error:
+        raise ValueError(f"plan: the Riccati equation along it could not be integrated ({error})") from None
+    gains = np.array([np.asarray(result.K.value(t)) for t in times]).reshape(-1, 1, 4)
+    if not np.all(np.isfinite(gains)):
+        raise ValueError("plan: the Riccati equation along it could not be integrated (non-finite gains)")
+    return gains
+
+
 def swing_up_feedback(
     dynamics: PendubotDynamics, plan: SwingUpPlan, config: FeedbackConfig | None = None
 ) -> FeedbackSchedule:
-    """Time-varying LQR gains along ``plan`` and the goal LQR, on the PFL closed loop of ``dynamics``.
+    """Time-varying LQR gains along ``plan`` (Drake's finite-horizon LQR) and the goal LQR, on the PFL closed loop of
+    ``dynamics``.
 
     Parameters
     ----------
@@ -137,6 +192,11 @@ def swing_up_feedback(
     -------
     FeedbackSchedule
         Samples every ``config.sample_period`` (and at the plan's end).
+
+    Raises
+    ------
+    ValueError
+        If ``plan`` or ``config`` has the wrong type, or the Riccati equation along the plan cannot be integrated.
     """
     config = FeedbackConfig() if config is None else config
     if not isinstance(config, FeedbackConfig):
@@ -149,32 +209,13 @@ def swing_up_feedback(
         A_goal, B_goal, np.diag(config.goal_state_weights), np.array([[config.goal_input_weight]])
     )
     T = plan.duration
-    Q = np.diag(config.state_weights)
-    R_inv = 1.0 / config.input_weight
     num = max(int(math.ceil(T / config.sample_period)), 1) + 1
     times = np.linspace(0.0, T, num)
     grid = np.linspace(0.0, T, 2 * num - 1)
     x_grid, u_grid, _ = _reference(dynamics, plan, grid)
     _, A_grid, B_grid = pfl_dynamics_and_jacobians(dynamics, x_grid, u_grid)
-    spacing = grid[1] - grid[0]
-
-    def riccati(t: float, s: np.ndarray) -> np.ndarray:
-        position = min(max(t / spacing, 0.0), grid.size - 1.0)
-        i = min(int(position), grid.size - 2)
-        w = position - i
-        A = (1.0 - w) * A_grid[i] + w * A_grid[i + 1]
-        B = ((1.0 - w) * B_grid[i] + w * B_grid[i + 1])[:, None]
-        S = s.reshape(4, 4)
-        SB = S @ B
-        return (-(Q + S @ A + A.T @ S - R_inv * SB @ SB.T)).ravel()
-
-    solution = solve_ivp(riccati, (T, 0.0), np.asarray(S_goal).ravel(), dense_output=True, rtol=1e-6, atol=1e-8)
-    if not solution.success:
-        raise ValueError(f"plan: the Riccati equation along it could not be integrated ({solution.message})")
+    gains = _time_varying_gains(_linear_system(grid, A_grid, B_grid), T, config, S_goal, times)
     states, commands, torques = x_grid[::2], u_grid[::2], _reference(dynamics, plan, times)[2]
-    S = solution.sol(times).T.reshape(-1, 4, 4)
-    S = 0.5 * (S + np.transpose(S, (0, 2, 1)))
-    gains = R_inv * np.einsum("ni,nij->nj", B_grid[::2], S)[:, None, :]
     return FeedbackSchedule(
         times=times,
         states=states,

@@ -2,7 +2,8 @@
 
 The planner is a pure function of (model, config, previous plan): :meth:`SwingUpPlanner.plan` solves the
 Hermite–Simpson program of :class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription` (the transcription
-of Drake's ``DirectCollocation`` with analytic, vectorised Jacobians) with boundary conditions x(0) = x_start,
+of Drake's ``DirectCollocation`` with analytic, vectorised Jacobians; ``SwingUpConfig.transcription="drake"`` poses
+the same program with Drake's ``DirectCollocation`` itself, the cross-check) with boundary conditions x(0) = x_start,
 x(T) = x_goal, T within the duration bounds and the cost of ``SwingUpConfig.cost``. Two input parametrisations
 (``SwingUpConfig.input_kind``):
 
@@ -34,8 +35,10 @@ import numpy as np
 from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 
 from fl_drake import _validation as v
-from fl_drake.choices import InputKind, Solver
+from fl_drake.choices import InputKind, Solver, Transcription
+from fl_drake.planning.collocation_base import CollocationProgram
 from fl_drake.planning.config import SwingUpConfig
+from fl_drake.planning.drake_transcription import DrakeCollocationTranscription
 from fl_drake.planning.pendubot_derivatives import pfl_torque_values
 from fl_drake.planning.plan import PlanningAttempt, SwingUpPlan
 from fl_drake.planning.residual_dynamics import PendubotDynamics
@@ -137,7 +140,9 @@ class SwingUpPlanner:
         self._config = config
         limit = dynamics.params.torque_limit if config.torque_limit is None else config.torque_limit
         self._limit = (1.0 - config.torque_margin) * limit
-        self._transcription: HermiteSimpsonTranscription | None = None
+        self._program_type = (DrakeCollocationTranscription if config.transcription == Transcription.DRAKE
+                              else HermiteSimpsonTranscription)
+        self._transcription: CollocationProgram | None = None
 
     @property
     def config(self) -> SwingUpConfig:
@@ -155,11 +160,17 @@ class SwingUpPlanner:
         return self._limit
 
     @property
-    def transcription(self) -> HermiteSimpsonTranscription:
-        """The collocation program (built on first use, shared by every attempt)."""
+    def transcription(self) -> CollocationProgram:
+        """The collocation program of ``config.transcription`` (built on first use, shared by every cold attempt):
+        a :class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription` or a
+        :class:`~fl_drake.planning.drake_transcription.DrakeCollocationTranscription`."""
         if self._transcription is None:
-            self._transcription = HermiteSimpsonTranscription(self._dynamics, self._config, self._limit)
+            self._transcription = self._new_transcription()
         return self._transcription
+
+    def _new_transcription(self, torque_points: tuple[np.ndarray, np.ndarray] | None = None) -> CollocationProgram:
+        """A program of ``config.transcription`` with the given interior torque-bound points (default: uniform)."""
+        return self._program_type(self._dynamics, self._config, self._limit, torque_points)
 
     # ------------------------------------------------------------------ initial guesses
     def _cold_guess(self, rng: np.random.Generator) -> np.ndarray:
@@ -197,7 +208,7 @@ class SwingUpPlanner:
         tr = self.transcription
         return tr.clip_to_bounds(tr.join(previous.duration / (cfg.num_knots - 1), states, inputs))
 
-    def _warm_transcription(self, previous: SwingUpPlan) -> HermiteSimpsonTranscription:
+    def _warm_transcription(self, previous: SwingUpPlan) -> CollocationProgram:
         """The program for a warm start: the uniform bound points plus the previous plan's (refined) ones when it has
         the same knots and input kind (its torque peaks are likely near the new ones); else the shared one."""
         cfg = self._config
@@ -212,11 +223,11 @@ class SwingUpPlanner:
         if len(keys) == base[0].size:
             return tr
         k_all, s_all = np.array(keys).T
-        return HermiteSimpsonTranscription(self._dynamics, cfg, self._limit, (k_all.astype(int), s_all))
+        return self._new_transcription((k_all.astype(int), s_all))
 
     # ------------------------------------------------------------------ solving
     def _solve_once(self, z0: np.ndarray, kind: str, index: int,
-                    transcription: HermiteSimpsonTranscription | None = None
+                    transcription: CollocationProgram | None = None
                     ) -> tuple[PlanningAttempt, np.ndarray]:
         """One solve from ``z0``; returns the attempt and the solver's final point (feasible iff
         ``attempt.success``)."""
@@ -228,7 +239,7 @@ class SwingUpPlanner:
             solver = SnoptSolver()
             options.SetOption(solver.solver_id(), "Major iterations limit", cfg.max_solver_iterations)
             options.SetOption(solver.solver_id(), "Major optimality tolerance", 1e-4)
-            options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-6)
+            options.SetOption(solver.solver_id(), "Major feasibility tolerance", cfg.feasibility_tolerance)
         else:
             solver = IpoptSolver()
             options.SetOption(solver.solver_id(), "max_iter", cfg.max_solver_iterations)
@@ -274,7 +285,7 @@ class SwingUpPlanner:
         begin = time.perf_counter()
         cfg = self._config
         attempts: list[PlanningAttempt] = []
-        best: tuple[float, np.ndarray, HermiteSimpsonTranscription] | None = None
+        best: tuple[float, np.ndarray, CollocationProgram] | None = None
         if previous is not None:
             warm = self._warm_transcription(previous)
             attempt, z = self._solve_once(self._warm_guess(previous), "warm", 0, warm)
@@ -342,8 +353,8 @@ class SwingUpPlanner:
         k_new = np.minimum(np.floor(t_new / h).astype(int), n - 2)
         return k_new, np.clip(t_new / h - k_new, 0.0, 1.0)
 
-    def _refine(self, z: np.ndarray, cost: float, attempts: list[PlanningAttempt], tr: HermiteSimpsonTranscription
-                ) -> tuple[np.ndarray, float, float, HermiteSimpsonTranscription]:
+    def _refine(self, z: np.ndarray, cost: float, attempts: list[PlanningAttempt], tr: CollocationProgram
+                ) -> tuple[np.ndarray, float, float, CollocationProgram]:
         """Check |τ| every ``torque_check_step``; while it exceeds the bound (beyond the tolerance), add the torque
         peaks of :meth:`_new_points` as bound points and re-solve from ``z``, up to ``max_torque_refinements`` times.
         Returns the plan, its cost, the largest sampled |τ| and the transcription of the last solve."""
@@ -361,7 +372,7 @@ class SwingUpPlanner:
             if k_new.size == 0:
                 break
             points = (np.r_[points[0], k_new], np.r_[points[1], s_new])
-            refined = HermiteSimpsonTranscription(self._dynamics, cfg, self._limit, points)
+            refined = self._new_transcription(points)
             attempt, z_new = self._solve_once(z, "refine", index, refined)
             attempts.append(attempt)
             if not attempt.success:  # continue once from where the solver stopped (fresh Hessian estimate)

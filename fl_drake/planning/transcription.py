@@ -31,22 +31,17 @@ import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import MathematicalProgram, PyFunctionConstraint
 
-from fl_drake.choices import InputKind
 from fl_drake.planning import hermite_simpson as hs
+from fl_drake.planning.collocation_base import ACCELERATION_SCALE, CollocationProgram
 from fl_drake.planning.config import SwingUpConfig
-from fl_drake.planning.costs import plan_cost
 from fl_drake.planning.pendubot_derivatives import (
     pfl_dynamics_and_jacobians,
     pfl_torque_and_jacobians,
-    pfl_torque_values,
     torque_dynamics_and_jacobians,
 )
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 
 __all__ = ["HermiteSimpsonTranscription"]
-
-_ACCELERATION_SCALE = 20.0
-"""Scale of q̈_a decision values [rad/s²] (SNOPT sees every variable and row divided by its scale)."""
 
 
 def _identity_derivatives(z: np.ndarray) -> bool:
@@ -60,7 +55,7 @@ def _identity_derivatives(z: np.ndarray) -> bool:
     return True
 
 
-class HermiteSimpsonTranscription:
+class HermiteSimpsonTranscription(CollocationProgram):
     """Builds and evaluates the collocation program of one swing-up problem.
 
     Parameters
@@ -93,27 +88,14 @@ class HermiteSimpsonTranscription:
 
     def __init__(self, dynamics: PendubotDynamics, config: SwingUpConfig, torque_bound: float,
                  torque_points: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        self._dynamics, self._config, self._bound = dynamics, config, float(torque_bound)
-        n = config.num_knots
-        self._n = n
-        self._acceleration = config.input_kind == InputKind.ACCELERATION
-        if torque_points is None:
-            S = config.interior_torque_samples
-            torque_points = (np.repeat(np.arange(n - 1), S), np.tile(np.arange(1, S + 1) / (S + 1), n - 1))
-        k, s = (np.asarray(a).ravel() for a in torque_points)
-        if not self._acceleration:
-            k, s = k[:0], s[:0]
-        if k.shape != s.shape or np.any((k < 0) | (k > n - 2)) or np.any((s < 0.0) | (s > 1.0)):
-            raise ValueError(f"torque_points: expected interval indices in [0, {n - 2}] and times in [0, 1] of "
-                             f"equal length, received {k.size} and {s.size} values")
-        self.torque_points = (k.astype(int), s.astype(float))
+        super().__init__(dynamics, config, torque_bound, torque_points)
+        n = self._n
         self.prog = MathematicalProgram()
         h = self.prog.NewContinuousVariables(1, "h")
         w = self.prog.NewContinuousVariables(n, 5, "w")
         self.variables = np.concatenate([h, w.reshape(-1)])
         self._size = self.variables.size
-        lower, upper = self._variable_bounds()
-        self._lower, self._upper = lower, upper
+        lower, upper = self._lower, self._upper
         self._layout()
         self._scales()
         self.prog.AddBoundingBoxConstraint(lower / self._zscale, upper / self._zscale, self.variables)
@@ -138,31 +120,16 @@ class HermiteSimpsonTranscription:
         self.num_evaluations = 0
 
     def _scales(self) -> None:
-        """Variable scales D (z = D ẑ, ẑ the program's variables) and row scales r (SNOPT sees rows / r)."""
+        """Row scales r (SNOPT sees rows / r; the variable scales D, z = D ẑ, come from the base class)."""
         cfg, n = self._config, self._n
-        u_scale = _ACCELERATION_SCALE if self._acceleration else self._bound
+        u_scale = ACCELERATION_SCALE if self._acceleration else self._bound
         v_scale = cfg.velocity_bound / 4.0
-        knot = np.array([1.0, 1.0, v_scale, v_scale, u_scale])
-        self._zscale = np.r_[cfg.max_duration / (n - 1), np.tile(knot, n)]
         defect = np.tile([v_scale, v_scale, u_scale, u_scale], n - 1)
         self._rscale = np.r_[defect, np.full(self._num_rows - defect.size, self._bound)]
         blocks = [self._idx_defect] + ([self._idx_knot, self._idx_sub] if self._acceleration else [])
         self._entry_scale = [self._zscale[c] / self._rscale[r] for r, c in blocks]
 
     # ------------------------------------------------------------------ structure
-    def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        cfg, n = self._config, self._n
-        knot_lower = np.array([-cfg.position_bound] * 2 + [-cfg.velocity_bound] * 2 + [-np.inf])
-        if not self._acceleration:
-            knot_lower[4] = -self._bound
-        lower = np.tile(knot_lower, (n, 1))
-        upper = -lower
-        lower[0, :4] = upper[0, :4] = cfg.x_start
-        lower[-1, :4] = upper[-1, :4] = cfg.x_goal
-        lo = np.r_[cfg.min_duration / (n - 1), lower.ravel()]
-        hi = np.r_[cfg.max_duration / (n - 1), upper.ravel()]
-        return lo, hi
-
     def _layout(self) -> None:
         """Row and column index of every structurally non-zero Jacobian entry, per block."""
         n = self._n
@@ -187,31 +154,6 @@ class HermiteSimpsonTranscription:
         self._num_rows = num
 
     # ------------------------------------------------------------------ evaluation
-    def split(self, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """(h, X (N, 4), U (N,)) of a decision vector ``z`` (1 + 5N,).
-
-        Parameters
-        ----------
-        z : numpy.ndarray
-            Decision values.
-        """
-        W = np.asarray(z, dtype=float)[1:].reshape(self._n, 5)
-        return float(z[0]), W[:, :4], W[:, 4]
-
-    def join(self, h: float, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """Decision vector (1 + 5N,) of a time step, knot states (N, 4) and knot inputs (N,).
-
-        Parameters
-        ----------
-        h : float
-            Time step [s].
-        X : numpy.ndarray
-            (N, 4) states.
-        U : numpy.ndarray
-            (N,) inputs.
-        """
-        return np.r_[float(h), np.column_stack([X, np.asarray(U, dtype=float).ravel()]).ravel()]
-
     def evaluate(self, z: np.ndarray) -> SimpleNamespace:
         """Every quantity of the program at ``z`` (cached for the last ``z``).
 
@@ -284,42 +226,6 @@ class HermiteSimpsonTranscription:
             J[index] = local if out is None else local * self._entry_scale[which]
         return np.concatenate(values), J
 
-    def torque_profile(self, z: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-        """Torque the plan ``z`` needs every ``step`` along its cubic-Hermite / first-order-hold interpolation.
-
-        Parameters
-        ----------
-        z : numpy.ndarray
-            (1 + 5N,) decision values.
-        step : float
-            Sample spacing [s].
-
-        Returns
-        -------
-        tuple[numpy.ndarray, numpy.ndarray]
-            Times (m,) [s] from 0 to T and torques (m,) [N·m].
-        """
-        e = self.evaluate(z)
-        times = np.arange(0.0, (self._n - 1) * e.h + 0.5 * step, step)
-        XS, US = hs.hermite_values(e.h, e.X, e.U, e.F, times)
-        if not self._acceleration:
-            return times, US
-        return times, pfl_torque_values(self._dynamics, XS, US)
-
-    def cost_value_and_gradient(self, z: np.ndarray) -> tuple[float, np.ndarray]:
-        """Cost at ``z`` and its gradient (1 + 5N,).
-
-        Parameters
-        ----------
-        z : numpy.ndarray
-            (1 + 5N,) decision values.
-        """
-        e = self.evaluate(z)
-        cfg = self._config
-        value, dh, dW = plan_cost(cfg.cost, e.h, e.X, e.tau, e.tau_jacobian, cfg.time_weight,
-                                  cfg.effort_regularization, cfg.power_smoothing)
-        return value, np.r_[dh, dW.ravel()]
-
     def _evaluator(self, zc: np.ndarray) -> np.ndarray:
         """The program's constraint: (rows(z) / r, J(z) − c) at the scaled variables (ẑ, c), float or AutoDiffXd."""
         autodiff = zc.dtype == object
@@ -362,13 +268,3 @@ class HermiteSimpsonTranscription:
             A result of solving :attr:`prog`.
         """
         return np.asarray(result.GetSolution(self.variables)) * self._zscale
-
-    def clip_to_bounds(self, z: np.ndarray) -> np.ndarray:
-        """``z`` clipped into the variable bounds (boundary states set exactly).
-
-        Parameters
-        ----------
-        z : numpy.ndarray
-            (1 + 5N,) decision values.
-        """
-        return np.clip(z, self._lower, self._upper)
