@@ -169,12 +169,16 @@ def bench_sklearn(n: int, reps: int, rng: np.random.Generator, gp_ours: OnlineGa
 
 
 def bench_system(n: int, steps: int, rng: np.random.Generator) -> dict:
-    """Per-step wall time of a Simulator running GaussianProcessResidualLearner (1 kHz, window full)."""
+    """Per-step wall time of a Simulator running GaussianProcessResidualLearner (1 kHz, window full).
+
+    The learner's ``training_pair`` ``[X, Y, valid = 1]`` is a Multiplexer of two Sines and a constant, its
+    ``query`` the same X Sine; ``learn=False`` measures the prediction alone (the dataset does not slide).
+    """
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource, Sine
+    from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, Sine
 
-    from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner, ResidualLearnerConfig
+    from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 
     gp = OnlineGaussianProcess(
         D, P, SquaredExponentialKernel((LENGTHSCALE,) * D), GPConfig(capacity=n, noise_variance=NOISE)
@@ -184,14 +188,16 @@ def bench_system(n: int, steps: int, rng: np.random.Generator) -> dict:
     timings = {}
     for learn in (True, False):
         builder = DiagramBuilder()
-        learner = builder.AddSystem(GaussianProcessResidualLearner(gp, ResidualLearnerConfig(1e-3, learn=learn)))
+        learner = builder.AddSystem(GaussianProcessResidualLearner(gp, period_s=1e-3, learn=learn))
         sine_x = builder.AddSystem(Sine(np.ones(D), 1.0 + np.arange(D), np.zeros(D)))
         sine_y = builder.AddSystem(Sine(np.ones(P), 2.0 + np.arange(P), np.zeros(P)))
         valid = builder.AddSystem(ConstantVectorSource([1.0]))
-        builder.Connect(sine_x.get_output_port(0), learner.get_training_input_input_port())
+        pair = builder.AddSystem(Multiplexer([D, P, 1]))  # [X, Y, valid]
+        builder.Connect(sine_x.get_output_port(0), pair.get_input_port(0))
+        builder.Connect(sine_y.get_output_port(0), pair.get_input_port(1))
+        builder.Connect(valid.get_output_port(), pair.get_input_port(2))
+        builder.Connect(pair.get_output_port(0), learner.get_training_pair_input_port())
         builder.Connect(sine_x.get_output_port(0), learner.get_query_input_port())
-        builder.Connect(sine_y.get_output_port(0), learner.get_training_target_input_port())
-        builder.Connect(valid.get_output_port(), learner.get_training_valid_input_port())
         sim = Simulator(builder.Build())
         sim.Initialize()
         sim.AdvanceTo(0.01)
