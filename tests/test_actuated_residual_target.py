@@ -13,7 +13,7 @@ from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentia
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.planning.stabilization import FeedbackSchedule
-from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig, ActuatedResidualTarget
 
 TC = 1e-3
 NOMINAL = PendubotParameters(m2=0.65, I2=0.9 * PendubotParameters().I2, b1=0.01)
@@ -45,7 +45,7 @@ def _drive(target: ActuatedResidualTarget, steps: int) -> tuple[Simulator, objec
 @pytest.mark.parametrize("lag", [1, 2])
 def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag):
     plant, context = nominal_pendubot_plant(NOMINAL)
-    target = ActuatedResidualTarget(plant, context, ActuatedResidualTargetConfig(TC, lag))
+    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, lag))
     simulator, ctx = _drive(target, 6)
     sample = np.array([0.4, -0.3, 1.2, -0.7, 3.0, -5.0])
     target.get_sample_input_port().FixValue(ctx, sample)
@@ -61,7 +61,7 @@ def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag)
 
 def test_commanded_input_sample_state_and_saturated_steps():
     plant, context = nominal_pendubot_plant(NOMINAL)
-    config = ActuatedResidualTargetConfig(TC, 1, acceleration_input="commanded", state_source="sample",
+    config = ActuatedPairingConfig(TC, 1, acceleration_input="commanded", state_source="sample",
                                           skip_saturated=True)
     target = ActuatedResidualTarget(plant, context, config)
     sample = np.array([0.4, -0.3, 1.2, -0.7, 3.0, -5.0])
@@ -77,7 +77,7 @@ def test_commanded_input_sample_state_and_saturated_steps():
 
 def test_no_record_of_the_samples_step_is_not_valid():
     plant, context = nominal_pendubot_plant(NOMINAL)
-    target = ActuatedResidualTarget(plant, context, ActuatedResidualTargetConfig(TC, 2))
+    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, 2))
     _, ctx = _drive(target, 2)  # in step 1: step −1 was never stored
     assert target.get_training_pair_output_port().Eval(ctx)[6] == 0.0
     assert target.records.depth == 3
@@ -113,12 +113,12 @@ def test_closed_loop_pairs_are_exact_with_the_true_model(acceleration_input):
 
 
 def test_bad_config_is_rejected():
-    with pytest.raises(ValueError, match="ActuatedResidualTargetConfig.lag"):
-        ActuatedResidualTargetConfig(lag=0)
-    with pytest.raises(ValueError, match="ActuatedResidualTargetConfig.acceleration_input"):
-        ActuatedResidualTargetConfig(acceleration_input="guessed")
-    with pytest.raises(ValueError, match="ActuatedResidualTargetConfig.period_s"):
-        ActuatedResidualTargetConfig(period_s="1e-3")
+    with pytest.raises(ValueError, match="ActuatedPairingConfig.lag"):
+        ActuatedPairingConfig(lag=0)
+    with pytest.raises(ValueError, match="ActuatedPairingConfig.acceleration_input"):
+        ActuatedPairingConfig(acceleration_input="guessed")
+    with pytest.raises(ValueError, match="ActuatedPairingConfig.period_s"):
+        ActuatedPairingConfig(period_s="1e-3")
     with pytest.raises(ValueError, match="config"):
         ActuatedResidualTarget(nominal_pendubot_plant(NOMINAL)[0], None, config="fast")
 
@@ -126,8 +126,8 @@ def test_bad_config_is_rejected():
 def test_config_for_an_estimator_adds_the_stated_delay_to_its_lag():
     estimator = EstimatorConfig(smoothing_window=7, polyorder=2)
     learning = ResidualLearningConfig(acceleration_input="commanded")
-    config = ActuatedResidualTargetConfig.for_estimator(estimator, 1e-3, learning, delay_steps=3)
+    config = ActuatedPairingConfig.for_estimator(estimator, 1e-3, learning, delay_steps=3)
     assert config.lag == estimator.lag + 3
     assert config.acceleration_input == "commanded" and config.skip_saturated == learning.skip_saturated
     with pytest.raises(ValueError, match="delay_steps"):
-        ActuatedResidualTargetConfig.for_estimator(estimator, 1e-3, learning, delay_steps=-1)
+        ActuatedPairingConfig.for_estimator(estimator, 1e-3, learning, delay_steps=-1)

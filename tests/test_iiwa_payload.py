@@ -89,7 +89,7 @@ def test_the_oracle_learns_of_the_payload_at_its_attach_time():
     assert result.saturation_fraction == 0.0
     assert result.rms_error_over(2.0).max() < 2.0 * result.rms_error_over(0.5, 1.5).max()
     tracking = build_tracking_diagram(TrackingDiagramConfig(controller="oracle", payload=Payload()))
-    assert "payload_knowledge" in {s.get_name() for s in tracking.diagram.GetSystems()}
+    assert "payload_knowledge" in {s.get_name() for s in tracking.controller.diagram.GetSystems()}
 
 
 @pytest.mark.slow

@@ -10,7 +10,6 @@ import pytest
 
 from fl_drake.choices import PlannerCost, SampleVelocity
 from fl_drake.config import EstimatorConfig, SensingConfig
-from fl_drake.controller.partial_feedback_linearization import ReducedActuatedModel
 from fl_drake.diagrams.swingup import nominal_pendubot_plant
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_learning import IterationProgress, run_pendubot_swingup
@@ -30,6 +29,7 @@ from fl_drake.experiments.pendubot_stages import (
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.reporting.pendubot import swingup_iterations_table
+from fl_drake.residual.reduced_model import ReducedActuatedModel
 
 TC = 1e-3
 SG31 = EstimatorConfig(smoothing_window=31, polyorder=3)  # a long offline window (central sample velocity)

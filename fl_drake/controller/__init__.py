@@ -8,11 +8,7 @@ from fl_drake.controller.feedback_linearization import FLGains
 from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 from fl_drake.controller.iiwa_controller import IiwaController, build_iiwa_controller
 from fl_drake.controller.model_change_correction import ModelChangeCorrection
-from fl_drake.controller.partial_feedback_linearization import (
-    CollocatedPFLController,
-    ReducedActuatedModel,
-    actuated_and_passive_indices,
-)
+from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
 from fl_drake.controller.pendubot_controller import build_pendubot_controller
 from fl_drake.controller.trajectory_source import (
     SinusoidalTrajectory,
@@ -30,11 +26,9 @@ __all__ = [
     "FeedbackLinearizationLaw",
     "IiwaController",
     "ModelChangeCorrection",
-    "ReducedActuatedModel",
     "SinusoidalTrajectory",
     "SinusoidalTrajectoryConfig",
     "TrajectoryStabilizer",
-    "actuated_and_passive_indices",
     "build_iiwa_controller",
     "build_pendubot_controller",
     "make_drake_idc",

@@ -17,93 +17,11 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
-from fl_drake.residual.formulas import collocated_terms
+from fl_drake.residual.reduced_model import ReducedActuatedModel
 
-__all__ = ["CollocatedPFLController", "ReducedActuatedModel", "actuated_and_passive_indices"]
-
-
-def actuated_and_passive_indices(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity indices of the actuated and passive joints, from the plant's actuation matrix.
-
-    Parameters
-    ----------
-    plant : MultibodyPlant
-        A finalized plant.
-
-    Returns
-    -------
-    tuple[numpy.ndarray, numpy.ndarray]
-        (actuated, passive) index arrays into v; lengths m and n − m.
-
-    Raises
-    ------
-    ValueError
-        If the plant has no actuator, no passive joint, or its actuated rows of B are not invertible.
-    """
-    if not plant.is_finalized():
-        raise ValueError("plant: expected a finalized MultibodyPlant, received an unfinalized one")
-    B = plant.MakeActuationMatrix()
-    rows = np.flatnonzero(np.any(B != 0.0, axis=1))
-    passive = np.flatnonzero(~np.any(B != 0.0, axis=1))
-    if B.shape[1] == 0 or rows.size == 0:
-        raise ValueError("plant: expected at least one actuated joint, received a plant without actuators")
-    if passive.size == 0:
-        raise ValueError(
-            f"plant: expected an underactuated plant (at least one passive joint), received all {B.shape[0]} "
-            "velocities actuated (use the fully actuated FL controller)"
-        )
-    if rows.size != B.shape[1] or abs(np.linalg.det(B[rows, :])) < 1e-12:
-        raise ValueError(
-            f"plant: expected one actuator per actuated joint (square invertible B_a), received B of shape {B.shape} "
-            f"with {rows.size} actuated rows"
-        )
-    return rows, passive
-
-
-class ReducedActuatedModel:
-    """M̄(q) and n̄(q, q̇) of the collocated (actuated-row) dynamics of a nominal plant.
-
-    Parameters
-    ----------
-    plant : MultibodyPlant
-        Finalized nominal plant, nq == nv, with m actuated and n − m > 0 passive joints.
-    context : Context, optional
-        Context with the nominal parameters; cloned (a performance cache overwritten at each call).
-    """
-
-    def __init__(self, plant: MultibodyPlant, context: Context | None = None) -> None:
-        self.actuated, self.passive = actuated_and_passive_indices(plant)
-        if plant.num_positions() != plant.num_velocities():
-            raise ValueError(
-                f"plant: expected nq == nv, received nq={plant.num_positions()}, nv={plant.num_velocities()}"
-            )
-        self._plant = plant
-        self._context = plant.CreateDefaultContext() if context is None else context.Clone()
-        self._forces = MultibodyForces(plant)
-        B = plant.MakeActuationMatrix()
-        self.num_velocities, self.num_actuators = plant.num_velocities(), B.shape[1]
-        self.actuated_rows_of_B = B[self.actuated, :]
-
-    def terms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M̄, n̄): shapes (m, m) [kg·m²] and (m,) [N·m].
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            State (q, q̇), (2n,).
-        """
-        n = self.num_velocities
-        x = np.asarray(x, dtype=float).ravel()
-        if x.shape != (2 * n,):
-            raise ValueError(f"x: expected shape ({2 * n},), received {x.shape}")
-        self._plant.SetPositionsAndVelocities(self._context, x)
-        M = self._plant.CalcMassMatrix(self._context)
-        self._plant.CalcForceElementsContribution(self._context, self._forces)
-        bias = self._plant.CalcInverseDynamics(self._context, np.zeros(n), self._forces)
-        return collocated_terms(M, bias, self.actuated, self.passive)
+__all__ = ["CollocatedPFLController"]
 
 
 class CollocatedPFLController(LeafSystem):

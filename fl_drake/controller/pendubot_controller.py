@@ -36,7 +36,7 @@ from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
-from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig, ActuatedResidualTarget
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 
@@ -138,7 +138,7 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
     if parts.actuated_gp is None:
         residual = builder.AddNamedSystem("zero_residual", ConstantVectorSource(np.zeros(1))).get_output_port()
     else:
-        target_config = ActuatedResidualTargetConfig.for_estimator(parts.estimator, tc, parts.actuated,
+        target_config = ActuatedPairingConfig.for_estimator(parts.estimator, tc, parts.actuated,
                                                                    parts.sensing.delay_steps(tc))
         pairing = systems["pairing"] = builder.AddNamedSystem(
             "pairing", ActuatedResidualTarget(nominal, context, target_config))

@@ -1,19 +1,22 @@
 """The learned residual's systems: estimator, sample pairing / targets, step records, GP learner; the formulas."""
 
-from fl_drake.residual.actuated_residual_target import ActuatedResidualTarget, ActuatedResidualTargetConfig
+from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig, ActuatedResidualTarget
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgol_derivatives
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
+from fl_drake.residual.reduced_model import ReducedActuatedModel, actuated_and_passive_indices
 from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 from fl_drake.residual.step_records import StepRecords, step_index
 
 __all__ = [
     "ActuatedResidualTarget",
-    "ActuatedResidualTargetConfig",
+    "ActuatedPairingConfig",
     "FiniteDifferenceEstimator",
     "GaussianProcessResidualLearner",
+    "ReducedActuatedModel",
     "StepRecords",
     "TorquePairingConfig",
     "TorqueResidualTarget",
+    "actuated_and_passive_indices",
     "savgol_derivatives",
     "step_index",
 ]

@@ -35,15 +35,15 @@ from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
-from fl_drake.controller.partial_feedback_linearization import ReducedActuatedModel
 from fl_drake.residual.formulas import actuated_residual
+from fl_drake.residual.reduced_model import ReducedActuatedModel
 from fl_drake.residual.step_records import StepRecords, step_index
 
-__all__ = ["ActuatedResidualTarget", "ActuatedResidualTargetConfig"]
+__all__ = ["ActuatedResidualTarget", "ActuatedPairingConfig"]
 
 
 @dataclass(frozen=True)
-class ActuatedResidualTargetConfig:
+class ActuatedPairingConfig:
     """Settings of :class:`ActuatedResidualTarget`.
 
     Parameters
@@ -78,7 +78,7 @@ class ActuatedResidualTargetConfig:
 
     @classmethod
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
-                      delay_steps: int = 0) -> ActuatedResidualTargetConfig:
+                      delay_steps: int = 0) -> ActuatedPairingConfig:
         """The target that pairs the samples of ``estimator`` (as
         :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator` for the fully actuated one).
 
@@ -93,7 +93,7 @@ class ActuatedResidualTargetConfig:
         delay_steps : int
             Stated measurement delay in periods, >= 0 (added to the lag).
         """
-        o = "ActuatedResidualTargetConfig.for_estimator"
+        o = "ActuatedPairingConfig.for_estimator"
         v.instance(o, "estimator", estimator, EstimatorConfig)
         v.instance(o, "learning", learning, ResidualLearningConfig)
         return cls(period_s=period_s, lag=estimator.lag + v.integer(o, "delay_steps", delay_steps, 0),
@@ -110,8 +110,8 @@ class ActuatedResidualTarget(LeafSystem):
         The finalized nominal plant (nq == nv = n, m actuators, n − m > 0 passive joints).
     context : Context, optional
         Context with the nominal parameters (cloned).
-    config : ActuatedResidualTargetConfig, optional
-        Defaults to ``ActuatedResidualTargetConfig()``.
+    config : ActuatedPairingConfig, optional
+        Defaults to ``ActuatedPairingConfig()``.
 
     Notes
     -----
@@ -135,11 +135,11 @@ class ActuatedResidualTarget(LeafSystem):
         self,
         plant: MultibodyPlant,
         context: Context | None = None,
-        config: ActuatedResidualTargetConfig | None = None,
+        config: ActuatedPairingConfig | None = None,
     ) -> None:
         super().__init__()
-        config = ActuatedResidualTargetConfig() if config is None else config
-        v.instance("ActuatedResidualTarget", "config", config, ActuatedResidualTargetConfig)
+        config = ActuatedPairingConfig() if config is None else config
+        v.instance("ActuatedResidualTarget", "config", config, ActuatedPairingConfig)
         self._config = config
         self._model = ReducedActuatedModel(plant, context)
         n, m = self._model.num_velocities, self._model.num_actuators
@@ -163,7 +163,7 @@ class ActuatedResidualTarget(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._store)
 
     @property
-    def config(self) -> ActuatedResidualTargetConfig:
+    def config(self) -> ActuatedPairingConfig:
         """The target's settings."""
         return self._config
 
