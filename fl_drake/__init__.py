@@ -71,7 +71,7 @@ _EXPORTS = {
     "build_tracking_diagram": "fl_drake.diagrams",
     "build_swingup_diagram": "fl_drake.diagrams",
     "SwingUpTrialConfig": "fl_drake.diagrams",
-    "residual_gp_for_task": "fl_drake.diagrams",
+    "residual_gp_for_task": "fl_drake.residual",
     # experiments
     "IiwaTrackingConfig": "fl_drake.experiments",
     "TrackingResult": "fl_drake.experiments",

@@ -10,7 +10,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from fl_drake.config.payload import Payload
-from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 from fl_drake.diagrams.tracking import TrackingDiagramConfig, build_tracking_diagram
 from fl_drake.experiments.iiwa_payload import run_iiwa_payload
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_tracking

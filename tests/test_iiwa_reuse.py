@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from test_tracking_diagram import THREE_LINK_TRAJECTORY, add_three_link
 
-from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 from fl_drake.diagrams.tracking import build_tracking_diagram
 from fl_drake.experiments.iiwa_reuse import other_task, run_iiwa_reuse
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_tracking

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 from fl_drake.controller.feedback_linearization import FLGains
-from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_comparison, run_iiwa_tracking
 from fl_drake.learning import GPConfig
 

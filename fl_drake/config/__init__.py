@@ -7,7 +7,8 @@
 * :class:`Disturbances` -- what a real robot brings that the controller is *not* told about (noise, delay, torque
   response and noise, friction, rotor inertia, torque pulses, scaled true-plant parameters); it never changes the
   sensor-aware defaults;
-* :class:`Payload` -- a payload the *true* iiwa picks up during a run.
+* :class:`Payload` -- a payload the *true* iiwa picks up during a run;
+* :class:`SinusoidalTrajectoryConfig` -- the fully actuated task's desired motion.
 
 The experiment configs (:class:`fl_drake.IiwaTrackingConfig`, :class:`fl_drake.PendubotSwingUpConfig`) hold these
 instead of copying their fields. Every choice is an enum of :mod:`fl_drake.choices`; every config is frozen and
@@ -20,6 +21,7 @@ from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.config.payload import Payload
 from fl_drake.config.sensing import SensingConfig
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 
 __all__ = [
     "Disturbances",
@@ -28,6 +30,7 @@ __all__ = [
     "Payload",
     "ResidualLearningConfig",
     "SensingConfig",
+    "SinusoidalTrajectoryConfig",
     "TorquePulse",
     "random_torque_pulses",
 ]

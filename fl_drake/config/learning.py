@@ -55,7 +55,7 @@ class ResidualLearningConfig:
         acceleration range (default), or each joint's own range.
     input_scale : tuple[float, ...] or None
         Explicit input scales (one per GP input, > 0) [rad, rad/s, rad/s²]; None = from the task (the iiwa
-        rule of :func:`fl_drake.diagrams.residual_gp_for_task`).
+        rule of :func:`fl_drake.residual.residual_gp_for_task`).
     output_scale : float or tuple[float, ...] or None
         Explicit output scale(s) (> 0) [N·m or rad/s²]; None = from the task (``max(mismatch, 0.05)`` times the RMS
         nominal torque per joint, floor 0.1 N·m) or, for an offline fit, from the data's standard deviation.

@@ -41,6 +41,7 @@ from fl_drake.controller.trajectory_source import SinusoidalTrajectory
 from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
+from fl_drake.residual.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 
 __all__ = ["FL_LAWS", "IiwaController", "build_iiwa_controller", "nominal_model"]
@@ -58,7 +59,7 @@ class IiwaController(ControllerDiagram):
     perturbation : ParameterPerturbation or None
         True vs nominal parameters (None for the oracle).
     gp_metadata : dict
-        What the learner's GP is for (:func:`~fl_drake.diagrams.residual_gp_metadata`).
+        What the learner's GP is for (:func:`~fl_drake.residual.residual_gp_metadata`).
     config : TrackingDiagramConfig or None
         The resolved configuration used.
 
@@ -151,10 +152,8 @@ def build_iiwa_controller(config: object, *, estimate_perturbation: bool = False
         If the model is not fully actuated, its size differs from the trajectory's, or a GP file
         (:class:`~fl_drake.learning.GPFileError`) does not fit it.
     """
-    from fl_drake.diagrams.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
-    from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
-
-    v.instance("build_iiwa_controller", "config", config, TrackingDiagramConfig)
+    if not all(callable(getattr(config, name, None)) for name in ("resolved", "add_model", "robot_name")):
+        raise v.fail("build_iiwa_controller", "config", "a TrackingDiagramConfig (e.g. an IiwaTrackingConfig)", config)
     config = config.resolved()
     tc = config.period_s
     nominal, context, instance, perturbation = nominal_model(config)

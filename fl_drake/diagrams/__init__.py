@@ -7,7 +7,6 @@ from fl_drake.diagrams.disturbances import (
     add_velocity_noise,
 )
 from fl_drake.diagrams.iiwa_replay import IiwaReplay, build_iiwa_replay, write_meshcat_html
-from fl_drake.diagrams.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.diagrams.swingup import SwingUpDiagram, SwingUpTrialConfig, build_swingup_diagram, nominal_pendubot_plant
 from fl_drake.diagrams.swingup_replay import ReplayDiagram, build_replay_diagram, write_replay_html, write_swingup_html
 from fl_drake.diagrams.tracking import TrackingDiagram, TrackingDiagramConfig, build_tracking_diagram
@@ -27,10 +26,7 @@ __all__ = [
     "build_replay_diagram",
     "build_swingup_diagram",
     "build_tracking_diagram",
-    "load_residual_gp",
     "nominal_pendubot_plant",
-    "residual_gp_for_task",
-    "residual_gp_metadata",
     "write_meshcat_html",
     "write_replay_html",
     "write_swingup_html",

@@ -109,7 +109,7 @@ class TrackingDiagram:
 
     @property
     def gp_metadata(self) -> dict:
-        """What the learner's GP is for (:func:`~fl_drake.diagrams.residual_gp_metadata`)."""
+        """What the learner's GP is for (:func:`~fl_drake.residual.residual_gp_metadata`)."""
         return self.controller.gp_metadata
 
     @property

@@ -27,9 +27,9 @@ from fl_drake.choices import Controller, Distribution
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.payload import Payload
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 from fl_drake.controller.adaptive_computed_torque import AdaptiveGains
 from fl_drake.controller.feedback_linearization import FLGains
-from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
 from fl_drake.world.joint_friction import FrictionParameters
 
 __all__ = ["TrackingDiagramConfig"]
@@ -81,7 +81,7 @@ class TrackingDiagramConfig:
     adaptive_gains : AdaptiveGains or None
         Gains of ``"adaptive"``; None = ``AdaptiveGains()``.
     initial_gp : str or Path or None
-        A GP file (``OnlineGaussianProcess.save`` with :func:`~fl_drake.diagrams.residual_gp_metadata`) the learner
+        A GP file (``OnlineGaussianProcess.save`` with :func:`~fl_drake.residual.residual_gp_metadata`) the learner
         starts from instead of an empty GP; refused at build time if it was learned for another robot, input
         layout or period.
     model_path : str or Path or None

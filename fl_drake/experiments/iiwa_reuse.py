@@ -4,7 +4,7 @@
 (:meth:`~fl_drake.experiments.iiwa_results.TrackingResult.save_gp`: the GP file carries the robot, joint names,
 input layout, period and dimensions), then runs ``target`` twice -- with ``initial_gp`` set to that file (warm) and
 without (from scratch) -- and reports the first-second and final-period errors of both. A file learned for another
-robot, input layout or period is refused by :func:`fl_drake.diagrams.load_residual_gp` before anything runs
+robot, input layout or period is refused by :func:`fl_drake.residual.load_residual_gp` before anything runs
 (:class:`~fl_drake.learning.GPFileError`).
 
 :func:`other_task` is the default second task: the same centre, amplitudes × 0.75, a 5-s base period
@@ -22,7 +22,7 @@ import numpy as np
 
 from fl_drake import _validation as v
 from fl_drake.choices import Controller
-from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 from fl_drake.experiments.iiwa_results import TrackingResult
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig, run_iiwa_tracking
 

@@ -90,7 +90,7 @@ class IiwaTrackingConfig(TrackingDiagramConfig):
 
         Training pairs ``X = (q, q̇, q̈)``, ``Y = M̂(u − q̈) + ε``; queries at ``(q_k, q̇_k, u_k)``; central
         differences; GP noise variance 1e-4 (scaled units); the acceleration block of the input scaled by one
-        common scale (without which this pairing never starts learning, see :mod:`fl_drake.diagrams.residual_gp`).
+        common scale (without which this pairing never starts learning, see :mod:`fl_drake.residual.residual_gp`).
 
         Parameters
         ----------

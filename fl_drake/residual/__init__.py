@@ -4,6 +4,7 @@ from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig, Ac
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgol_derivatives
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.reduced_model import ReducedActuatedModel, actuated_and_passive_indices
+from fl_drake.residual.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 from fl_drake.residual.step_records import StepRecords, step_index
 
@@ -17,6 +18,9 @@ __all__ = [
     "TorquePairingConfig",
     "TorqueResidualTarget",
     "actuated_and_passive_indices",
+    "load_residual_gp",
+    "residual_gp_for_task",
+    "residual_gp_metadata",
     "savgol_derivatives",
     "step_index",
 ]

@@ -39,7 +39,7 @@ from pydrake.systems.framework import Context
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, AccelerationScale
 from fl_drake.config.learning import ResidualLearningConfig
-from fl_drake.controller.trajectory_source import SinusoidalTrajectoryConfig
+from fl_drake.config.trajectory import SinusoidalTrajectoryConfig
 from fl_drake.learning import GPConfig, GPFileError, OnlineGaussianProcess, SquaredExponentialKernel
 
 __all__ = ["load_residual_gp", "residual_gp_for_task", "residual_gp_metadata"]
