@@ -41,7 +41,8 @@ def _eval_fl(fl, x, desired):
     fl.get_desired_state_input_port().FixValue(context, desired)
     fl.get_correction_input_port().FixValue(context, np.zeros(fl.get_correction_input_port().size()))
     return (fl.get_actuation_output_port().Eval(context), fl.get_generalized_force_output_port().Eval(context),
-            fl.get_commanded_acceleration_output_port().Eval(context), fl.get_saturated_output_port().Eval(context)[0])
+            fl.get_commanded_acceleration_output_port().Eval(context),
+            float(np.any(np.abs(fl.get_requested_force_output_port().Eval(context)) > fl.effort_limits)))
 
 
 def _leaf_systems(system):

@@ -99,15 +99,18 @@ def test_saturation_clips_at_the_effort_limits(law):
     assert actuation[0] > 30.0
 
 
-def test_the_law_flags_saturation():
+def test_the_law_clips_at_the_effort_limits_and_reports_the_request():
     controller = FeedbackLinearizationLaw(_two_link())
     context = controller.CreateDefaultContext()
     controller.get_estimated_state_input_port().FixValue(context, np.zeros(4))
     controller.get_desired_state_input_port().FixValue(context, np.zeros(6))
     controller.get_correction_input_port().FixValue(context, np.array([100.0, 0.0]))
-    assert controller.get_saturated_output_port().Eval(context)[0] == 1.0
+    requested = controller.get_requested_force_output_port().Eval(context)
+    clipped = controller.get_generalized_force_output_port().Eval(context)
+    assert requested[0] > controller.effort_limits[0] and clipped[0] == controller.effort_limits[0]
     controller.get_correction_input_port().FixValue(context, np.zeros(2))
-    assert controller.get_saturated_output_port().Eval(context)[0] == 0.0
+    np.testing.assert_array_equal(controller.get_requested_force_output_port().Eval(context),
+                                  controller.get_generalized_force_output_port().Eval(context))
 
 
 @LAWS
