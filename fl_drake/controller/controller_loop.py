@@ -55,6 +55,7 @@ class ControllerLoop:
         self._input = controller.get_measured_position_input_port()
         self._torque = controller.get_torque_output_port()
         self._next_time: float | None = None
+        self._measured = None
         self._t0, self._steps = 0.0, 0
 
     @property
@@ -80,7 +81,7 @@ class ControllerLoop:
         if q.shape != (self._n,):
             raise v.fail(f"ControllerLoop.{method}", name, f"an array of shape ({self._n},)",
                          f"shape {q.shape}")
-        if not np.isfinite(q).all():
+        if not math.isfinite(q @ q) and not np.isfinite(q).all():  # |q|² overflows for huge finite q only
             raise v.fail(f"ControllerLoop.{method}", name, "finite values", q.tolist())
         return q
 
@@ -112,9 +113,9 @@ class ControllerLoop:
             port = self._controller.diagram.GetInputPort(name)
             port.FixValue(fresh, np.zeros(port.size()))
         fresh.SetTime(t0)
-        self._input.FixValue(fresh, q0)
         self._simulator.reset_context(fresh)
         self._context = self._simulator.get_mutable_context()
+        self._measured = self._input.FixValue(self._context, q0)  # its value is rewritten by each step
         self._simulator.Initialize()
         self._next_time, self._t0, self._steps = t0, t0, 0
 
@@ -146,7 +147,7 @@ class ControllerLoop:
             raise v.fail("ControllerLoop.step", "t", f"{self._next_time:.9g} s (the previous step + one period)", t)
         q = self._position("step", "q_measured", q_measured)
         with single_threaded_blas():  # the step's GP work on one BLAS thread, whatever the environment says
-            self._input.FixValue(self._context, q)
+            self._measured.GetMutableData().get_mutable_value().SetFromVector(q)
             torque = self._torque.Eval(self._context).copy()
             self._steps += 1
             self._next_time = self._t0 + self._steps * self._period
