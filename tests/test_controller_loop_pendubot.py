@@ -45,8 +45,9 @@ def _composed(trial, duration):
     return {name: log.data().T for name, log in logs.items()}
 
 
-def _outside_loop(trial, duration):
-    """The true Pendubot and its encoder in their own Simulator; the controller through ControllerLoop."""
+def _outside_loop(trial, duration, slip=0):
+    """The true Pendubot and its encoder in their own Simulator; the controller through ControllerLoop (``slip``:
+    hand it the measurement ``slip`` periods late, what a reader after the plant's step would see the other way)."""
     tc = trial.period_s
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(trial.plant_time_step))
@@ -70,11 +71,13 @@ def _outside_loop(trial, duration):
     controller = build_pendubot_controller(trial, trial.learn_online)
     loop = ControllerLoop(controller)
     measured = world.GetOutputPort("measured_position")
-    loop.reset(measured.Eval(context))
+    history = [measured.Eval(context).copy()]
+    loop.reset(history[0])
     torques = []
     steps = int(round(duration / tc))
     for k in range(steps + 1):
-        tau = loop.step(k * tc, measured.Eval(context))
+        history.append(measured.Eval(context).copy())
+        tau = loop.step(k * tc, history[max(len(history) - 1 - slip, 1)])
         assert tau[1] == 0.0  # the passive joint's entry
         torques.append(tau[0])
         world.GetInputPort("actuation").FixValue(context, tau[:1])
@@ -93,6 +96,13 @@ def test_the_loop_gives_the_composed_swingup_torques(policy, plant_step, duratio
     if duration >= 10.0:  # the policy swings up: the composed trial ends balanced at the top
         final = logs["state"][-1]
         assert abs(np.mod(final[0], 2 * np.pi) - np.pi) < 0.05 and abs(final[1]) < 0.05
+
+
+def test_a_one_period_slip_breaks_the_equality(policy):
+    trial = policy.trial_config(learn_online=True)
+    logs = _composed(trial, 1.0)
+    torques, _ = _outside_loop(trial, 1.0, slip=1)
+    assert np.abs(torques - logs["torque"][:, 0]).max() > 1e-3
 
 
 def test_build_pendubot_controller_refuses_what_is_not_a_policy(policy):
