@@ -254,16 +254,10 @@ def run_policy_trial(policy: SwingUpPolicy, *, true_parameters: PendubotParamete
     ----------
     policy : SwingUpPolicy
         The policy.
-    true_parameters : PendubotParameters, optional
-        The simulated robot; None = the robot the policy was learned on (else its nominal model).
-    disturbances : Disturbances, optional
-        Conditions the policy is not told about; None = none.
-    learn_online : bool
-        Keep learning ε_a during the trial (False = the policy's ε_a GP frozen).
+    true_parameters, disturbances, learn_online, seed
+        As for :meth:`SwingUpPolicy.trial_config`.
     duration_s : float
         Simulated time [s], > 0 (the benchmark: 10; a shorter trial warns that it has no ``benchmark_success``).
-    seed : int
-        Seed of the encoder noise (>= 0).
 
     Returns
     -------

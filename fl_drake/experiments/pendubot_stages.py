@@ -117,12 +117,8 @@ class TrialDataConfig:
 
         Parameters
         ----------
-        sensing : SensingConfig
-            The stated sensor.
-        period_s : float
-            Sampling period [s].
-        acceleration_scale : float
-            The task's acceleration scale a_s [rad/s²].
+        sensing, period_s, acceleration_scale
+            As for :meth:`recommended_window`.
         """
         if self.smoothing is not None:
             return self

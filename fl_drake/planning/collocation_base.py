@@ -3,9 +3,10 @@
 A plan is the vector z = (h, x_0, u_0, x_1, u_1, …, x_N−1, u_N−1) (1 + 5N values, physical units): one time step h
 shared by the N − 1 intervals (T = (N − 1) h), knot states x_k = (q1, q2, q̇1, q̇2) and knot inputs u_k (torque
 [N·m] or q̈_a [rad/s²], ``SwingUpConfig.input_kind``). :class:`CollocationProgram` holds what only depends on the
-problem -- the variable bounds, the interior torque-bound points, the cost of :func:`~fl_drake.planning.costs.
-plan_cost` and the torque along the cubic-Hermite / first-order-hold interpolation -- so that the fast
-transcription (:class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription`) and Drake's
+problem -- the variable bounds and scales, the interior torque-bound points, the cached evaluation of the knot
+dynamics and torques, the cost of :func:`~fl_drake.planning.costs.plan_cost` and the torque along the cubic-Hermite /
+first-order-hold interpolation -- so that the fast transcription
+(:class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription`) and Drake's
 (:class:`~fl_drake.planning.drake_transcription.DrakeCollocationTranscription`) pose the same problem and differ
 only in how the dynamics are transcribed and differentiated.
 """
@@ -21,7 +22,11 @@ from fl_drake.choices import InputKind
 from fl_drake.planning import hermite_simpson as hs
 from fl_drake.planning.config import SwingUpConfig
 from fl_drake.planning.costs import plan_cost
-from fl_drake.planning.pendubot_derivatives import pfl_torque_values
+from fl_drake.planning.pendubot_derivatives import (
+    pfl_dynamics_and_jacobians,
+    pfl_torque_values,
+    torque_dynamics_and_jacobians,
+)
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 
 __all__ = ["ACCELERATION_SCALE", "CollocationProgram"]
@@ -33,8 +38,9 @@ ACCELERATION_SCALE = 20.0
 class CollocationProgram(ABC):
     """Base of the swing-up transcriptions: plan vector, bounds, torque-bound points, cost, torque profile.
 
-    Subclasses build the ``MathematicalProgram`` ``prog`` and implement ``evaluate(z)`` (a namespace with at least
-    ``h, X, U, F, tau, tau_jacobian``), ``program_vector(z)`` and ``solution(result)``.
+    Subclasses build the ``MathematicalProgram`` ``prog`` and implement ``_transcribe`` (what :meth:`evaluate` adds
+    to the knot quantities, and the PFL torques at the knots and interior points), ``program_vector(z)`` and
+    ``solution(result)``.
 
     Parameters
     ----------
@@ -53,6 +59,8 @@ class CollocationProgram(ABC):
     ----------
     torque_points : tuple[numpy.ndarray, numpy.ndarray]
         The interior torque-bound points (k_p (P,), s_p (P,)) of this program.
+    num_evaluations : int
+        Evaluations computed (cache misses of :meth:`evaluate`), for benchmarks.
     """
 
     def __init__(self, dynamics: PendubotDynamics, config: SwingUpConfig, torque_bound: float,
@@ -72,7 +80,12 @@ class CollocationProgram(ABC):
                              f"equal length, received {k.size} and {s.size} values")
         self.torque_points = (k.astype(int), s.astype(float))
         self._lower, self._upper = self._variable_bounds()
+        self._u_scale = ACCELERATION_SCALE if self._acceleration else self._bound
+        self._v_scale = config.velocity_bound / 4.0
         self._zscale = self._variable_scales()
+        self._key: bytes | None = None
+        self._cache: SimpleNamespace | None = None
+        self.num_evaluations = 0
 
     def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds (1 + 5N,) of z: duration, positions, velocities, boundary states, torque input."""
@@ -90,10 +103,8 @@ class CollocationProgram(ABC):
 
     def _variable_scales(self) -> np.ndarray:
         """Typical magnitudes D (1 + 5N,) of z: h_max, 1 rad, velocity_bound/4, 20 rad/s² or the torque bound."""
-        cfg = self._config
-        u_scale = ACCELERATION_SCALE if self._acceleration else self._bound
-        v_scale = cfg.velocity_bound / 4.0
-        return np.r_[cfg.max_duration / (self._n - 1), np.tile([1.0, 1.0, v_scale, v_scale, u_scale], self._n)]
+        v, u = self._v_scale, self._u_scale
+        return np.r_[self._config.max_duration / (self._n - 1), np.tile([1.0, 1.0, v, v, u], self._n)]
 
     def split(self, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(h, X (N, 4), U (N,)) of a decision vector ``z`` (1 + 5N,).
@@ -130,16 +141,58 @@ class CollocationProgram(ABC):
         """
         return np.clip(z, self._lower, self._upper)
 
-    @abstractmethod
     def evaluate(self, z: np.ndarray) -> SimpleNamespace:
-        """Every quantity of the program at ``z``: at least ``h, X (N, 4), U (N,)``, knot derivatives ``F`` (N, 4),
-        knot torques ``tau`` (N,) and ``tau_jacobian`` (N, 5) = ∂τ_k/∂(x_k, u_k).
+        """Every quantity of the program at ``z`` (cached for the last ``z``).
 
         Parameters
         ----------
         z : numpy.ndarray
             (1 + 5N,) decision values.
+
+        Returns
+        -------
+        types.SimpleNamespace
+            ``h, X, U``; knot derivatives ``F`` (N, 4) of the planning model; knot torques ``tau`` (N,) and
+            ``tau_jacobian`` (N, 5) = ∂τ_k/∂(x_k, u_k); interior torques ``tau_sub`` (P,) at :attr:`torque_points`
+            and their Jacobian ``tau_sub_jacobian`` (P, 11) local to the interval (h, x_k, u_k, x_k+1, u_k+1); and
+            what the transcription adds (the fast one: ``defects`` (N−1, 4), ``defect_jacobian`` (N−1, 4, 11,
+            local)).
         """
+        z = np.ascontiguousarray(z, dtype=float)
+        key = z.tobytes()
+        if key == self._key:
+            return self._cache
+        self.num_evaluations += 1
+        h, X, U = self.split(z)
+        F, Fx, Fu = self._knot_dynamics(X, U)
+        out = SimpleNamespace(h=h, X=X, U=U, F=F)
+        torques = self._transcribe(out, Fx, Fu)
+        n = self._n
+        if torques is None:
+            out.tau = U.copy()
+            out.tau_jacobian = np.zeros((n, 5))
+            out.tau_jacobian[:, 4] = 1.0
+            out.tau_sub, out.tau_sub_jacobian = np.zeros(0), np.zeros((0, hs.LOCAL_SIZE))
+        else:
+            (tau, tx, tu), dXP, dUP = torques
+            out.tau, out.tau_jacobian = tau[:n], np.column_stack([tx[:n], tu[:n]])
+            out.tau_sub = tau[n:]
+            out.tau_sub_jacobian = np.einsum("pi,pik->pk", tx[n:], dXP) + tu[n:, None] * dUP
+        self._key, self._cache = key, out
+        return out
+
+    def _knot_dynamics(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """State derivatives (m, 4) of the planning model at states X (m, 4) and inputs U (m,) (torque or q̈_a),
+        with their Jacobians ∂F/∂x (m, 4, 4) and ∂F/∂u (m, 4)."""
+        dynamics = pfl_dynamics_and_jacobians if self._acceleration else torque_dynamics_and_jacobians
+        return dynamics(self._dynamics, X, U)
+
+    @abstractmethod
+    def _transcribe(self, e: SimpleNamespace, Fx: np.ndarray, Fu: np.ndarray) -> tuple | None:
+        """Add the transcription's own quantities to ``e`` (``h, X, U, F`` of :meth:`evaluate`, knot Jacobians
+        ``Fx``, ``Fu``) and return, for an acceleration input, the PFL torque evaluation ``(tau, ∂τ/∂x, ∂τ/∂u)`` of
+        the N knots followed by the P interior points at :attr:`torque_points`, with the local Jacobians ``dXP``
+        (P, 4, 11), ``dUP`` (P, 11) of those points; None for a torque input (τ = u)."""
 
     @abstractmethod
     def program_vector(self, z: np.ndarray) -> np.ndarray:

@@ -33,11 +33,7 @@ from pydrake.solvers import PyFunctionConstraint
 from fl_drake.planning import hermite_simpson as hs
 from fl_drake.planning.collocation_base import CollocationProgram
 from fl_drake.planning.config import SwingUpConfig
-from fl_drake.planning.pendubot_derivatives import (
-    pfl_dynamics_and_jacobians,
-    pfl_torque_and_jacobians,
-    torque_dynamics_and_jacobians,
-)
+from fl_drake.planning.pendubot_derivatives import pfl_torque_and_jacobians
 from fl_drake.planning.residual_dynamics import PendubotDynamics, PendubotResidualDynamics
 
 __all__ = ["DrakeCollocationTranscription"]
@@ -55,14 +51,8 @@ class DrakeCollocationTranscription(CollocationProgram):
 
     Parameters
     ----------
-    dynamics : PendubotDynamics
-        Planning model (nominal + optional ε_u, ε_a).
-    config : SwingUpConfig
-        Knots, bounds, input kind, torque sub-points and cost.
-    torque_bound : float
-        Bound on |τ| [N·m] (already reduced by the margin), > 0.
-    torque_points : tuple[numpy.ndarray, numpy.ndarray], optional
-        Interior torque-bound points (k_p (P,), s_p (P,)); default ``config.interior_torque_samples`` per interval.
+    dynamics, config, torque_bound, torque_points
+        As for :class:`~fl_drake.planning.collocation_base.CollocationProgram`.
 
     Attributes
     ----------
@@ -74,10 +64,9 @@ class DrakeCollocationTranscription(CollocationProgram):
         ``collocation.prog()`` with the bounds, torque constraint and cost added.
     variables : numpy.ndarray
         (1 + 5N,) program variables in the order of z (first time step, then x_k, u_k per knot), physical units.
-    torque_points : tuple[numpy.ndarray, numpy.ndarray]
-        The interior torque-bound points of this program.
-    num_evaluations : int
-        Evaluations computed (cache misses) of the torque rows and cost.
+    torque_points, num_evaluations
+        As for :class:`~fl_drake.planning.collocation_base.CollocationProgram` (the evaluations of the torque rows
+        and cost).
     """
 
     def __init__(self, dynamics: PendubotDynamics, config: SwingUpConfig, torque_bound: float,
@@ -111,9 +100,6 @@ class DrakeCollocationTranscription(CollocationProgram):
         self._size = all_variables.size
         self._order = np.asarray(self.prog.FindDecisionVariableIndices(self.variables))
         self._step_order = np.asarray(self.prog.FindDecisionVariableIndices(self._steps))
-        self._key: bytes | None = None
-        self._cache: SimpleNamespace | None = None
-        self.num_evaluations = 0
 
     def _torque_pattern(self) -> list[tuple[int, int]]:
         """(row, column) of the structurally non-zero Jacobian entries of :meth:`_torque_rows`."""
@@ -124,47 +110,14 @@ class DrakeCollocationTranscription(CollocationProgram):
         return pattern
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, z: np.ndarray) -> SimpleNamespace:
-        """Knot quantities and torques at ``z`` (cached for the last ``z``).
-
-        Parameters
-        ----------
-        z : numpy.ndarray
-            (1 + 5N,) decision values.
-
-        Returns
-        -------
-        types.SimpleNamespace
-            ``h, X, U``; knot derivatives ``F`` (N, 4) of the planning model; knot torques ``tau`` (N,) and
-            ``tau_jacobian`` (N, 5); interior torques ``tau_sub`` (P,) at :attr:`torque_points` and their Jacobian
-            ``tau_sub_jacobian`` (P, 11) local to the interval (h, x_k, u_k, x_k+1, u_k+1).
-        """
-        z = np.ascontiguousarray(z, dtype=float)
-        key = z.tobytes()
-        if key == self._key:
-            return self._cache
-        self.num_evaluations += 1
-        dyn = self._dynamics
-        h, X, U = self.split(z)
-        dynamics = pfl_dynamics_and_jacobians if self._acceleration else torque_dynamics_and_jacobians
-        F, Fx, Fu = dynamics(dyn, X, U)
-        out = SimpleNamespace(h=h, X=X, U=U, F=F)
-        if self._acceleration:
-            k, s = self.torque_points
-            dF0, dF1 = hs.knot_blocks(Fx, Fu)
-            XP, UP, dXP, dUP = hs.hermite_points(h, X, U, F, dF0, dF1, k, s)
-            tau, tx, tu = pfl_torque_and_jacobians(dyn, np.vstack([X, XP]), np.r_[U, UP])
-            n = self._n
-            out.tau, out.tau_jacobian = tau[:n], np.column_stack([tx[:n], tu[:n]])
-            out.tau_sub = tau[n:]
-            out.tau_sub_jacobian = np.einsum("pi,pik->pk", tx[n:], dXP) + tu[n:, None] * dUP
-        else:
-            out.tau = U.copy()
-            out.tau_jacobian = np.zeros((self._n, 5))
-            out.tau_jacobian[:, 4] = 1.0
-            out.tau_sub, out.tau_sub_jacobian = np.zeros(0), np.zeros((0, hs.LOCAL_SIZE))
-        self._key, self._cache = key, out
-        return out
+    def _transcribe(self, e: SimpleNamespace, Fx: np.ndarray, Fu: np.ndarray) -> tuple | None:
+        """Nothing into ``e`` (Drake's program holds the defects); the PFL torques of the knots and of the interior
+        points of the cubic-Hermite / first-order-hold interpolation (acceleration input)."""
+        if not self._acceleration:
+            return None
+        dF0, dF1 = hs.knot_blocks(Fx, Fu)
+        XP, UP, dXP, dUP = hs.hermite_points(e.h, e.X, e.U, e.F, dF0, dF1, *self.torque_points)
+        return pfl_torque_and_jacobians(self._dynamics, np.vstack([e.X, XP]), np.r_[e.U, UP]), dXP, dUP
 
     def torque_rows_and_jacobian(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """τ at the knots and interior points divided by the bound, (N + P,), and the dense Jacobian (N + P, 1 + 5N).

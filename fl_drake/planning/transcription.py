@@ -32,13 +32,9 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.solvers import MathematicalProgram, PyFunctionConstraint
 
 from fl_drake.planning import hermite_simpson as hs
-from fl_drake.planning.collocation_base import ACCELERATION_SCALE, CollocationProgram
+from fl_drake.planning.collocation_base import CollocationProgram
 from fl_drake.planning.config import SwingUpConfig
-from fl_drake.planning.pendubot_derivatives import (
-    pfl_dynamics_and_jacobians,
-    pfl_torque_and_jacobians,
-    torque_dynamics_and_jacobians,
-)
+from fl_drake.planning.pendubot_derivatives import pfl_torque_and_jacobians
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 
 __all__ = ["HermiteSimpsonTranscription"]
@@ -60,16 +56,8 @@ class HermiteSimpsonTranscription(CollocationProgram):
 
     Parameters
     ----------
-    dynamics : PendubotDynamics
-        Planning model (nominal + optional ε_u, ε_a).
-    config : SwingUpConfig
-        Knots, bounds, input kind, torque sub-points and cost.
-    torque_bound : float
-        Bound on |τ| [N·m] (already reduced by the margin), > 0.
-    torque_points : tuple[numpy.ndarray, numpy.ndarray], optional
-        Interior points (interval indices k_p (P,), normalised times s_p ∈ (0, 1) (P,)) where |τ| is bounded in
-        addition to the knots (acceleration input only); default: ``config.interior_torque_samples`` points
-        s = j/(S + 1) in every interval.
+    dynamics, config, torque_bound, torque_points
+        As for :class:`~fl_drake.planning.collocation_base.CollocationProgram`.
 
     Attributes
     ----------
@@ -80,10 +68,8 @@ class HermiteSimpsonTranscription(CollocationProgram):
         (1 + 5N,) program variables ẑ = z / D: the plan z (order of the module docstring) divided by its scales.
     cost_variable : numpy.ndarray
         (1,) epigraph variable c of the cost.
-    torque_points : tuple[numpy.ndarray, numpy.ndarray]
-        The interior torque-bound points (k_p (P,), s_p (P,)) of this program.
-    num_evaluations : int
-        Evaluations computed (cache misses), for benchmarks.
+    torque_points, num_evaluations
+        As for :class:`~fl_drake.planning.collocation_base.CollocationProgram`.
     """
 
     def __init__(self, dynamics: PendubotDynamics, config: SwingUpConfig, torque_bound: float,
@@ -115,16 +101,11 @@ class HermiteSimpsonTranscription(CollocationProgram):
         self.prog.AddLinearCost(np.ones(1), 0.0, self.cost_variable)
         self._all = self.prog.decision_variables()
         self._order = np.asarray(self.prog.FindDecisionVariableIndices(self.variables))
-        self._key: bytes | None = None
-        self._cache: SimpleNamespace | None = None
-        self.num_evaluations = 0
 
     def _scales(self) -> None:
         """Row scales r (SNOPT sees rows / r; the variable scales D, z = D ẑ, come from the base class)."""
-        cfg, n = self._config, self._n
-        u_scale = ACCELERATION_SCALE if self._acceleration else self._bound
-        v_scale = cfg.velocity_bound / 4.0
-        defect = np.tile([v_scale, v_scale, u_scale, u_scale], n - 1)
+        v_scale, u_scale = self._v_scale, self._u_scale
+        defect = np.tile([v_scale, v_scale, u_scale, u_scale], self._n - 1)
         self._rscale = np.r_[defect, np.full(self._num_rows - defect.size, self._bound)]
         blocks = [self._idx_defect] + ([self._idx_knot, self._idx_sub] if self._acceleration else [])
         self._entry_scale = [self._zscale[c] / self._rscale[r] for r, c in blocks]
@@ -154,53 +135,22 @@ class HermiteSimpsonTranscription(CollocationProgram):
         self._num_rows = num
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, z: np.ndarray) -> SimpleNamespace:
-        """Every quantity of the program at ``z`` (cached for the last ``z``).
-
-        Parameters
-        ----------
-        z : numpy.ndarray
-            (1 + 5N,) decision values.
-
-        Returns
-        -------
-        types.SimpleNamespace
-            ``h, X, U``; knot derivatives ``F`` (N, 4); ``defects`` (N−1, 4) and ``defect_jacobian``
-            (N−1, 4, 11, local); knot torques ``tau`` (N,) and ``tau_jacobian`` (N, 5); interior torques
-            ``tau_sub`` (P,) at :attr:`torque_points` and ``tau_sub_jacobian`` (P, 11, local).
-        """
-        z = np.ascontiguousarray(z, dtype=float)
-        key = z.tobytes()
-        if key == self._key:
-            return self._cache
-        self.num_evaluations += 1
-        dyn = self._dynamics
-        h, X, U = self.split(z)
-        dynamics = pfl_dynamics_and_jacobians if self._acceleration else torque_dynamics_and_jacobians
-        F, Fx, Fu = dynamics(dyn, X, U)
+    def _transcribe(self, e: SimpleNamespace, Fx: np.ndarray, Fu: np.ndarray) -> tuple | None:
+        """The midpoint ``defects`` (N−1, 4) and ``defect_jacobian`` (N−1, 4, 11, local) into ``e``; the PFL
+        torques of the knots and interior points (acceleration input), from one interpolation of the midpoints and
+        the interior points and one torque evaluation."""
         dF0, dF1 = hs.knot_blocks(Fx, Fu)
-        # the midpoints and the interior torque points in one interpolation
         n_mid = self._n - 1
         k, s = self.torque_points
-        XP, UP, dXP, dUP = hs.hermite_points(h, X, U, F, dF0, dF1, np.r_[np.arange(n_mid), k],
+        XP, UP, dXP, dUP = hs.hermite_points(e.h, e.X, e.U, e.F, dF0, dF1, np.r_[np.arange(n_mid), k],
                                              np.r_[np.full(n_mid, 0.5), s])
-        Fc, Fcx, Fcu = dynamics(dyn, XP[:n_mid], UP[:n_mid])
-        defects, jac = hs.midpoint_defects(h, X, F, dF0, dF1, Fc, Fcx, Fcu, dXP[:n_mid], dUP[:n_mid])
-        out = SimpleNamespace(h=h, X=X, U=U, F=F, defects=defects, defect_jacobian=jac)
-        if self._acceleration:
-            # knots and interior points in one torque evaluation
-            tau, tx, tu = pfl_torque_and_jacobians(dyn, np.vstack([X, XP[n_mid:]]), np.r_[U, UP[n_mid:]])
-            n = self._n
-            out.tau, out.tau_jacobian = tau[:n], np.column_stack([tx[:n], tu[:n]])
-            out.tau_sub = tau[n:]
-            out.tau_sub_jacobian = np.einsum("pi,pik->pk", tx[n:], dXP[n_mid:]) + tu[n:, None] * dUP[n_mid:]
-        else:
-            out.tau = U.copy()
-            out.tau_jacobian = np.zeros((self._n, 5))
-            out.tau_jacobian[:, 4] = 1.0
-            out.tau_sub, out.tau_sub_jacobian = np.zeros(0), np.zeros((0, 11))
-        self._key, self._cache = key, out
-        return out
+        Fc, Fcx, Fcu = self._knot_dynamics(XP[:n_mid], UP[:n_mid])
+        e.defects, e.defect_jacobian = hs.midpoint_defects(e.h, e.X, e.F, dF0, dF1, Fc, Fcx, Fcu, dXP[:n_mid],
+                                                           dUP[:n_mid])
+        if not self._acceleration:
+            return None
+        torques = pfl_torque_and_jacobians(self._dynamics, np.vstack([e.X, XP[n_mid:]]), np.r_[e.U, UP[n_mid:]])
+        return torques, dXP[n_mid:], dUP[n_mid:]
 
     def constraint_values_and_jacobian(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Values (m,) of the vectorised constraint at ``z`` and its dense Jacobian (m, 1 + 5N).

@@ -35,6 +35,7 @@ from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
+from fl_drake.residual._pairing import check_pairing_fields, pairing_for_estimator
 from fl_drake.residual.formulas import actuated_residual
 from fl_drake.residual.reduced_model import ReducedActuatedModel
 from fl_drake.residual.step_records import StepRecords, step_index
@@ -68,13 +69,7 @@ class ActuatedPairingConfig:
     skip_saturated: bool = False
 
     def __post_init__(self) -> None:
-        o = type(self).__name__
-        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        object.__setattr__(self, "lag", v.integer(o, "lag", self.lag, 1))
-        object.__setattr__(self, "acceleration_input",
-                           v.choice(o, "acceleration_input", self.acceleration_input, AccelerationInput))
-        object.__setattr__(self, "state_source", v.choice(o, "state_source", self.state_source, StateSource))
-        object.__setattr__(self, "skip_saturated", v.boolean(o, "skip_saturated", self.skip_saturated))
+        check_pairing_fields(self)
 
     @classmethod
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
@@ -84,21 +79,10 @@ class ActuatedPairingConfig:
 
         Parameters
         ----------
-        estimator : EstimatorConfig
-            The estimator whose samples the target reads.
-        period_s : float
-            Control period Tc [s].
-        learning : ResidualLearningConfig
-            ``acceleration_input``, ``state_source``, ``skip_saturated``.
-        delay_steps : int
-            Stated measurement delay in periods, >= 0 (added to the lag).
+        estimator, period_s, learning, delay_steps
+            As for :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator`.
         """
-        o = "ActuatedPairingConfig.for_estimator"
-        v.instance(o, "estimator", estimator, EstimatorConfig)
-        v.instance(o, "learning", learning, ResidualLearningConfig)
-        return cls(period_s=period_s, lag=estimator.lag + v.integer(o, "delay_steps", delay_steps, 0),
-                   acceleration_input=learning.acceleration_input, state_source=learning.state_source,
-                   skip_saturated=learning.skip_saturated)
+        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps)
 
 
 class ActuatedResidualTarget(LeafSystem):

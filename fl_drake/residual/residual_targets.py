@@ -52,6 +52,7 @@ from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.config.sensing import acceleration_average_weights
+from fl_drake.residual._pairing import check_pairing_fields, pairing_for_estimator
 from fl_drake.residual._residual_records import generalized_effort_limits, window_records
 from fl_drake.residual.formulas import torque_residual
 from fl_drake.residual.step_records import StepRecords, step_index
@@ -95,13 +96,7 @@ class TorquePairingConfig:
     acceleration_weights: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        o = type(self).__name__
-        object.__setattr__(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        object.__setattr__(self, "lag", v.integer(o, "lag", self.lag, 1))
-        object.__setattr__(self, "acceleration_input", v.choice(o, "acceleration_input", self.acceleration_input,
-                                                                AccelerationInput))
-        object.__setattr__(self, "state_source", v.choice(o, "state_source", self.state_source, StateSource))
-        object.__setattr__(self, "skip_saturated", v.boolean(o, "skip_saturated", self.skip_saturated))
+        o = check_pairing_fields(self)
         if self.acceleration_weights is not None:
             weights = v.real_tuple(o, "acceleration_weights", self.acceleration_weights)
             if len(weights) % 2 == 0 or len(weights) // 2 >= self.lag:
@@ -133,13 +128,11 @@ class TorquePairingConfig:
         TorquePairingConfig
             ``lag = estimator.lag + delay_steps``, the estimator's window weights (with ``average``).
         """
-        o = f"{cls.__name__}.for_estimator"
-        v.instance(o, "estimator", estimator, EstimatorConfig)
-        v.instance(o, "learning", learning, ResidualLearningConfig)
-        weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
-        return cls(period_s=period_s, lag=estimator.lag + v.integer(o, "delay_steps", delay_steps, 0),
-                   acceleration_input=learning.acceleration_input, state_source=learning.state_source,
-                   skip_saturated=learning.skip_saturated, acceleration_weights=weights)
+        def window() -> dict[str, tuple[float, ...] | None]:  # after the checks of estimator and learning
+            weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
+            return {"acceleration_weights": weights}
+
+        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps, window)
 
 
 class TorqueResidualTarget(LeafSystem):
