@@ -86,7 +86,7 @@ def _outside_loop(trial, duration, slip=0):
     return np.array(torques), loop
 
 
-@pytest.mark.parametrize(("plant_step", "duration"), [(None, 10.0), (0.0, 2.0)])
+@pytest.mark.parametrize(("plant_step", "duration"), [(None, 10.0), (5e-4, 1.0), (0.0, 2.0)])
 def test_the_loop_gives_the_composed_swingup_torques(policy, plant_step, duration):
     trial = replace(policy.trial_config(learn_online=True), plant_time_step_s=plant_step)
     logs = _composed(trial, duration)
@@ -114,3 +114,13 @@ def test_build_pendubot_controller_refuses_what_is_not_a_policy(policy):
     frozen = build_pendubot_controller(policy, learn_online=False)
     assert not frozen.learners["actuated"].learns
     assert frozen.get_torque_output_port().size() == 2 and frozen.period_s == policy.settings.period_s
+
+
+def test_the_loop_config_takes_a_finer_or_continuous_plant_and_refuses_other_steps():
+    from fl_drake.experiments import PendubotSwingUpConfig
+
+    assert PendubotSwingUpConfig(plant_time_step_s=5e-4).plant_time_step_s == 5e-4
+    assert PendubotSwingUpConfig(plant_time_step_s=0.0).plant_time_step_s == 0.0
+    with pytest.raises(ValueError, match=r"PendubotSwingUpConfig.plant_time_step_s: expected None, 0 or a whole "
+                                         r"divisor of period_s = 0.001 s, received 0.0007"):
+        PendubotSwingUpConfig(plant_time_step_s=7e-4)

@@ -92,6 +92,9 @@ class PendubotSwingUpConfig(TrialSettings):
         Control period [s] and the stated sensor (:class:`TrialSettings`).
     disturbances : Disturbances
         Conditions of the true robot the controller is not told about.
+    plant_time_step_s : float or None
+        Time step of the simulated true Pendubot [s]: None = ``period_s``; a whole divisor of it; 0 = continuous
+        (behind a ``ZeroOrderHold``). The controller's period stays ``period_s``.
     distribution : Distribution
         How the nominal parameters are drawn: ``"signs"`` (every one off by exactly ±mismatch) or ``"uniform"``.
     learn : bool
@@ -118,6 +121,7 @@ class PendubotSwingUpConfig(TrialSettings):
     max_iterations: int = 5
     true_parameters: PendubotParameters | None = None
     disturbances: Disturbances = field(default_factory=Disturbances)
+    plant_time_step_s: float | None = None
     distribution: Distribution = Distribution.SIGNS
     learn: bool = True
     compare_without_residual: bool = False
@@ -135,6 +139,13 @@ class PendubotSwingUpConfig(TrialSettings):
         put("max_iterations", v.integer(o, "max_iterations", self.max_iterations, 1))
         v.instance(o, "true_parameters", self.true_parameters, PendubotParameters, optional=True)
         v.instance(o, "disturbances", self.disturbances, Disturbances)
+        if self.plant_time_step_s is not None:
+            step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
+            ratio = self.period_s / step if step > 0.0 else 1.0
+            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                raise v.fail(o, "plant_time_step_s", f"None, 0 or a whole divisor of period_s = {self.period_s:g} s",
+                             self.plant_time_step_s)
+            put("plant_time_step_s", step)
         put("distribution", v.choice(o, "distribution", self.distribution, Distribution))
         for name in ("learn", "compare_without_residual", "verbose"):
             put(name, v.boolean(o, name, getattr(self, name)))

@@ -253,7 +253,8 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
             break
         policy = SwingUpPolicy(plan=plan, schedule=schedule, actuated_gp=actuated_gp, passive_gp=passive_gp,
                                nominal_parameters=model, settings=settings, learned_on=true)
-        trial = policy.trial_config(disturbances=config.disturbances, learn_online=config.learn, seed=config.seed)
+        trial = policy.trial_config(disturbances=config.disturbances, learn_online=config.learn, seed=config.seed,
+                                    plant_time_step_s=config.plant_time_step_s)
         duration = config.trial_length.duration(plan.duration)
         record, learned = run_swingup_trial(trial, duration)
         result = _iteration(config, iteration=iteration, plan=plan, planner_time=planner_time, record=record,

@@ -103,7 +103,7 @@ class SwingUpPolicy:
 
     def trial_config(self, *, true_parameters: PendubotParameters | None = None,
                      disturbances: Disturbances | None = None, learn_online: bool = True,
-                     seed: int = 0) -> SwingUpTrialConfig:
+                     seed: int = 0, plant_time_step_s: float | None = None) -> SwingUpTrialConfig:
         """The :class:`~fl_drake.diagrams.SwingUpTrialConfig` of one trial of this policy, from rest hanging down.
 
         Parameters
@@ -116,11 +116,13 @@ class SwingUpPolicy:
             Keep learning ε_a during the trial (False = the policy's ε_a GP frozen).
         seed : int
             Seed of the encoder noise (>= 0).
+        plant_time_step_s : float or None
+            Time step of the simulated true plant [s] (None = the period; 0 = continuous).
         """
         true = true_parameters or self.learned_on or self.nominal_parameters
         return SwingUpTrialConfig(true_parameters=true, nominal_parameters=self.nominal_parameters,
                                   schedule=self.schedule, settings=self.settings, actuated_gp=self.actuated_gp,
-                                  learn_online=learn_online,
+                                  learn_online=learn_online, plant_time_step_s=plant_time_step_s,
                                   disturbances=Disturbances() if disturbances is None else disturbances, seed=seed)
 
     def save(self, path: str | Path) -> Path:
