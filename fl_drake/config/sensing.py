@@ -92,7 +92,9 @@ class SensingConfig:
 
     **The rule, measured** (``python benchmarks/bench_sensing.py --scenarios 20bit_friction 16bit ideal ideal_friction
     16bit_friction``; the default task, 20 s, no setting besides the sensor; final-period RMS ratios over joints 1–6;
-    the oracle has the same encoder and velocity estimate and does not know the friction):
+    the oracle has the same encoder and velocity estimate and does not know the friction). Measured when the rule was
+    chosen, with the controller of that time (ε applied one period after its query); the current controller's figures
+    for the first three sensors are in ``docs/results/bench_sensing.json`` and the README:
 
     ==================================  ===================  =====  =====  =====  =====  =====  =====  =====  =====
     stated sensor (rule: window, GP     point: mismatch 0.2                                     0.3

@@ -67,7 +67,8 @@ class PendubotSwingUpConfig(TrialSettings):
     set explicitly, the online estimator and the ε_a GP's noise variance (the rule of
     :class:`~fl_drake.config.SensingConfig`, with the acceleration scale a_s = 50 rad/s² of ε_a's input scale) and
     the offline smoothing of the trial data (:meth:`TrialDataConfig.recommended_window`). Measured with the defaults
-    (30 % mismatch, ``python benchmarks/bench_swingup.py [--robot dfki_c0] [--encoder-bits 16] [--seeds N]``):
+    (30 % mismatch, ``python benchmarks/bench_swingup.py [--robot dfki_c0] [--encoder-bits 16] [--seeds N]``; when the
+    defaults were chosen -- the current figures are in ``docs/results/bench_swingup_*.json`` and the README):
 
     ============================  ========================  =====================  =========================
     robot, sensor                 estimator, offline w.     trials to success     v2 score of the success
