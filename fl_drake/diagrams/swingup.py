@@ -242,7 +242,8 @@ def build_swingup_diagram(config: SwingUpTrialConfig, meshcat: Meshcat | None = 
     to_actuators = _named(builder, MatrixGain(controller.nominal_plant.MakeActuationMatrix().T), "to_actuators")
     builder.Connect(torque, to_actuators.get_input_port())
     commanded = to_actuators.get_output_port()
-    actuation = add_actuation_disturbances(builder, commanded, plant, d, tc, (config.true_parameters.torque_limit,))
+    actuation = add_actuation_disturbances(builder, commanded, plant, d, tc,
+                                           torque_limits=(config.true_parameters.torque_limit,))
     if config.plant_time_step == 0.0:  # the world's D/A converter: τ_k over the closed step
         hold = _named(builder, ZeroOrderHold(tc, actuation.size()), "torque_hold")
         builder.Connect(actuation, hold.get_input_port())

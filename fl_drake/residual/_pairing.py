@@ -42,7 +42,7 @@ def check_pairing_fields(config: Any) -> str:
     return o
 
 
-def pairing_for_estimator(cls: type, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
+def pairing_for_estimator(cls: type, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig, *,
                           delay_steps: int, extra: Callable[[], dict[str, Any]] | None = None) -> Any:
     """The pairing config ``cls`` of the samples of ``estimator``: ``lag = estimator.lag + delay_steps`` and the
     learning choices of ``learning``.

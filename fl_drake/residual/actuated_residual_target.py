@@ -82,7 +82,7 @@ class ActuatedPairingConfig:
         estimator, period_s, learning, delay_steps
             As for :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator`.
         """
-        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps)
+        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps)
 
 
 class ActuatedResidualTarget(LeafSystem):

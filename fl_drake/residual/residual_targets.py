@@ -132,7 +132,7 @@ class TorquePairingConfig:
             weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
             return {"acceleration_weights": weights}
 
-        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps, window)
+        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps, extra=window)
 
 
 class TorqueResidualTarget(LeafSystem):
