@@ -66,6 +66,7 @@ _EXPORTS = {
     "ControllerLoop": "fl_drake.controller",
     "build_iiwa_controller": "fl_drake.controller",
     "build_pendubot_controller": "fl_drake.controller",
+    "build_tracking_controller": "fl_drake.controller",
     # diagrams
     "TrackingDiagramConfig": "fl_drake.diagrams",
     "build_tracking_diagram": "fl_drake.diagrams",
@@ -73,6 +74,9 @@ _EXPORTS = {
     "SwingUpTrialConfig": "fl_drake.diagrams",
     "residual_gp_for_task": "fl_drake.residual",
     # experiments
+    "TrackingConfig": "fl_drake.experiments",
+    "run_tracking": "fl_drake.experiments",
+    "run_tracking_comparison": "fl_drake.experiments",
     "IiwaTrackingConfig": "fl_drake.experiments",
     "TrackingResult": "fl_drake.experiments",
     "run_iiwa_tracking": "fl_drake.experiments",

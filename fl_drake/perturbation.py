@@ -15,7 +15,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, RigidBody, RotationalInertia, SpatialInertia
 from pydrake.systems.framework import Context
 
-__all__ = ["BodyPerturbation", "ParameterPerturbation", "perturb_inertial_parameters"]
+__all__ = ["BodyPerturbation", "ParameterPerturbation", "inertial_difference", "perturb_inertial_parameters"]
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,8 @@ class ParameterPerturbation:
     Attributes
     ----------
     relative_error : float
-        The bound used: every perturbed quantity changed by a factor in [1 - e, 1 + e].
+        The bound used: every perturbed quantity changed by a factor in [1 - e, 1 + e] (for a stated nominal model,
+        :func:`inertial_difference`: the largest relative difference found).
     bodies : tuple[BodyPerturbation, ...]
         One entry per perturbed body.
     """
@@ -77,6 +78,74 @@ class ParameterPerturbation:
             }
             for b in self.bodies
         ]
+
+
+def _central_parameters(body: RigidBody, context: Context) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, COM in the body frame and rotational inertia about the COM (body frame) of ``body`` in ``context``."""
+    spatial = body.CalcSpatialInertiaInBodyFrame(context)
+    mass = float(spatial.get_mass())
+    com = np.array(spatial.get_com())
+    about_origin = spatial.CalcRotationalInertia().CopyToFullMatrix3()
+    return mass, com, about_origin - mass * (np.dot(com, com) * np.eye(3) - np.outer(com, com))
+
+
+def _relative(true: np.ndarray, nominal: np.ndarray) -> float:
+    true, nominal = np.ravel(true), np.ravel(nominal)
+    scale = np.abs(true)
+    known = scale > 1e-12
+    largest = float(np.max(np.abs(nominal[known] / true[known] - 1.0))) if np.any(known) else 0.0
+    return largest if np.all(np.abs(nominal[~known]) <= 1e-12) else float("inf")
+
+
+def inertial_difference(true_plant: MultibodyPlant, true_context: Context, nominal_plant: MultibodyPlant,
+                        nominal_context: Context) -> ParameterPerturbation:
+    """The real difference between two models of one kinematic tree: true vs nominal parameters per moving body.
+
+    Each moving body of ``true_plant`` (as :func:`perturb_inertial_parameters` perturbs them: not welded to the
+    world, with mass) is paired with the nominal body of the same inboard joint name (else of the same body name).
+    ``relative_error`` is the largest ``|nominal / true − 1|`` of the masses, COM coordinates and principal-moment
+    diagonals (a quantity zero in the true model and not in the nominal one makes it infinite).
+
+    Parameters
+    ----------
+    true_plant, nominal_plant : MultibodyPlant
+        Finalized plants of the two models.
+    true_context, nominal_context : Context
+        Their contexts (the parameters compared).
+
+    Returns
+    -------
+    ParameterPerturbation
+        True vs nominal values per body.
+
+    Raises
+    ------
+    ValueError
+        If a moving body of the true model has no counterpart in the nominal one.
+    """
+    from pydrake.multibody.tree import JointIndex
+
+    inboard = {}
+    for j in range(true_plant.num_joints()):
+        joint = true_plant.get_joint(JointIndex(j))
+        inboard[joint.child_body().index()] = joint.name()
+    records, error = [], 0.0
+    for body in _moving_bodies(true_plant):
+        joint = inboard.get(body.index())
+        if joint is not None and nominal_plant.HasJointNamed(joint):
+            other = nominal_plant.GetJointByName(joint).child_body()
+        elif nominal_plant.HasBodyNamed(body.name()):
+            other = nominal_plant.GetBodyByName(body.name())
+        else:
+            raise ValueError(f"nominal_plant: expected a body for {body.name()!r} (inboard joint {joint!r}) of the "
+                             "true model, received a model without it")
+        mass, com, central = _central_parameters(body, true_context)
+        n_mass, n_com, n_central = _central_parameters(other, nominal_context)
+        error = max(error, _relative(np.array([mass]), np.array([n_mass])), _relative(com, n_com),
+                    _relative(np.diag(central), np.diag(n_central)))
+        records.append(BodyPerturbation(body=body.name(), true_mass=mass, nominal_mass=n_mass, true_com=com,
+                                        nominal_com=n_com, true_inertia=central, nominal_inertia=n_central))
+    return ParameterPerturbation(relative_error=error, bodies=tuple(records))
 
 
 def _moving_bodies(plant: MultibodyPlant) -> list[RigidBody]:
@@ -165,11 +234,7 @@ def perturb_inertial_parameters(
             targets.append(body)
     records = []
     for body in targets:
-        spatial = body.CalcSpatialInertiaInBodyFrame(context)
-        mass = float(spatial.get_mass())
-        com = np.array(spatial.get_com())
-        inertia_about_origin = spatial.CalcRotationalInertia().CopyToFullMatrix3()
-        central = inertia_about_origin - mass * (np.dot(com, com) * np.eye(3) - np.outer(com, com))
+        mass, com, central = _central_parameters(body, context)
         if distribution == "uniform":
             deltas = generator.uniform(-error, error, size=7)
         else:

@@ -33,3 +33,35 @@ def test_unknown_command_exits_with_usage_error(capsys):
         main(["fly"])
     assert info.value.code == 2
     assert "invalid choice: 'fly'" in capsys.readouterr().err
+
+
+def test_models_file_is_a_preflight_check_of_your_robot(tmp_path, capsys):
+    from _helpers import damped_two_link_urdf
+
+    path = tmp_path / "two_link.urdf"
+    path.write_text(damped_two_link_urdf())
+    assert main(["models", str(path), "--weld-frame", "base"]) == 0
+    out = capsys.readouterr().out
+    assert "## two_link: 2 dofs, actuated 2 (j1, j2), passive 0" in out
+    assert "| j1 | yes | -3 | 3 | 10 | 30 |" in out and "| j2 | yes | -3 | 3 | 10 | 12 |" in out
+    assert "weld: base welded to the world" in out
+    assert f"fl-drake track: ready (--model {path} --weld-frame base)" in out
+
+
+def test_models_file_names_the_fix_of_a_model_file_error(tmp_path, capsys):
+    from _helpers import damped_two_link_urdf
+
+    from fl_drake.models import PENDUBOT_URDF
+
+    arm, bare = tmp_path / "two_link.urdf", tmp_path / "bare.urdf"
+    arm.write_text(damped_two_link_urdf())
+    bare.write_text(damped_two_link_urdf(actuator_order=()))
+    for args, message in [([str(arm)], "floating base (body base); set `weld_frame` (one of base, l1, l2)"),
+                          ([str(arm), "--weld-frame", "l9"], "weld_frame: expected a frame of the model"),
+                          ([str(bare), "--weld-frame", "base"], "the model has no actuators: URDF needs transmissions"),
+                          (["--weld-frame", "base"], "--weld-frame: expected a model FILE")]:
+        assert main(["models", *args]) == 2
+        assert message in capsys.readouterr().err
+    assert main(["models", str(PENDUBOT_URDF), "--weld-frame", "base"]) == 1  # under-actuated: summary, not served
+    out = capsys.readouterr().out
+    assert "fl-drake track: not served: a fully actuated model is needed (passive joints: elbow" in out

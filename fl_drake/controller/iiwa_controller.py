@@ -1,4 +1,5 @@
-"""The fully actuated robot's plant-free controller: :func:`build_iiwa_controller`.
+"""The fully actuated robot's plant-free controller: :func:`build_tracking_controller` (any model file or builder),
+:func:`build_iiwa_controller` (the iiwa 7 preset).
 
 One Diagram, ``measured_position`` → ``torque`` (the contract: :mod:`fl_drake.controller.controller_diagram`)::
 
@@ -24,6 +25,7 @@ Systems (named): ``trajectory`` (:class:`~fl_drake.controller.SinusoidalTrajecto
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -38,13 +40,14 @@ from fl_drake.controller.drake_idc import make_drake_idc
 from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 from fl_drake.controller.model_change_correction import ModelChangeCorrection
 from fl_drake.controller.trajectory_source import SinusoidalTrajectory
-from fl_drake.perturbation import ParameterPerturbation, perturb_inertial_parameters
+from fl_drake.learning import GPFileError
+from fl_drake.perturbation import ParameterPerturbation, inertial_difference, perturb_inertial_parameters
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
 from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 
-__all__ = ["FL_LAWS", "IiwaController", "build_iiwa_controller", "nominal_model"]
+__all__ = ["FL_LAWS", "IiwaController", "build_iiwa_controller", "build_tracking_controller", "nominal_model"]
 
 FL_LAWS = (Controller.NOMINAL, Controller.LEARNED, Controller.ORACLE, Controller.PD)
 """The controllers built as a :class:`~fl_drake.controller.FeedbackLinearizationLaw` (with a correction input)."""
@@ -80,23 +83,43 @@ def nominal_model(config: object) -> tuple[MultibodyPlant, object, object, Param
     Parameters
     ----------
     config : TrackingDiagramConfig
-        Model (``add_model``), ``controller`` (the oracle keeps the true parameters), ``mismatch``, ``seed``,
-        ``distribution``.
+        Model (``add_model``), ``controller`` (the oracle keeps the true parameters), and the nominal model:
+        ``nominal_model_path`` (the user's own model of the same joints), else the true model perturbed by
+        ``mismatch``, ``seed``, ``distribution``.
 
     Returns
     -------
     tuple
         ``(plant, context, model_instance, perturbation)``; the context's positions are the trajectory's centre
-        (the ``q_0`` of the PD law's and the adaptive law's constant inertia).
+        (the ``q_0`` of the PD law's and the adaptive law's constant inertia). With ``nominal_model_path`` the
+        perturbation is the real difference of the two models (:func:`~fl_drake.perturbation.inertial_difference`).
+
+    Raises
+    ------
+    ValueError
+        If the model is not fully actuated, its size differs from the trajectory's, or the nominal model's joints
+        differ from the robot's (both named).
     """
+    own = config.nominal_model_path is not None and config.controller != Controller.ORACLE
     nominal = MultibodyPlant(0.0)
-    instance = config.add_model(nominal)
+    instance = (config.add_nominal_model if own else config.add_model)(nominal)
     nominal.Finalize()
     context = nominal.CreateDefaultContext()
-    perturbation = None
-    if config.controller != Controller.ORACLE:
+    perturbation, robot, robot_instance = None, nominal, instance
+    if own:
+        robot = true_plant = MultibodyPlant(0.0)
+        robot_instance = config.add_model(true_plant)
+        true_plant.Finalize()
+        joints, model = _moving_joints(true_plant, robot_instance), _moving_joints(nominal, instance)
+        if joints != model or true_plant.num_positions() != nominal.num_positions():
+            raise v.fail(type(config).__name__, "nominal_model_path",
+                         f"a model of the robot's {len(joints)} joints ({', '.join(joints)})",
+                         f"{config.nominal_model_path} with {len(model)} joints ({', '.join(model)})")
+        perturbation = inertial_difference(true_plant, true_plant.CreateDefaultContext(), nominal, context)
+    elif config.controller != Controller.ORACLE:
         perturbation = perturb_inertial_parameters(nominal, context, config.mismatch, config.seed,
                                                    distribution=config.distribution)
+    _check_scaled_bodies(config, robot, robot_instance)
     n = nominal.num_velocities()
     if nominal.num_positions() != n or nominal.num_actuated_dofs() != n:
         raise v.fail(type(config).__name__, "model", "a fully actuated model with nq == nv == number of actuators",
@@ -104,8 +127,29 @@ def nominal_model(config: object) -> tuple[MultibodyPlant, object, object, Param
     if config.trajectory.num_joints != n:
         raise v.fail(type(config).__name__, "trajectory", f"{n} joints (the model's)",
                      f"{config.trajectory.num_joints} joints")
+    friction = config.friction_parameters()
+    if friction is not None and friction.num_velocities != n:
+        raise v.fail(type(config).__name__, "friction", f"FrictionParameters for the model's {n} joints",
+                     f"{friction.num_velocities} joints")
     nominal.SetPositions(context, np.asarray(config.trajectory.center))
     return nominal, context, instance, perturbation
+
+
+def _check_scaled_bodies(config: object, plant: MultibodyPlant, instance: object) -> None:
+    """Every body named in ``disturbances.plant_scaling`` is a body of the robot (checked when the config meets it)."""
+    for key in config.disturbances.plant_scaling:
+        body = key.rpartition(".")[0]
+        if not body or plant.NumBodiesWithName(body) != 1:
+            bodies = ", ".join(plant.get_body(b).name() for b in plant.GetBodyIndices(instance))
+            raise v.fail(type(config).__name__, "disturbances.plant_scaling",
+                         f"keys '<body>.<mass|com|inertia>' naming a body of the model (one of {bodies})", key)
+
+
+def _moving_joints(plant: MultibodyPlant, instance: object) -> tuple[str, ...]:
+    """Names of the model's joints that move, in generalized-velocity order."""
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
+    moving = sorted((j for j in joints if j.num_velocities() > 0), key=lambda j: j.velocity_start())
+    return tuple(j.name() for j in moving)
 
 
 def _law(builder: DiagramBuilder, config: object, nominal: MultibodyPlant, context: object):
@@ -127,12 +171,34 @@ def _perturbed_estimate(builder: DiagramBuilder, estimate: OutputPort, n: int) -
     return adder.get_output_port()
 
 
-def build_iiwa_controller(config: object, *, estimate_perturbation: bool = False) -> IiwaController:
+def build_iiwa_controller(config: object = None, *, estimate_perturbation: bool = False) -> IiwaController:
+    """The iiwa 7 preset of :func:`build_tracking_controller`: ``config`` None = ``IiwaTrackingConfig()``.
+
+    Parameters
+    ----------
+    config : IiwaTrackingConfig or TrackingDiagramConfig, optional
+        The run (any fully actuated model is served, as by :func:`build_tracking_controller`).
+    estimate_perturbation : bool
+        As :func:`build_tracking_controller`.
+
+    Returns
+    -------
+    IiwaController
+        The controller Diagram and its parts.
+    """
+    if config is None:
+        from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig
+
+        config = IiwaTrackingConfig()
+    return build_tracking_controller(config, estimate_perturbation=estimate_perturbation)
+
+
+def build_tracking_controller(config: object, *, estimate_perturbation: bool = False) -> IiwaController:
     """The plant-free controller of ``config.controller`` for a fully actuated robot (see the module docstring).
 
     Parameters
     ----------
-    config : IiwaTrackingConfig or TrackingDiagramConfig
+    config : TrackingConfig or TrackingDiagramConfig
         Model, controller kind (every controller of the baselines table), mismatch and seed of the nominal model,
         gains, period, stated sensing (a stated delay shifts the pairing), estimator, residual learning, initial GP,
         payload (known to the oracle when it attaches); the sensor-aware defaults are applied
@@ -149,12 +215,16 @@ def build_iiwa_controller(config: object, *, estimate_perturbation: bool = False
     Raises
     ------
     ValueError
-        If the model is not fully actuated, its size differs from the trajectory's, or a GP file
-        (:class:`~fl_drake.learning.GPFileError`) does not fit it.
+        If the model is not fully actuated, its size differs from the trajectory's, a nominal model's joints differ
+        from the robot's, ``initial_gp`` names no file, or a GP file (:class:`~fl_drake.learning.GPFileError`) does
+        not fit it.
     """
-    if not all(callable(getattr(config, name, None)) for name in ("resolved", "add_model", "robot_name")):
-        raise v.fail("build_iiwa_controller", "config", "a TrackingDiagramConfig (e.g. an IiwaTrackingConfig)", config)
+    if not all(callable(getattr(config, name, None)) for name in ("resolved", "add_nominal_model", "robot_name")):
+        raise v.fail("build_tracking_controller", "config", "a TrackingDiagramConfig (e.g. a TrackingConfig)", config)
     config = config.resolved()
+    if config.initial_gp is not None and not Path(config.initial_gp).is_file():
+        raise GPFileError(f"{type(config).__name__}.initial_gp: expected an existing GP file, received "
+                          f"{str(config.initial_gp)!r} (no such file)")
     tc = config.period_s
     nominal, context, instance, perturbation = nominal_model(config)
     n = nominal.num_velocities()

@@ -32,7 +32,10 @@ from fl_drake.controller.adaptive_computed_torque import AdaptiveGains
 from fl_drake.controller.feedback_linearization import FLGains
 from fl_drake.world.joint_friction import FrictionParameters
 
-__all__ = ["TrackingDiagramConfig"]
+__all__ = ["IIWA7_BASE_FRAME", "TrackingDiagramConfig"]
+
+IIWA7_BASE_FRAME = "iiwa_link_0"
+"""The iiwa 7's base frame, welded to the world (:func:`fl_drake.models.add_iiwa7`)."""
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,8 @@ class TrackingDiagramConfig:
     learning : ResidualLearningConfig
         Training pairs, GP and scaling (used by ``"learned"``); ``learning.gp`` None = the sensor-aware rule.
     friction : bool or FrictionParameters
-        Stated unmodeled friction of the true plant; True = :meth:`FrictionParameters.iiwa_default`.
+        Stated unmodeled friction of the true plant; True = :meth:`FrictionParameters.iiwa_default` (the iiwa
+        preset: refused for another model, which states ``FrictionParameters`` for its n joints).
     disturbances : Disturbances
         Robustness conditions the controller is not told about (:mod:`fl_drake.config.disturbances`).
     payload : Payload or None
@@ -83,15 +87,22 @@ class TrackingDiagramConfig:
     initial_gp : str or Path or None
         A GP file (``OnlineGaussianProcess.save`` with :func:`~fl_drake.residual.residual_gp_metadata`) the learner
         starts from instead of an empty GP; refused at build time if it was learned for another robot, input
-        layout or period.
+        layout or period; a missing file is refused at build time naming ``initial_gp``.
     model_path : str or Path or None
-        A URDF/SDF model file instead of the iiwa 7 (fully actuated, one actuator per joint).
+        A URDF/SDF model file instead of the iiwa 7 (fully actuated, one actuator per joint: a URDF needs one
+        ``<transmission>`` per joint).
     model_builder : callable or None
         ``f(plant) -> ModelInstanceIndex`` adding the robot to an unfinalized plant (welding its base); called for
         the true and the nominal plant. A module-level function (sweeps pickle the config). Exclusive with
         ``model_path``.
     weld_frame : str or None
-        With ``model_path``: the frame to weld to the world (None = the file fixes its own base).
+        With ``model_path``: the frame to weld to the world (None = the file fixes its own base; a floating base is
+        refused naming this field).
+    nominal_model_path : str or Path or None
+        The controller's own model: a URDF/SDF file of the same kinematic tree (the same moving joints, by name and
+        order), welded like the true model (``weld_frame``; ``iiwa_link_0`` for the default iiwa). It replaces the
+        ``(mismatch, seed, distribution)`` perturbation (``mismatch`` then only sets the learned GP's prior scale);
+        the true plant stays ``model_path`` (or the iiwa). The oracle ignores it. None = the perturbed true model.
     end_effector_frame : str or None
         Frame whose origin path is reported; None = ``iiwa_link_ee`` for the default model, else the last body.
     log_period_s : float or None
@@ -123,6 +134,7 @@ class TrackingDiagramConfig:
     end_effector_frame: str | None = None
     log_period_s: float | None = None
     log_training: bool = False
+    nominal_model_path: str | Path | None = None
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -153,6 +165,9 @@ class TrackingDiagramConfig:
             set_(self, "friction", False)
         if not isinstance(self.friction, bool | FrictionParameters):
             raise v.fail(o, "friction", "a bool or FrictionParameters", self.friction)
+        if self.friction is True and not self.is_default_model:
+            raise v.fail(o, "friction", "False or FrictionParameters for this model (`True` is the iiwa preset; pass "
+                         "`FrictionParameters` for n joints)", True)
         v.instance(o, "disturbances", self.disturbances, Disturbances)
         v.instance(o, "payload", self.payload, Payload, optional=True)
         v.instance(o, "adaptive_gains", self.adaptive_gains, AdaptiveGains, optional=True)
@@ -167,8 +182,10 @@ class TrackingDiagramConfig:
             raise v.fail(o, "model_builder", "None when model_path is given", self.model_builder)
         if self.model_builder is not None and not callable(self.model_builder):
             raise v.fail(o, "model_builder", "a callable or None", self.model_builder)
-        if self.model_path is not None and not Path(self.model_path).is_file():
-            raise v.fail(o, "model_path", "an existing model file", str(self.model_path))
+        for name in ("model_path", "nominal_model_path"):
+            path = getattr(self, name)
+            if path is not None and (not isinstance(path, str | Path) or not Path(path).is_file()):
+                raise v.fail(o, name, "an existing model file", str(path))
         for name in ("weld_frame", "end_effector_frame"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
                 raise v.fail(o, name, "None or a frame name", getattr(self, name))
@@ -183,11 +200,16 @@ class TrackingDiagramConfig:
         ----------
         plant : MultibodyPlant
             Not finalized; the iiwa 7 (:func:`fl_drake.models.add_iiwa7`), ``model_path`` or ``model_builder``.
+
+        Raises
+        ------
+        ValueError
+            A model file that does not serve a fully actuated arm, naming the fix: no actuators (a URDF needs
+            transmissions), a floating base (set ``weld_frame``), an unknown ``weld_frame`` (with the valid frames).
         """
-        from pydrake.multibody.parsing import Parser
         from pydrake.multibody.tree import ModelInstanceIndex
 
-        from fl_drake.models import add_iiwa7, register_model_package
+        from fl_drake.models import add_iiwa7
 
         o = type(self).__name__
         if self.model_builder is not None:
@@ -197,14 +219,59 @@ class TrackingDiagramConfig:
             return instance
         if self.model_path is None:
             return add_iiwa7(plant)
+        return self.add_model_file(plant, self.model_path, "model_path", self.weld_frame)
+
+    def add_nominal_model(self, plant: object) -> object:
+        """Add the controller's model: ``nominal_model_path`` welded like the robot, else :meth:`add_model`.
+
+        Parameters
+        ----------
+        plant : MultibodyPlant
+            Not finalized.
+        """
+        if self.nominal_model_path is None:
+            return self.add_model(plant)
+        weld = self.weld_frame
+        if weld is None and self.is_default_model:
+            weld = IIWA7_BASE_FRAME
+        return self.add_model_file(plant, self.nominal_model_path, "nominal_model_path", weld)
+
+    def add_model_file(self, plant: object, path: str | Path, name: str, weld_frame: str | None) -> object:
+        """Parse the model file ``path`` (the field ``name``) into ``plant``, weld ``weld_frame``, check it.
+
+        Parameters
+        ----------
+        plant : MultibodyPlant
+            Not finalized.
+        path : str or Path
+            A URDF/SDFormat file holding one model.
+        name : str
+            The config field that states ``path`` (named in the errors).
+        weld_frame : str or None
+            The frame welded to the world; None = the file fixes its own base.
+        """
+        from pydrake.multibody.parsing import Parser
+
+        from fl_drake.models import register_model_package
+
+        o = type(self).__name__
         parser = Parser(plant)
         register_model_package(parser)
-        instances = parser.AddModels(str(self.model_path))
+        try:
+            instances = parser.AddModels(str(path))
+        except RuntimeError as err:
+            raise v.fail(o, name, f"a URDF/SDFormat file Drake parses ({err})", str(path)) from None
         if len(instances) != 1:
-            raise v.fail(o, "model_path", "a file with one model", f"{len(instances)} models")
-        if self.weld_frame is not None:
-            plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(self.weld_frame, instances[0]))
-        return instances[0]
+            raise v.fail(o, name, "a file with one model", f"{len(instances)} models")
+        instance = instances[0]
+        frames = [plant.get_body(b).name() for b in plant.GetBodyIndices(instance)]  # the links: the frames to weld
+        if weld_frame is not None:
+            if not plant.HasFrameNamed(weld_frame, instance):
+                raise v.fail(o, "weld_frame", f"a frame of the model in {name} (one of {', '.join(frames)})",
+                             weld_frame)
+            plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(weld_frame, instance))
+        _check_model(plant, instance, o, name, path, frames)
+        return instance
 
     def end_effector(self, plant: object, instance: object) -> str:
         """The reported frame: ``end_effector_frame``, ``iiwa_link_ee`` for the iiwa, else the model's last body.
@@ -277,3 +344,21 @@ class TrackingDiagramConfig:
         gp = self.learning.gp or self.sensing.recommended_gp(estimator, self.period_s, scale,
                                                              friction=self.friction_parameters() is not None)
         return replace(self, estimator=estimator, learning=replace(self.learning, gp=gp))
+
+
+def _check_model(plant: object, instance: object, owner: str, name: str, path: object, frames: list[str]) -> None:
+    """The errors of a model file that cannot serve a fully actuated arm, each naming the fix."""
+    from pydrake.multibody.tree import JointIndex
+
+    actuated = [plant.get_joint_actuator(a).joint() for a in plant.GetJointActuatorIndices()]
+    if not any(joint.model_instance() == instance for joint in actuated):
+        raise v.fail(owner, name, "a model with one actuator per joint (the model has no actuators: URDF needs "
+                     "transmissions, one <transmission> with a SimpleTransmission per joint)", str(path))
+    joints = [plant.get_joint(JointIndex(j)) for j in range(plant.num_joints())]
+    children = {joint.child_body().index() for joint in joints}
+    floating = [plant.get_body(b).name() for b in plant.GetBodyIndices(instance) if b not in children]
+    floating += [j.child_body().name() for j in joints
+                 if j.model_instance() == instance and "floating" in j.type_name()]
+    if floating:
+        raise v.fail(owner, "weld_frame", f"the frame of the model in {name} to weld to the world: the model has a "
+                     f"floating base (body {floating[0]}); set `weld_frame` (one of {', '.join(frames)})", None)
