@@ -17,8 +17,8 @@ import pytest
 
 import fl_drake
 
-SUBPACKAGES = ("learning", "controller", "residual", "world", "planning", "diagrams", "experiments", "plotting",
-               "cli", "analysis", "robustness", "config", "reporting", "choices")
+SUBPACKAGES = ("learning", "controller", "residual", "world", "interfaces", "planning", "diagrams", "experiments",
+               "plotting", "cli", "analysis", "robustness", "config", "reporting", "choices")
 _SECTION = re.compile(r"^\s*(Parameters|Attributes|Other Parameters)\s*\n\s*-{3,}\s*$", re.MULTILINE)
 _ANY_SECTION = re.compile(r"^\s*[A-Z][A-Za-z ]+\s*\n\s*-{3,}\s*$", re.MULTILINE)
 
