@@ -84,6 +84,7 @@ _EXPORTS = {
     "PendubotSwingUpConfig": "fl_drake.experiments",
     "SwingUpResult": "fl_drake.experiments",
     "run_pendubot_swingup": "fl_drake.experiments",
+    "PendubotLearningSession": "fl_drake.experiments",
     "SwingUpPolicy": "fl_drake.experiments",
     "run_policy_trial": "fl_drake.experiments",
     "run_iiwa_payload": "fl_drake.experiments",

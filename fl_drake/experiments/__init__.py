@@ -39,6 +39,8 @@ _EXPORTS = {
     "TrialLengthConfig": "fl_drake.experiments.pendubot_stages",
     "IterationProgress": "fl_drake.experiments.pendubot_learning",
     "run_pendubot_swingup": "fl_drake.experiments.pendubot_learning",
+    "PendubotLearningSession": "fl_drake.experiments.pendubot_session",
+    "save_trial_csv": "fl_drake.experiments.pendubot_session",
     "PolicyTrialConfig": "fl_drake.experiments.pendubot_policy",
     "PolicyTrialRecord": "fl_drake.experiments.pendubot_policy",
     "SwingUpPolicy": "fl_drake.experiments.pendubot_policy",

@@ -88,7 +88,14 @@ class PendubotSwingUpConfig(TrialSettings):
     max_iterations : int
         Trials at most (>= 1; the CLI uses the same default).
     true_parameters : PendubotParameters or None
-        The simulated Pendubot; None = ``PendubotParameters()``.
+        The simulated Pendubot; None = ``PendubotParameters()`` (the ``nominal_parameters`` when only those are
+        stated). Only fl_drake's own simulation of a trial uses it
+        (in a :class:`~fl_drake.experiments.PendubotLearningSession` the robot is the caller's).
+    nominal_parameters : PendubotParameters or None
+        Your own nominal model: the controller's and planner's model of the first trial, overriding the
+        ``(mismatch, seed, distribution)`` perturbation of ``true_parameters`` (the results then report the real
+        difference between the two). Its link lengths must be those of ``true_parameters`` when both are stated
+        (the tip height and the kinematics are not learned). None = the perturbation.
     period_s, sensing
         Control period [s] and the stated sensor (:class:`TrialSettings`).
     disturbances : Disturbances
@@ -121,6 +128,7 @@ class PendubotSwingUpConfig(TrialSettings):
     seed: int = 0
     max_iterations: int = 5
     true_parameters: PendubotParameters | None = None
+    nominal_parameters: PendubotParameters | None = None
     disturbances: Disturbances = field(default_factory=Disturbances)
     plant_time_step_s: float | None = None
     distribution: Distribution = Distribution.SIGNS
@@ -139,6 +147,11 @@ class PendubotSwingUpConfig(TrialSettings):
         put("seed", v.integer(o, "seed", self.seed, 0))
         put("max_iterations", v.integer(o, "max_iterations", self.max_iterations, 1))
         v.instance(o, "true_parameters", self.true_parameters, PendubotParameters, optional=True)
+        v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters, optional=True)
+        true, nominal = self.true_parameters, self.nominal_parameters
+        if true is not None and nominal is not None and (nominal.l1, nominal.l2) != (true.l1, true.l2):
+            raise v.fail(o, "nominal_parameters", f"the link lengths of true_parameters (l1, l2) = "
+                         f"({true.l1:g}, {true.l2:g}) m", f"(l1, l2) = ({nominal.l1:g}, {nominal.l2:g}) m")
         v.instance(o, "disturbances", self.disturbances, Disturbances)
         if self.plant_time_step_s is not None:
             step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
@@ -184,7 +197,8 @@ class PendubotSwingUpConfig(TrialSettings):
     def resolved(self) -> PendubotSwingUpConfig:
         """A copy with every "None = the rule" setting made explicit; idempotent.
 
-        ``true_parameters`` None → ``PendubotParameters()``; ``estimator`` and ``actuated.gp`` as
+        ``true_parameters`` None → ``PendubotParameters()`` (or ``nominal_parameters`` when stated);
+        ``estimator`` and ``actuated.gp`` as
         :meth:`TrialSettings.resolved`; ``offline.trial_data.smoothing`` None → :meth:`TrialDataConfig.resolved`;
         ``offline.passive.gp`` None → the noise rule for that offline smoothing (capacity 300).
         """
@@ -199,4 +213,5 @@ class PendubotSwingUpConfig(TrialSettings):
                                                                         GPConfig(capacity=300)))
         if data is not offline.trial_data or passive is not offline.passive:
             offline = replace(offline, passive=passive, trial_data=data)
-        return replace(config, true_parameters=config.true_parameters or PendubotParameters(), offline=offline)
+        true = config.true_parameters or config.nominal_parameters or PendubotParameters()
+        return replace(config, true_parameters=true, offline=offline)

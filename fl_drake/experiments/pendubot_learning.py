@@ -35,8 +35,6 @@ for one trial (repeating it would reproduce the same trial exactly).
 
 from __future__ import annotations
 
-import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -48,19 +46,16 @@ from fl_drake._blas import limit_for
 from fl_drake.choices import InputKind, PlannerCost
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_identification import refit_parameters
-from fl_drake.experiments.pendubot_policy import SwingUpPolicy
 from fl_drake.experiments.pendubot_results import (
     IterationResult,
     SwingUpResult,
     TrialRecord,
     evaluate_trial,
-    failed_iteration,
 )
 from fl_drake.experiments.pendubot_samples import (
     TrialSamples,
     evenly,
     fit_offline_gp,
-    online_actuated_gp,
     residual_targets,
     trial_samples,
 )
@@ -69,10 +64,9 @@ from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics, pendubot_parameters_from_plant
-from fl_drake.planning.stabilization import swing_up_feedback
 from fl_drake.planning.swing_up import PlanningError, SwingUpPlan, SwingUpPlanner
 
-__all__ = ["IterationProgress", "nominal_parameters", "run_pendubot_swingup"]
+__all__ = ["IterationProgress", "initial_nominal_parameters", "nominal_parameters", "run_pendubot_swingup"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -191,10 +185,27 @@ class _Datasets:
         self.gp = self.gp.join(samples.take(evenly(samples.size, d.points_per_trial)), offline.passive.gp.capacity)
 
 
+def initial_nominal_parameters(config: PendubotSwingUpConfig) -> PendubotParameters:
+    """The nominal model the loop starts from: ``config.nominal_parameters`` when stated, else the true model
+    perturbed by ``(mismatch, seed, distribution)`` (:func:`nominal_parameters`).
+
+    Parameters
+    ----------
+    config : PendubotSwingUpConfig
+        A resolved config (``true_parameters`` set).
+    """
+    if config.nominal_parameters is not None:
+        return config.nominal_parameters
+    return nominal_parameters(config.true_parameters, config.mismatch, config.seed, config.distribution)
+
+
 @limit_for  # one BLAS thread for the trials, the planner's GP gradients and the fits (fl_drake._blas)
 def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
                          progress: Callable[[IterationProgress], None] | None = None) -> SwingUpResult:
     """Run the learning swing-up loop (see the module docstring).
+
+    The loop is a :class:`~fl_drake.experiments.PendubotLearningSession` whose trials fl_drake simulates
+    (:meth:`~fl_drake.experiments.PendubotLearningSession.trial_config`, :func:`run_swingup_trial`).
 
     Parameters
     ----------
@@ -209,86 +220,35 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
     SwingUpResult
         Every iteration, the resolved config and the policy of the last executed trial.
     """
+    from fl_drake.experiments.pendubot_session import PendubotLearningSession  # it imports this module's stages
+
     config = PendubotSwingUpConfig() if config is None else config
     v.instance("run_pendubot_swingup", "config", config, PendubotSwingUpConfig)
     if progress is not None and not callable(progress):
         raise v.fail("run_pendubot_swingup", "progress", "a callable or None", progress)
-    config = config.resolved()
-    report = progress or ((lambda p: print(p.line(), file=sys.stderr, flush=True)) if config.verbose else None)
-    start = time.perf_counter()
-    true, settings, planning = config.true_parameters, config.trial_settings, config.planning
-    initial = model = nominal_parameters(true, config.mismatch, config.seed, config.distribution)
-    planner_config = replace(planning.planner, seed=config.seed)
-    data = _Datasets(config)
-    passive_gp = planner_actuated_gp = None
-    actuated_gp = online_actuated_gp(config.actuated) if config.learn else None
-    previous: SwingUpPlan | None = None
-    iterations: list[IterationResult] = []
-    policy = without = None
-    limit = config.max_iterations if config.learn else 1
-
-    def progressed(iteration: int, planner_time: float, **fields: object) -> None:
-        if report is not None:
-            report(IterationProgress(iteration=iteration, max_iterations=limit, planner_time=planner_time,
-                                     elapsed_s=time.perf_counter() - start, **fields))
-
-    for iteration in range(1, limit + 1):
-        dynamics = PendubotDynamics(model, passive_gp, planner_actuated_gp)
-        t0 = time.perf_counter()
-        message = None
-        try:
-            plan, fallback = _plan(dynamics, planner_config, previous, planning.horizons_s, planning.seed_cost)
-        except PlanningError as error:
-            message = str(error)
-        planner_time = time.perf_counter() - t0
-        if message is None:
-            try:
-                schedule = swing_up_feedback(dynamics, plan, planning.feedback)
-            except ValueError as error:  # the Riccati equation along the plan could not be integrated
-                message = f"feedback: {error}"
-        if message is not None:
-            iterations.append(failed_iteration(iteration, message, planner_time, data.gp.size))
-            progressed(iteration, planner_time, plan_duration=None, success=False, benchmark_success=False,
-                       final_state_error=np.full(4, np.nan), score=None, planning_error=message)
-            break
-        policy = SwingUpPolicy(plan=plan, schedule=schedule, actuated_gp=actuated_gp, passive_gp=passive_gp,
-                               nominal_parameters=model, settings=settings, learned_on=true)
-        trial = policy.trial_config(disturbances=config.disturbances, learn_online=config.learn, seed=config.seed,
-                                    plant_time_step_s=config.plant_time_step_s)
-        duration = config.trial_length.duration(plan.duration)
+    session = PendubotLearningSession(config, progress)
+    config = session.config
+    without = None
+    while not session.done:
+        trial, duration = session.trial_config(), session.trial_duration_s
         record, learned = run_swingup_trial(trial, duration)
-        result = _iteration(config, iteration=iteration, plan=plan, planner_time=planner_time, record=record,
-                            duration=duration, num_points=data.gp.size, fallback=fallback, model=model)
-        iterations.append(result)
-        lb = result.leaderboard
-        progressed(iteration, planner_time, plan_duration=plan.duration, success=result.success,
-                   benchmark_success=result.benchmark_success, final_state_error=result.outcome.final_state_error,
-                   score=None if lb is None else lb.score, planning_error=None)
-        if iteration == 1 and config.compare_without_residual and config.learn:
+        result = session._finish(record, learned, config.true_parameters)
+        if result.iteration == 1 and config.compare_without_residual and config.learn:
             record0, _ = run_swingup_trial(replace(trial, actuated_gp=None), duration)
-            without = _iteration(config, iteration=iteration, plan=plan, planner_time=planner_time, record=record0,
-                                 duration=duration, num_points=data.gp.size, fallback=False, model=model)
-        if result.success or not config.learn:
-            break
-        if learned is not None and config.offline.trial_data.carry_actuated_dataset:
-            actuated_gp = learned
-        refit = _learn_between_trials(config, record, data, model)
-        if refit is not model:  # the carried ε_a targets were formed with the old model
-            model, actuated_gp = refit, online_actuated_gp(config.actuated)
-        passive_gp, planner_actuated_gp = _fit_offline(config, data, model, passive_gp, planner_actuated_gp)
-        previous = plan if planning.warm_start else None
-    success_at = next((it.iteration for it in iterations if it.success), None)
-    return SwingUpResult(config=config, iterations=tuple(iterations), success=success_at is not None,
-                         iterations_to_success=success_at, true_parameters=true, nominal_parameters=initial,
-                         without_residual=without, wall_time=time.perf_counter() - start, policy=policy)
+            without = _iteration(config, iteration=1, plan=result.plan, planner_time=result.planner_time,
+                                 record=record0, duration=duration, num_points=result.num_passive_points,
+                                 fallback=False, model=result.nominal_parameters,
+                                 true_parameters=config.true_parameters)
+    return session.result(without)
 
 
 def _iteration(config: PendubotSwingUpConfig, *, iteration: int, plan: SwingUpPlan, planner_time: float,
                record: TrialRecord, duration: float, num_points: int, fallback: bool,
-               model: PendubotParameters) -> IterationResult:
-    """The :class:`IterationResult` of an executed trial, scored with the config's criteria."""
+               model: PendubotParameters, true_parameters: PendubotParameters) -> IterationResult:
+    """The :class:`IterationResult` of an executed trial, scored with the config's criteria (the tip height of
+    ``true_parameters``' link lengths)."""
     outcome = evaluate_trial(record, plan.duration, planned_end=duration, goal=config.planning.planner.x_goal,
-                             true_parameters=config.true_parameters, criteria=config.criteria)
+                             true_parameters=true_parameters, criteria=config.criteria)
     return IterationResult(iteration=iteration, plan=plan, planner_time=planner_time, record=record, outcome=outcome,
                            num_passive_points=num_points, planner_fallback=fallback, nominal_parameters=model)
 

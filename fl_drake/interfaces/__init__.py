@@ -1,6 +1,7 @@
 """Robot interfaces of the plant-free controller: Drake's iiwa LCM protocol (:mod:`fl_drake.interfaces.iiwa_lcm`)
 and its in-process test robot, Drake's own simulated torque-only driver (:mod:`fl_drake.interfaces.iiwa_lcm_sim`)."""
 
+from fl_drake.interfaces.dfki import DfkiPendubotController, save_trial_csv
 from fl_drake.interfaces.iiwa_lcm import (
     IIWA_JOINTS,
     IiwaLcmConfig,
@@ -21,6 +22,8 @@ from fl_drake.interfaces.iiwa_lcm_sim import (
 )
 
 __all__ = [
+    "DfkiPendubotController",
+    "save_trial_csv",
     "IIWA_JOINTS",
     "SIMULATED_BUS_DELAY_PERIODS",
     "SIMULATED_STATUS_PERIOD_S",
