@@ -162,6 +162,21 @@ def gp_table(report: Mapping[str, object]) -> str:
                             r.get("sklearn_us")] for r in report["rows"]])
 
 
+def threads_table(report: Mapping[str, object]) -> str:
+    """The README example's learned loop with and without ``OPENBLAS_NUM_THREADS=1``, idle and beside busy processes.
+
+    Parameters
+    ----------
+    report : Mapping
+        The JSON of ``benchmarks/bench_threads.py`` (``rows``: one per background load and variant with ``busy``,
+        ``what``, ``wall_s_per_sim_s``, ``cpu_s_per_sim_s``, ``slowdown_vs_env1``, ``rms_bit_identical_to_env1``).
+    """
+    return markdown_table(["busy background processes", "environment", "wall s per simulated s",
+                           "CPU s per simulated s", "against OPENBLAS_NUM_THREADS=1", "same numbers"],
+                          [[r["busy"], r["what"], r["wall_s_per_sim_s"], r["cpu_s_per_sim_s"], r["slowdown_vs_env1"],
+                            "yes" if r["rms_bit_identical_to_env1"] else "no"] for r in report["rows"]])
+
+
 def reuse_tables(report: Mapping[str, object]) -> str:
     """Warm vs from-scratch tables of ``benchmarks/bench_reuse.py``, one per second task.
 

@@ -101,7 +101,8 @@ def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callabl
     :func:`fl_drake.reporting.reproduce.report_tables`; the benchmark JSONs give ``iiwa-seeds``
     (``bench_sensing.json``), ``swingup-seeds-<name>`` (``bench_swingup_<name>.json``), ``planner``
     (``bench_planner.json``), ``robustness`` (``robustness/bench_robustness.json``), ``tracking-speed``
-    (``bench_tracking.json``), ``gp`` (``bench_gp.json``) and ``iiwa-reuse`` (``reuse/reuse.json``).
+    (``bench_tracking.json``), ``gp`` (``bench_gp.json``), ``blas-threads`` (``bench_threads.json``) and ``iiwa-reuse``
+    (``reuse/reuse.json``).
 
     Parameters
     ----------
@@ -122,6 +123,7 @@ def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callabl
               "robustness": ("robustness/bench_robustness.json", benchmarks.robustness_tables),
               "tracking-speed": ("bench_tracking.json", benchmarks.tracking_speed_table),
               "gp": ("bench_gp.json", benchmarks.gp_table),
+              "blas-threads": ("bench_threads.json", benchmarks.threads_table),
               "iiwa-reuse": ("reuse/reuse.json", benchmarks.reuse_tables)}
     for name, (file, render) in simple.items():
         if (root / file).is_file():
