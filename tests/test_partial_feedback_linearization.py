@@ -6,14 +6,11 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from fl_drake.controller.partial_feedback_linearization import (
-    CollocatedPFLController,
-    ReducedActuatedModel,
-    actuated_and_passive_indices,
-)
+from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
 from fl_drake.models import PendubotParameters, add_iiwa7, add_pendubot
 from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics, pendubot_parameters_from_plant
+from fl_drake.residual.reduced_model import ReducedActuatedModel, actuated_and_passive_indices
 
 
 def _pendubot(time_step: float = 0.0) -> MultibodyPlant:
