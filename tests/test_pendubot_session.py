@@ -94,6 +94,7 @@ def test_a_foreign_2ms_loop_learns_the_swing_up_on_dfki_c0_from_a_30_percent_wro
     assert len(history) == session.trials and history[-1].success and not any(h.success for h in history[:-1])
     last = history[-1]
     assert last.leaderboard.success and last.leaderboard.n_samples == 5000 and last.leaderboard.score > 0.5
+    assert last.benchmark_success and last.times[-1] >= 10.0 - 1e-9  # the final state at 10 s is kept
     assert last.times[1] - last.times[0] == pytest.approx(DT) and last.record.states.shape[1] == 4
     assert isinstance(session.policy, SwingUpPolicy) and session.policy.settings.period_s == DT
     assert session.policy.plan is last.plan  # the policy of the last trial once done
@@ -142,7 +143,7 @@ def test_a_controller_of_the_session_runs_its_next_trial_and_a_stopped_trial_fai
     assert controller.restarts == 0 and torques.shape == (100, 2) and np.all(torques[:, 1] == 0.0)
     result = planned.finish_trial(times, states[:, :2], torques)  # positions only, DFKI's N + 1 layout
     assert not result.success and planned.done and planned.trials == 1  # max_iterations = 1
-    assert result.record.times.size == 100 and result.record.times[0] == 0.0
+    assert result.record.times.size == 101 and result.record.times[0] == 0.0  # the final state is kept
     assert not result.outcome.balanced and result.leaderboard.score == 0.0
 
 

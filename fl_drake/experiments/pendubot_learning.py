@@ -1,8 +1,11 @@
 """Pendubot swing-up learned trial by trial: plan → execute with PFL + online ε_a → refit, learn ε_u → re-plan.
 
-The nominal model is the true Pendubot's model with its inertial parameters perturbed
-(:func:`~fl_drake.perturbation.perturb_inertial_parameters`, ``relative_error = mismatch``); the simulated plant uses
-``true_parameters`` (and the :class:`~fl_drake.Disturbances`, which the controller is not told about). Each
+The nominal model is the user's own (``PendubotSwingUpConfig.nominal_parameters``) or else the true Pendubot's model
+with its inertial parameters perturbed (:func:`~fl_drake.perturbation.perturb_inertial_parameters`,
+``relative_error = mismatch``); the simulated plant uses ``true_parameters`` (and the :class:`~fl_drake.Disturbances`,
+which the controller is not told about). The loop itself is a :class:`~fl_drake.PendubotLearningSession`
+(:mod:`fl_drake.experiments.pendubot_session`), which a robot's own loop drives the same way; this module holds the
+stages it runs and :func:`run_pendubot_swingup`, the session with fl_drake's simulation of each trial. Each
 iteration:
 
 1. plan a rest-to-rest swing-up (0, 0, 0, 0) → (π, 0, 0, 0) on nominal + ε_u (:class:`~fl_drake.planning.

@@ -16,9 +16,9 @@ exposes the two halves of an iteration::
 one implementation. A trial's record is the robot loop's: ``times`` (N,) on the control period's grid,
 ``positions`` (N, 2) or states (N, 4) in the DFKI convention (q1 from hanging down, q2 relative to link 1),
 ``torques`` (N,) or (N, 2) with ``torques[k]`` held on ``[times[k], times[k+1])`` -- or the record exactly as DFKI's
-``Simulator.simulate`` returns it (N + 1 times and states, N torques; the last state is dropped, as DFKI's
-``save_trajectory`` does). In a session ``config.true_parameters`` means nothing: the tip height of the scores
-uses the nominal model's link lengths.
+``Simulator.simulate`` returns it (N + 1 times and states, N torques: the final state is kept for the benchmark's
+final-state criterion at 10 s; :func:`save_trial_csv` drops it, as DFKI's ``save_trajectory`` does). In a
+session ``config.true_parameters`` means nothing: the tip height of the scores uses the nominal model's link lengths.
 """
 
 from __future__ import annotations
@@ -71,8 +71,8 @@ class _Next:
     duration: float
 
 
-def loop_record(owner: str, times: object, positions: object, torques: object,
-                period_s: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def loop_record(owner: str, times: object, positions: object, torques: object, period_s: float | None = None, *,
+                keep_final: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A robot loop's trial record as ``(times (N,), states (N, 4), torques (N,))``, checked (named errors).
 
     Parameters
@@ -88,6 +88,9 @@ def loop_record(owner: str, times: object, positions: object, torques: object,
         (N,) shoulder torques or (N, 2) joint torques [N·m], ``torques[k]`` held on ``[times[k], times[k+1])``.
     period_s : float, optional
         The control period the record must be sampled at [s].
+    keep_final : bool
+        With N + 1 times and states and N torques, keep the final state (its torque row repeats the last torque,
+        which no criterion integrates: the 10-s leaderboard grid stops one step before) instead of dropping it.
     """
     try:
         t = np.asarray(times, dtype=float)
@@ -105,7 +108,9 @@ def loop_record(owner: str, times: object, positions: object, torques: object,
     if u.ndim != 1 or u.size not in (t.size, t.size - 1):
         raise v.fail(owner, "torques", f"an array of shape ({t.size},) or ({t.size}, 2), or {t.size - 1} rows "
                      "(DFKI's Simulator.simulate: one torque fewer than times)", f"shape {np.shape(torques)}")
-    if u.size == t.size - 1:  # DFKI's layout: the final state has no torque; drop it as save_trajectory does
+    if u.size == t.size - 1 and keep_final:  # DFKI's layout: the final state (e.g. at 10 s) has no torque of its own
+        u = np.r_[u, u[-1:]]
+    elif u.size == t.size - 1:  # drop it, as DFKI's save_trajectory does
         t, x = t[:-1], x[:-1]
     for name, array in (("times", t), ("positions", x), ("torques", u)):
         if not np.isfinite(array).all():
@@ -296,7 +301,7 @@ class PendubotLearningSession:
         """
         o = "PendubotLearningSession.finish_trial"
         self._need_next("finish_trial")
-        t, x, u = loop_record(o, times, positions, torques, self.period_s)
+        t, x, u = loop_record(o, times, positions, torques, self.period_s, keep_final=True)
         t = t - t[0]
         schedule = self._next.policy.schedule
         limit = self._next.policy.nominal_parameters.torque_limit
