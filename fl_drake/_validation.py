@@ -152,3 +152,14 @@ def check_plant(plant: object, fully_actuated: bool = False) -> int:
         raise ValueError(f"plant: expected a fully actuated plant ({n} actuators), received "
                          f"{plant.num_actuated_dofs()} actuators")
     return n
+
+
+def plant_time_step(owner: str, name: str, value: object, period_s: float) -> float | None:
+    """A true plant's time step [s]: None (the period), 0 (continuous) or a whole divisor of ``period_s``."""
+    if value is None:
+        return None
+    step = real(owner, name, value, 0.0, unit="s")
+    ratio = period_s / step if step > 0.0 else 1.0
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise fail(owner, name, f"None, 0 or a whole divisor of period_s = {period_s:g} s", value)
+    return step

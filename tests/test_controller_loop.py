@@ -161,3 +161,11 @@ def test_bad_steps_are_refused_and_nothing_is_learned_from_them():
         tested.reset(np.zeros(3))
     with pytest.raises(ValueError, match=r"ControllerLoop.controller: expected a ControllerDiagram"):
         ControllerLoop("iiwa")
+
+
+@pytest.mark.parametrize(("step", "expected"), [(2e-3, "None, 0 or a whole divisor of period_s = 0.001 s"),
+                                                (7e-4, "None, 0 or a whole divisor of period_s = 0.001 s"),
+                                                (-1e-3, "a finite number >= 0")])
+def test_a_plant_step_that_does_not_divide_the_period_is_refused(step, expected):
+    with pytest.raises(ValueError, match=rf"IiwaTrackingConfig.plant_time_step_s: expected {expected}"):
+        IiwaTrackingConfig(plant_time_step_s=step)

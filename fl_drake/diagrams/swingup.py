@@ -107,13 +107,8 @@ class SwingUpTrialConfig:
         if self.actuated_gp is not None and (self.actuated_gp.input_dim, self.actuated_gp.output_dim) != (5, 1):
             raise v.fail(o, "actuated_gp", "a GP with input_dim 5 and output_dim 1", self.actuated_gp)
         object.__setattr__(self, "learn_online", v.boolean(o, "learn_online", self.learn_online))
-        if self.plant_time_step_s is not None:
-            step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
-            ratio = self.period_s / step if step > 0.0 else 1.0
-            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-                raise v.fail(o, "plant_time_step_s", f"None, 0 or a whole divisor of the period {self.period_s:g} s",
-                             self.plant_time_step_s)
-            object.__setattr__(self, "plant_time_step_s", step)
+        object.__setattr__(self, "plant_time_step_s", v.plant_time_step(o, "plant_time_step_s", self.plant_time_step_s,
+                                                                        self.period_s))
         v.instance(o, "disturbances", self.disturbances, Disturbances)
         object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
         self.disturbances.delay_steps(self.period_s)

@@ -145,12 +145,8 @@ class TrackingDiagramConfig:
         set_(self, "seed", v.integer(o, "seed", self.seed, 0))
         set_(self, "distribution", v.choice(o, "distribution", self.distribution, Distribution))
         set_(self, "period_s", v.positive(o, "period_s", self.period_s, unit="s"))
-        if self.plant_time_step_s is not None:
-            step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
-            if step > 0.0 and abs(self.period_s / step - round(self.period_s / step)) > 1e-9:
-                raise v.fail(o, "plant_time_step_s", f"None, 0 or a whole divisor of period_s = {self.period_s:g} s",
-                             self.plant_time_step_s)
-            set_(self, "plant_time_step_s", step)
+        set_(self, "plant_time_step_s", v.plant_time_step(o, "plant_time_step_s", self.plant_time_step_s,
+                                                          self.period_s))
         v.instance(o, "gains", self.gains, FLGains)
         v.instance(o, "sensing", self.sensing, SensingConfig)
         if self.encoder_bits is not None:

@@ -153,13 +153,7 @@ class PendubotSwingUpConfig(TrialSettings):
             raise v.fail(o, "nominal_parameters", f"the link lengths of true_parameters (l1, l2) = "
                          f"({true.l1:g}, {true.l2:g}) m", f"(l1, l2) = ({nominal.l1:g}, {nominal.l2:g}) m")
         v.instance(o, "disturbances", self.disturbances, Disturbances)
-        if self.plant_time_step_s is not None:
-            step = v.real(o, "plant_time_step_s", self.plant_time_step_s, 0.0)
-            ratio = self.period_s / step if step > 0.0 else 1.0
-            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-                raise v.fail(o, "plant_time_step_s", f"None, 0 or a whole divisor of period_s = {self.period_s:g} s",
-                             self.plant_time_step_s)
-            put("plant_time_step_s", step)
+        put("plant_time_step_s", v.plant_time_step(o, "plant_time_step_s", self.plant_time_step_s, self.period_s))
         put("distribution", v.choice(o, "distribution", self.distribution, Distribution))
         for name in ("learn", "compare_without_residual", "verbose"):
             put(name, v.boolean(o, name, getattr(self, name)))
