@@ -150,3 +150,10 @@ def test_model_file_errors_name_the_fix(arm, tmp_path):
     with pytest.raises(ValueError, match=r"TrackingConfig\.initial_gp: expected an existing GP file, received "
                                          r".*missing_gp\.npz"):
         build_tracking_controller(config)
+
+
+def test_a_weld_frame_without_a_model_file_is_refused():
+    from fl_drake.experiments import IiwaTrackingConfig
+
+    with pytest.raises(ValueError, match=r"IiwaTrackingConfig.weld_frame: expected None unless a model file is given"):
+        IiwaTrackingConfig(weld_frame="iiwa_link_0")

@@ -185,6 +185,9 @@ class TrackingDiagramConfig:
         for name in ("weld_frame", "end_effector_frame"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
                 raise v.fail(o, name, "None or a frame name", getattr(self, name))
+        if self.weld_frame is not None and self.model_path is None and self.nominal_model_path is None:
+            raise v.fail(o, "weld_frame", "None unless a model file is given (model_path or nominal_model_path; the "
+                         "iiwa preset and a model_builder weld their own base)", self.weld_frame)
         if self.log_period_s is not None:
             set_(self, "log_period_s", v.positive(o, "log_period_s", self.log_period_s, unit="s"))
         set_(self, "log_training", v.boolean(o, "log_training", self.log_training))
