@@ -235,7 +235,7 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
     while not session.done:
         trial, duration = session.trial_config(), session.trial_duration_s
         record, learned = run_swingup_trial(trial, duration)
-        result = session._finish(record, learned, config.true_parameters)
+        result = session.finish_record(record, learned, config.true_parameters)
         if result.iteration == 1 and config.compare_without_residual and config.learn:
             record0, _ = run_swingup_trial(replace(trial, actuated_gp=None), duration)
             without = _iteration(config, iteration=1, plan=result.plan, planner_time=result.planner_time,

@@ -268,8 +268,14 @@ class PendubotLearningSession:
         self._need_next("controller")
         return DfkiPendubotController(self, dt=self.period_s)
 
-    def _attach(self, controller: object) -> None:
-        """Remember ``controller`` as the one running the next trial (called by DfkiPendubotController)."""
+    def attach_controller(self, controller: object) -> None:
+        """Remember ``controller`` as the one running the next trial (what DfkiPendubotController calls).
+
+        Parameters
+        ----------
+        controller : DfkiPendubotController
+            The controller an outside loop runs the next trial with.
+        """
         self._controller = (self._next.iteration if self._next is not None else None, controller)
 
     def trial_config(self) -> SwingUpTrialConfig:
@@ -314,7 +320,7 @@ class PendubotLearningSession:
             loop = controller.loop
             gp = loop.controller.gp(loop.context)
             learned = None if gp is None else gp.copy()
-        return self._finish(record, learned, self._initial)
+        return self.finish_record(record, learned, self._initial)
 
     # ------------------------------------------------------------------ the loop
     def _progressed(self, iteration: int, planner_time: float, **fields: object) -> None:
@@ -352,9 +358,20 @@ class PendubotLearningSession:
         self._next = _Next(iteration=iteration, plan=plan, planner_time=planner_time, fallback=fallback,
                            policy=policy, duration=c.trial_length.duration(plan.duration))
 
-    def _finish(self, record: TrialRecord, learned: OnlineGaussianProcess | None,
-                lengths: PendubotParameters) -> IterationResult:
-        """Score ``record`` (tip height of ``lengths``), then learn and plan the next trial unless done."""
+    def finish_record(self, record: TrialRecord, learned: OnlineGaussianProcess | None,
+                      lengths: PendubotParameters) -> IterationResult:
+        """Score a :class:`TrialRecord` (what :meth:`finish_trial` makes of a loop's arrays, and what fl_drake's own
+        simulation hands in directly), then learn and plan the next trial unless done.
+
+        Parameters
+        ----------
+        record : TrialRecord
+            The trial at the control period.
+        learned : OnlineGaussianProcess or None
+            The ε_a GP the trial ended with (None: the session's own is kept).
+        lengths : PendubotParameters
+            The robot whose link lengths score the tip height.
+        """
         c, n = self._config, self._next
         result = _iteration(c, iteration=n.iteration, plan=n.plan, planner_time=n.planner_time, record=record,
                             duration=n.duration, num_points=self._data.gp.size, fallback=n.fallback,

@@ -96,7 +96,7 @@ class DfkiPendubotController:
         self._next = 0
         self.restarts = 0
         if session is not None:
-            session._attach(self)
+            session.attach_controller(self)
 
     def init_(self) -> None:
         """Start a run: the next :meth:`get_control_output_` is the plan's t = 0 (at the caller's time), with the
