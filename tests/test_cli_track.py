@@ -44,7 +44,7 @@ def test_track_refuses_bad_inputs_before_the_run_naming_them(tmp_path, capsys):
                                                         "(one of base, l1, l2), received 'nope'"),
         (["--model", str(arm)], "set `weld_frame`"),
         (["--model", str(arm), "--weld-frame", "base", "--out", str(blocker / "sub")],
-         "--out: expected a directory that can be written"),
+         "track.--out: expected a writable directory"),
     ]
     for args, message in cases:
         assert main(["track", *args, "--duration", "0.2", "--controller", "nominal"]) == 2

@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from dataclasses import replace
 from pathlib import Path
 
 from fl_drake.choices import AccelerationInput, values
 from fl_drake.cli._disturbance_args import add_disturbance_arguments, disturbances_from_args
+from fl_drake.cli._output import progress_bar
 
 __all__ = ["add_parser", "run"]
 
@@ -55,17 +55,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=Path("results/iiwa"), help="output directory (results/iiwa)")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat HTML animation")
     parser.set_defaults(func=run)
-
-
-def _progress(*labels_and_fraction: object) -> None:
-    *labels, fraction = labels_and_fraction
-    width = 30
-    filled = int(round(width * fraction))
-    name = " ".join(str(x) for x in labels)
-    sys.stderr.write(f"\r{name:>24} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f} %")
-    if fraction >= 1.0:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def _config(args: argparse.Namespace) -> object:
@@ -113,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         from fl_drake.experiments.iiwa_baselines import run_iiwa_baselines
         from fl_drake.plotting.iiwa import plot_payload_change
 
-        scenarios = run_iiwa_baselines(replace(config, payload=None), progress=_progress)
+        scenarios = run_iiwa_baselines(replace(config, payload=None), progress=progress_bar)
         print(tables.baselines_table(scenarios))
         print("\npayload scenario:\n" + tables.payload_table(scenarios["payload"]))
         written.append(plot_payload_change(scenarios["payload"].results, out / "payload_iiwa.png"))
@@ -124,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         from fl_drake.experiments.iiwa_payload import run_iiwa_payload
         from fl_drake.plotting.iiwa import plot_payload_change
 
-        comparison = run_iiwa_payload(config, config.payload, progress=_progress)
+        comparison = run_iiwa_payload(config, config.payload, progress=progress_bar)
         print(tables.payload_table(comparison))
         written.append(plot_payload_change(comparison.results, out / "payload_iiwa.png"))
         written.append(_write_json(out / "iiwa_payload.json", comparison.metrics()))
@@ -132,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         from fl_drake.diagrams.iiwa_replay import write_meshcat_html
         from fl_drake.plotting.iiwa import plot_fig2_analogue, plot_rms_bars
 
-        comparison = run_iiwa_comparison(config, ("nominal", "learned", "oracle"), progress=_progress)
+        comparison = run_iiwa_comparison(config, ("nominal", "learned", "oracle"), progress=progress_bar)
         print(tables.comparison_table(comparison))
         results = comparison.results
         written += [plot_fig2_analogue(results["nominal"], results["learned"], out / "fig2_iiwa.png"),

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from fl_drake.choices import Controller
+from fl_drake.cli._output import writable_out
 
 __all__ = ["add_parser", "run", "run_with_driver"]
 
@@ -61,19 +62,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="real driver: largest joint distance to the task's first point [rad] (0.05)")
     parser.add_argument("--out", type=Path, default=None, help="write iiwa_lcm.json into this directory")
     parser.set_defaults(func=run)
-
-
-def _writable(out: Path | None) -> Path | None:
-    if out is None:
-        return None
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".fl_drake_write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        raise ValueError(f"iiwa-lcm.--out: expected a writable directory, received {str(out)!r} ({error})") from None
-    return out
 
 
 def _config(args: argparse.Namespace, controller: str):
@@ -222,7 +210,7 @@ def run(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         Parsed arguments of the ``iiwa-lcm`` subcommand.
     """
-    out = _writable(args.out)  # refused before the run
+    out = writable_out("iiwa-lcm", args.out)  # refused before the run
     if args.duration <= 0:
         raise ValueError(f"iiwa-lcm.--duration: expected a number > 0 [s], received {args.duration!r}")
     if args.compare and not args.simulated_robot:

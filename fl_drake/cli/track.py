@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from fl_drake.choices import Controller, values
+from fl_drake.cli._output import progress_bar, writable_out
 
 __all__ = ["add_parser", "run"]
 
@@ -43,29 +43,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _progress(name: str, fraction: float) -> None:
-    width = 30
-    filled = int(round(width * fraction))
-    sys.stderr.write(f"\r{name:>12} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f} %")
-    if fraction >= 1.0:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
-
-
-def _writable_out(out: Path | None) -> Path | None:
-    """``out`` created and writable, else a ValueError naming ``--out`` (before anything runs)."""
-    if out is None:
-        return None
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".fl_drake_write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as err:
-        raise ValueError(f"--out: expected a directory that can be written, received {str(out)!r} ({err})") from None
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     """Validate the model and the settings, run the controllers, print the table (and write the metrics); return 0.
 
@@ -84,11 +61,11 @@ def run(args: argparse.Namespace) -> int:
                             duration_s=args.duration, mismatch=args.mismatch, seed=args.seed,
                             sensing=SensingConfig(encoder_bits=args.encoder_bits),
                             end_effector_frame=args.end_effector_frame)
-    out = _writable_out(args.out)
+    out = writable_out("track", args.out)
     from fl_drake.controller import build_tracking_controller
 
     build_tracking_controller(config)  # the model, the nominal model and the task meet here, before any run
-    comparison = run_tracking_comparison(config, tuple(args.controller), progress=_progress)
+    comparison = run_tracking_comparison(config, tuple(args.controller), progress=progress_bar)
     print(tables.comparison_table(comparison))
     if out is not None:
         metrics = comparison.metrics()
