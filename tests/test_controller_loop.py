@@ -131,7 +131,8 @@ def test_reset_keeps_what_was_learned_and_a_fresh_loop_starts_from_the_initial_g
     loop.reset(q[0], t0=5 * TC)
     assert loop.controller.gp(loop.context).n_samples == learned
     loop.step(5 * TC, q[0])
-    assert ControllerLoop(loop.controller).controller.gp(ControllerLoop(loop.controller).context).n_samples == 0
+    fresh = ControllerLoop(loop.controller)  # its own Context: the controller's initial (empty) GP
+    assert fresh.controller.gp(fresh.context).n_samples == 0
 
 
 def test_bad_steps_are_refused_and_nothing_is_learned_from_them():

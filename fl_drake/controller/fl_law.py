@@ -2,10 +2,12 @@
 
 The one FL law of fl_drake (the fully actuated controllers' law; the Pendubot's is the collocated PFL). It is a
 Diagram of our own built from Drake's C++ blocks rather than a Python LeafSystem doing the same work in one
-``CalcInverseDynamics`` call: measured in the learned iiwa loop (the controller of
-:func:`~fl_drake.controller.build_iiwa_controller` with either law, 4 s, CPU time, 5 alternating runs on a quiet
-2-core machine), the blocks took 338 µs per period against 387 µs for the LeafSystem (median; 13 % of the loop), the
-Python output ports and caches costing more than the C++ evaluations. Built from
+``CalcInverseDynamics`` call: measured in the learned iiwa loop (``build_iiwa_controller(IiwaTrackingConfig())``
+composed by ``build_tracking_diagram``, 4 s after a 0.5-s warm-up, CPU time, 5 alternating runs on a quiet 2-core
+machine, with the LeafSystem law of commit 66cc038 -- ``FeedbackLinearizationController``, since removed -- swapped
+in by a scratch script; no command of the project repeats it), the blocks took 338 µs per period against 387 µs for
+the LeafSystem (median; 13 % of the loop), the Python output ports and caches costing more than the C++
+evaluations. Built from
 
 * ``outer_loop`` (:class:`~pydrake.systems.primitives.MatrixGain` on the multiplexed ``(q_d, q̇_d, q̈_d, q, q̇)``):
   ``u = q̈_d + K_D (q̇_d − q̇) + K_P (q_d − q)``;
