@@ -187,6 +187,22 @@ def test_a_causal_velocity_filter_is_exact_on_quadratics_once_its_window_is_full
                                atol=1e-8, rtol=0)
 
 
+@pytest.mark.parametrize("weights", [None, (5, 1), (7, 2)])
+def test_velocity_lag_is_the_time_the_estimate_belongs_to(weights):
+    """On q(t) = b t + c t² the estimate at t_k equals q̇(t_k − δ) = b + 2c (t_k − δ): δ = Tc/2 for the backward
+    difference, (w − 1) Tc/2 for a least-squares line over w samples, and the same δ from the weights' formula."""
+    period = 2e-3
+    c = None if weights is None else causal_slope_weights(*weights, period)
+    estimator = FiniteDifferenceEstimator(1, EstimatorConfig(), period_s=period, velocity_weights=c)
+    w = estimator.velocity_weights
+    t_k = 0.37
+    estimate = w @ np.array([_B[0] * t + _C[0] * t**2 for t in t_k - period * np.arange(w.size)])
+    assert estimate == pytest.approx(_B[0] + 2 * _C[0] * (t_k - estimator.velocity_lag_s), rel=1e-9)
+    if weights is None or weights[1] == 1:
+        window = 2 if weights is None else weights[0]
+        assert estimator.velocity_lag_s == pytest.approx((window - 1) * period / 2, rel=1e-9)
+
+
 @pytest.mark.parametrize(("window", "degree"), [(2, 1), (5, 1), (9, 2), (12, 3)])
 def test_causal_slope_weights_differentiate_polynomials_of_their_degree(window, degree):
     """Σ c_i p(−i Tc) = p'(0) for every polynomial p of degree <= ``degree``; the backward difference for (2, 1)."""

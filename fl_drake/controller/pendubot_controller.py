@@ -127,7 +127,8 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
         estimate = adder.get_output_port()
     s = parts.schedule
     stabilizer = systems["stabilizer"] = builder.AddNamedSystem("stabilizer", TrajectoryStabilizer(
-        s.times, s.states, s.commands, s.gains, s.goal_state, goal_gain=s.goal_gain, period_s=tc))
+        s.times, s.states, s.commands, s.gains, s.goal_state, goal_gain=s.goal_gain, period_s=tc,
+        velocity_lag_s=estimator.velocity_lag_s))
     law = systems["law"] = builder.AddNamedSystem("law", CollocatedPFLController(nominal, context))
     builder.Connect(estimate, stabilizer.get_estimated_state_input_port())
     builder.Connect(estimate, law.get_estimated_state_input_port())

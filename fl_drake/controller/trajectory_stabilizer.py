@@ -51,11 +51,19 @@ class TrajectoryStabilizer(LeafSystem):
     period_s : float, optional
         Control period Tc [s] (keyword): the plan, command and gain are those of the tick ``t_k`` of the step holding
         the context's time (the reference of step k over the whole step); None = continuous in time.
+    velocity_lag_s : float, optional
+        δ ≥ 0 [s] (keyword): the estimate's velocity is that of time t − δ (a causal finite difference's lag,
+        :attr:`~fl_drake.residual.FiniteDifferenceEstimator.velocity_lag_s`: Tc/2 for the backward difference), so
+        along the plan it is compared with q̇_d(t − δ), not q̇_d(t). Without it the feedback sees a false velocity
+        error δ·q̈_d(t): measured on the DFKI C.0 swing-up with the exact model, it left the robot 0.074 rad off
+        the goal at the plan's end at Tc = 2 ms (0.037 at 1 ms) against 0.005 (0.003) with δ = Tc/2.
+        Default 0 (an estimate of the velocity at t).
 
     Notes
     -----
     Ports: input ``estimated_state`` (2n,); outputs ``acceleration_command`` (m,) [rad/s²] and ``reference_state``
-    (2n,) (the x_d(t) or goal in use). Both outputs are direct feedthrough (the command of the estimate at t_k).
+    (2n,) (the reference the estimate is compared with: (q_d(t), q̇_d(t − δ)) along the plan, then the goal). Both
+    outputs are direct feedthrough (the command of the estimate at t_k).
     """
 
     def __init__(
@@ -69,12 +77,17 @@ class TrajectoryStabilizer(LeafSystem):
         goal_command: np.ndarray | None = None,
         *,
         period_s: float | None = None,
+        velocity_lag_s: float = 0.0,
     ) -> None:
         super().__init__()
         if period_s is not None and (isinstance(period_s, bool) or not isinstance(period_s, int | float)
                                      or not np.isfinite(period_s) or period_s <= 0.0):
             raise ValueError(f"period_s: expected None or a finite value > 0 [s], received {period_s!r}")
+        if (isinstance(velocity_lag_s, bool) or not isinstance(velocity_lag_s, int | float)
+                or not np.isfinite(velocity_lag_s) or velocity_lag_s < 0.0):
+            raise ValueError(f"velocity_lag_s: expected a finite value >= 0 [s], received {velocity_lag_s!r}")
         self._period = None if period_s is None else float(period_s)
+        self._velocity_lag = float(velocity_lag_s)
         times = np.asarray(times, dtype=float).ravel()
         if times.size < 2 or not np.all(np.diff(times) > 0):
             raise ValueError(f"times: expected >= 2 strictly increasing values, received {times.size} values")
@@ -122,15 +135,24 @@ class TrajectoryStabilizer(LeafSystem):
         """Time at which the goal regulator takes over [s]."""
         return float(self._times[-1])
 
-    def _interpolate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    @property
+    def velocity_lag_s(self) -> float:
+        """δ [s]: the plan's velocity is taken at t − δ (see the class docstring)."""
+        return self._velocity_lag
+
+    def _lerp(self, t: float, arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
         times = self._times
-        if t >= times[-1]:
-            return self._goal_state, self._goal_command, self._goal_gain
         i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
-        s = (t - times[i]) / (times[i + 1] - times[i])
-        s = min(max(s, 0.0), 1.0)
-        lerp = lambda a: (1.0 - s) * a[i] + s * a[i + 1]  # noqa: E731
-        return lerp(self._states), lerp(self._commands), lerp(self._gains)
+        s = min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
+        return tuple((1.0 - s) * a[i] + s * a[i + 1] for a in arrays)
+
+    def _interpolate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if t >= self._times[-1]:
+            return self._goal_state, self._goal_command, self._goal_gain
+        state, command, gain = self._lerp(t, (self._states, self._commands, self._gains))
+        if self._velocity_lag > 0.0:
+            state[self._nq:] = self._lerp(t - self._velocity_lag, (self._states[:, self._nq:],))[0]
+        return state, command, gain
 
     def command(self, t: float, x: np.ndarray) -> np.ndarray:
         """The acceleration command (m,) [rad/s²].

@@ -151,6 +151,18 @@ class FiniteDifferenceEstimator(LeafSystem):
         """(w,) FIR weights of the estimate's velocity [1/s], newest first (a copy)."""
         return self._window.velocity_weights
 
+    @property
+    def velocity_lag_s(self) -> float:
+        """How far behind t_k the velocity estimate's time lies [s]: δ = −½ Tc² Σ_i i² c_i.
+
+        For weights c_i on q_{k−i} (Σ c_i = 0, −Tc Σ i c_i = 1) the estimate of a quadratic q(t) is exactly
+        q̇(t_k − δ): the backward difference's δ is Tc/2, a least-squares slope over w samples' (w − 1)·Tc/2.
+        A stabilizer that compares the estimate with a plan's velocity at t_k instead sees a false error of
+        δ·q̈_d (:class:`~fl_drake.controller.trajectory_stabilizer.TrajectoryStabilizer`'s ``velocity_lag_s``).
+        """
+        c = self._window.velocity_weights
+        return float(-0.5 * self._period**2 * np.sum(np.arange(c.size) ** 2 * c))
+
     def get_measured_position_input_port(self):
         """Input port ``measured_position`` (n) [rad]."""
         return self._measured_position_port
