@@ -14,6 +14,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ZeroOrderHold
 
+from fl_drake.config import ResidualLearningConfig
 from fl_drake.controller import ControllerLoop, build_iiwa_controller
 from fl_drake.diagrams import build_tracking_diagram
 from fl_drake.experiments import IiwaTrackingConfig
@@ -99,7 +100,9 @@ def test_every_fl_baseline_holds_its_torque_over_the_step(controller):
 
 def test_the_torque_is_the_same_before_and_after_the_updates_of_its_tick():
     """Contract item 1 on the controller alone: τ_k read before the updates at t_k equals τ_k read after them."""
-    controller = build_iiwa_controller(IiwaTrackingConfig())
+    # random positions: the delay search would (rightly) not trust any lag, and learn nothing; pair at the stated lag
+    config = IiwaTrackingConfig(learning=ResidualLearningConfig(max_unannounced_delay_s=0.0))
+    controller = build_iiwa_controller(config)
     simulator = Simulator(controller.diagram)
     context = simulator.get_mutable_context()
     rng = np.random.default_rng(0)

@@ -62,12 +62,17 @@ def test_learned_beats_nominal_and_stays_near_the_oracle_through_lcm(runs):
     assert np.all(nominal / oracle >= 4.0)
 
 
-def test_an_unstated_delay_spoils_learning():
+def test_the_delay_search_finds_the_unstated_bus_delay_and_without_it_learning_is_spoilt():
+    """The bus's one-period round trip left unstated: the pairing's delay search finds it (the run is within 1 % of
+    the one with the delay stated); with the search off the wrong pairs spoil learning (> 3× the error)."""
     tracking = IiwaTrackingConfig(controller="learned")
     config = simulated_robot_config(tracking)
     unstated = replace(config, tracking=replace(config.tracking, sensing=replace(config.tracking.sensing,
                                                                                  delay_s=0.0)))
-    stated, wrong = run_iiwa_lcm(config, 2.0), run_iiwa_lcm(unstated, 2.0)
+    blind = replace(unstated, tracking=replace(unstated.tracking, learning=replace(
+        unstated.tracking.learning, max_unannounced_delay_s=0.0)))
+    stated, found, wrong = run_iiwa_lcm(config, 2.0), run_iiwa_lcm(unstated, 2.0), run_iiwa_lcm(blind, 2.0)
+    np.testing.assert_allclose(found.rms_error[MOVING], stated.rms_error[MOVING], rtol=1e-2)  # measured: 6e-4
     assert np.all(wrong.rms_error[MOVING] > 3.0 * stated.rms_error[MOVING])
 
 

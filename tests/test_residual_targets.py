@@ -78,7 +78,8 @@ def _mass_matrix(nominal, q):
 ])
 def test_pair_of_step_k_minus_lag_with_the_window_average(nominal, estimator, acceleration_input, state_source,
                                                           delay):
-    learning = ResidualLearningConfig(acceleration_input=acceleration_input, state_source=state_source)
+    learning = ResidualLearningConfig(acceleration_input=acceleration_input, state_source=state_source,
+                                      max_unannounced_delay_s=0.0)  # the stated lag alone (the search: below)
     config = TorquePairingConfig.for_estimator(estimator, TC, learning, delay_steps=delay)
     lag = estimator.lag + delay
     assert config.lag == lag
@@ -111,14 +112,15 @@ def test_pair_of_step_k_minus_lag_with_the_window_average(nominal, estimator, ac
 
 
 def test_one_port_layout(nominal):
-    """Inputs ``sample`` (3n), ``sample_valid`` (1), ``applied`` (5n); one output ``training_pair`` (4n + 1)."""
+    """Inputs ``sample`` (3n), ``sample_valid`` (1), ``applied`` (5n); outputs ``training_pair`` (4n + 1) and
+    ``estimated_delay`` (1)."""
     target = TorqueResidualTarget(*nominal)
     inputs = {target.get_input_port(i).get_name(): target.get_input_port(i).size()
               for i in range(target.num_input_ports())}
     outputs = {target.get_output_port(i).get_name(): target.get_output_port(i).size()
                for i in range(target.num_output_ports())}
     assert inputs == {"sample": 3 * N, "sample_valid": 1, "applied": 5 * N}
-    assert outputs == {"training_pair": 4 * N + 1}
+    assert outputs == {"training_pair": 4 * N + 1, "estimated_delay": 1}
     assert target.get_applied_input_port().get_name() == "applied"
     assert target.get_sample_input_port().get_name() == "sample"
     assert target.get_sample_valid_input_port().get_name() == "sample_valid"
@@ -128,7 +130,7 @@ def test_one_port_layout(nominal):
 
 
 def test_a_clipped_step_invalidates_the_pairs_whose_window_holds_it(nominal):
-    estimator = EstimatorConfig(smoothing_window=5)  # lag 2, window of steps k − 3 … k − 1
+    estimator = EstimatorConfig(smoothing_window=5)  # lag 2, window of steps k − 3 … k − 1 (no lag search)
     learning = ResidualLearningConfig()
     target = TorqueResidualTarget(*nominal, TorquePairingConfig.for_estimator(estimator, TC, learning))
     clipped = 10

@@ -65,6 +65,13 @@ class ResidualLearningConfig:
     lengthscale_bounds, signal_variance_bounds, noise_variance_bounds : tuple[float, float]
         Bounds (0 < low <= high) of that fit, in scaled units. A finite upper lengthscale bound keeps an offline
         residual local: with long lengthscales the passive fit extrapolated tens of rad/s² to the unvisited goal.
+    max_unannounced_delay_s : float
+        Largest measurement delay beyond the stated one that the fully actuated pairing searches online [s], >= 0
+        (whole periods, rounded down; 0 = trust the stated delay). Each tick the pairing checks which extra lag
+        of the torque best explains the measured accelerations and pairs with it
+        (:class:`~fl_drake.residual.TorqueResidualTarget`, output ``estimated_delay``). Only with an unsmoothed
+        estimator (central differences: the ideal-sensing default); a smoothing window (a stated coarse encoder)
+        turns it off. Stating the delay in :class:`~fl_drake.config.SensingConfig` stays the exact path.
     """
 
     acceleration_input: AccelerationInput = AccelerationInput.COMMANDED
@@ -80,6 +87,7 @@ class ResidualLearningConfig:
     lengthscale_bounds: tuple[float, float] = (1e-2, 1e3)
     signal_variance_bounds: tuple[float, float] = (1e-4, 1e4)
     noise_variance_bounds: tuple[float, float] = (1e-8, 1e1)
+    max_unannounced_delay_s: float = 0.01
 
     def __post_init__(self) -> None:
         o = "ResidualLearningConfig"
@@ -100,6 +108,8 @@ class ResidualLearningConfig:
         set_(self, "fit_hyperparameters", v.boolean(o, "fit_hyperparameters", self.fit_hyperparameters))
         for name in ("lengthscale_bounds", "signal_variance_bounds", "noise_variance_bounds"):
             set_(self, name, _bounds(o, name, getattr(self, name)))
+        set_(self, "max_unannounced_delay_s", v.positive(o, "max_unannounced_delay_s", self.max_unannounced_delay_s,
+                                                         allow_zero=True, unit="s"))
         if not math.isfinite(self.lengthscale_bounds[1]):  # pragma: no cover - real_tuple rejects inf already
             raise v.fail(o, "lengthscale_bounds", "finite bounds", self.lengthscale_bounds)
 

@@ -46,6 +46,7 @@ from fl_drake._blas import tick_region
 from fl_drake._sampling import step_index
 from fl_drake._validation import boolean, fail, instance, positive
 from fl_drake.learning.gaussian_process import OnlineGaussianProcess
+from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD
 
 __all__ = ["GaussianProcessResidualLearner"]
 
@@ -83,7 +84,10 @@ class GaussianProcessResidualLearner(LeafSystem):
     -----
     input ``training_pair`` : (d + p + 1,)
         ``[X (d), Y (p), valid (1)]``, the layout of the residual targets' ``training_pair`` output; added at the
-        update of ``t_k`` when ``valid > 0.5`` (and ``config.learn``).
+        update of ``t_k`` when ``valid > 0.5`` (and ``config.learn``). ``valid`` exactly −1 or 2 (a residual
+        target's lag search changed the pairing: :data:`~fl_drake.residual.residual_targets.RESTART`,
+        ``RESTART_AND_ADD``) first puts the dataset back to a copy of the initial ``gp`` (with 2 the pair is then
+        added).
     input ``query`` : (d,)
         Where ε of the current step is predicted.
     output ``prediction`` : (p,)
@@ -167,7 +171,11 @@ class GaussianProcessResidualLearner(LeafSystem):
         if self._learn:
             pair = self._training_pair.Eval(context)
             d = self._d
-            if pair[d + p] > 0.5:
+            flag = pair[d + p]
+            if flag == RESTART or flag == RESTART_AND_ADD:  # the pairing changed: the earlier pairs are wrong
+                handle = context.get_abstract_state(self._gp_index).get_value()
+                handle.gp = self._template.copy()
+            if flag > 0.5:
                 handle = context.get_abstract_state(self._gp_index).get_value()
                 if math.isfinite(pair @ pair) or np.isfinite(pair).all():
                     with tick_region():

@@ -41,23 +41,30 @@ window's saturation count), then ``M̂(q)`` and :func:`~fl_drake.residual.formul
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, LeafSystem, State
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.config.sensing import acceleration_average_weights
+from fl_drake.residual._lag_search import LagSearch
 from fl_drake.residual._pairing import check_pairing_fields, pairing_for_estimator
 from fl_drake.residual._residual_records import generalized_effort_limits, window_records
 from fl_drake.residual.formulas import torque_residual
 from fl_drake.residual.step_records import StepRecords, step_index
 
-__all__ = ["TorquePairingConfig", "TorqueResidualTarget"]
+__all__ = ["RESTART", "RESTART_AND_ADD", "TorquePairingConfig", "TorqueResidualTarget"]
+
+RESTART = -1.0
+"""``valid`` flag of a held pair that only tells the learner to forget every earlier pair (the lag changed)."""
+RESTART_AND_ADD = 2.0
+"""``valid`` flag of a valid pair that starts a new dataset: forget every earlier pair, then add this one."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +93,14 @@ class TorquePairingConfig:
     acceleration_weights : tuple[float, ...] or None
         Weights of the steps ``k − lag − m … k − lag + m`` (oldest first, odd length 2m + 1 with m < lag) in the
         estimator's q̈ (see :mod:`fl_drake.residual.residual_targets`); None = the sample's step alone, ``(1.0,)``.
+    max_extra_lag : int
+        Largest unannounced delay searched online [periods], >= 0 (0: the stated ``lag`` is trusted). The pairs
+        use ``lag + d`` with the extra lag d that best explains the measured accelerations
+        (:mod:`fl_drake.residual._lag_search`).
+    lag_memory_s : float
+        Forgetting time constant of the search's statistics [s], > 0 (a switch needs that long of valid samples).
+    lag_margin : float
+        Correlation margin by which a candidate must beat the lag in use to replace it, in (0, 2].
     """
 
     period_s: float = 1e-3
@@ -94,9 +109,15 @@ class TorquePairingConfig:
     state_source: StateSource = StateSource.APPLIED
     skip_saturated: bool = True
     acceleration_weights: tuple[float, ...] | None = None
+    max_extra_lag: int = 0
+    lag_memory_s: float = 0.1
+    lag_margin: float = 0.3
 
     def __post_init__(self) -> None:
         o = check_pairing_fields(self)
+        object.__setattr__(self, "max_extra_lag", v.integer(o, "max_extra_lag", self.max_extra_lag, 0))
+        object.__setattr__(self, "lag_memory_s", v.positive(o, "lag_memory_s", self.lag_memory_s, unit="s"))
+        object.__setattr__(self, "lag_margin", v.real(o, "lag_margin", self.lag_margin, 0.0, 2.0, low_open=True))
         if self.acceleration_weights is not None:
             weights = v.real_tuple(o, "acceleration_weights", self.acceleration_weights)
             if len(weights) % 2 == 0 or len(weights) // 2 >= self.lag:
@@ -126,11 +147,18 @@ class TorquePairingConfig:
         Returns
         -------
         TorquePairingConfig
-            ``lag = estimator.lag + delay_steps``, the estimator's window weights (with ``average``).
+            ``lag = estimator.lag + delay_steps``, the estimator's window weights (with ``average``), and
+            ``max_extra_lag`` = ``learning.max_unannounced_delay_s`` in whole periods (rounded down) for an
+            estimator without a smoothing window, else 0 (the search needs the unsmoothed acceleration).
         """
-        def window() -> dict[str, tuple[float, ...] | None]:  # after the checks of estimator and learning
+        def window() -> dict[str, object]:  # after the checks of estimator and learning
             weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
-            return {"acceleration_weights": weights}
+            # the search reads a step change of the torque in the same step's acceleration: a smoothed q̈ spreads it
+            # over the window, and a coarse encoder's alternating quantisation then outscores the true lag (measured:
+            # 20-bit encoder + friction, wrist RMS 9.0e-3 rad with the search against 6.4e-4 without)
+            unsmoothed = estimator.smoothing_window is None
+            extra = int(math.floor(learning.max_unannounced_delay_s / period_s + 1e-9)) if unsmoothed else 0
+            return {"acceleration_weights": weights, "max_extra_lag": extra}
 
         return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps, extra=window)
 
@@ -152,10 +180,18 @@ class TorqueResidualTarget(LeafSystem):
         The held ``[X (3n), Y (n) [N·m], valid (1)]`` of step ``k − lag`` (a state output port: no direct
         feedthrough, no Python on the read path); ``valid = 1.0`` if the sample and every record it needs are
         valid (and, with ``skip_saturated``, unclipped). An invalid pair is held as zeros.
+        When the lag search changes the lag, the pair of that tick carries the flag :data:`RESTART_AND_ADD`
+        (2.0, if valid) or :data:`RESTART` (−1.0): the pairs before it were formed with the wrong torques, and
+        :class:`~fl_drake.residual.GaussianProcessResidualLearner` forgets them (``valid > 0.5`` still reads as
+        "a pair to add").
+    output ``estimated_delay`` : (1,)
+        The extra lag d in use × Tc [s]: the pairs are of step ``k − lag − d`` (0 when ``max_extra_lag = 0``).
 
     Discrete state: the records (a :class:`~fl_drake.residual.step_records.StepRecords` ring of the fields
-    ``state`` 2n, ``u`` n, ``eps`` n, ``saturated`` 1, ``depth = lag + m + 1``) and the pair. See the module
-    docstring for the timing and the cost per tick.
+    ``state`` 2n, ``u`` n, ``eps`` n, ``saturated`` 1, ``tau`` n (requested torque), ``depth = lag + m + 1``,
+    plus ``max_extra_lag + 1`` when searching), the pair and, with ``max_extra_lag > 0``, the lag search
+    (:mod:`fl_drake.residual._lag_search`: the extra lag in use and its statistics, updated every tick with a
+    valid sample, restarted by an invalid one). See the module docstring for the timing and the cost per tick.
 
     Parameters
     ----------
@@ -184,11 +220,12 @@ class TorqueResidualTarget(LeafSystem):
         else:
             plant.ValidateContext(plant_context)
             self._plant_context = plant_context.Clone()
-        self._records, self._table = window_records(n, config.lag, config.acceleration_weights)
-        records = self._records  # self._table: (depth, 2, depth), see window_records
-        self._combined = np.zeros((self._table.shape[1], records.record_size))
+        self._records, self._tables = window_records(n, config.lag, config.acceleration_weights, config.max_extra_lag)
+        records = self._records  # self._tables: (max_extra_lag + 1, depth, 2, depth), see window_records
+        self._combined = np.zeros((self._tables.shape[2], records.record_size))
         self._state_cols, self._u_cols = records.columns("state"), records.columns("u")
         self._eps_cols, self._sat_col = records.columns("eps"), records.columns("saturated").start
+        self._tau_cols = records.columns("tau")
         self._applied_cols = slice(0, self._eps_cols.stop)  # state, u, eps: the first 4n columns, as in ``applied``
         self._query_cols = slice(self._state_cols.start, self._u_cols.stop)  # (q̂, q̂̇, u): one copy
         self._limits = generalized_effort_limits(plant)
@@ -197,12 +234,19 @@ class TorqueResidualTarget(LeafSystem):
         self._measured = config.acceleration_input == AccelerationInput.MEASURED
         self._skip = config.skip_saturated
         self._lag, self._depth, self._record_size = config.lag, records.depth, records.record_size
+        self._half = 0 if config.acceleration_weights is None else len(config.acceleration_weights) // 2
         self._records_index = self.DeclareDiscreteState(records.initial())
         self._pair_index = self.DeclareDiscreteState(np.zeros(4 * n + 1))
         self._sample = self.DeclareVectorInputPort("sample", 3 * n)
         self._sample_valid = self.DeclareVectorInputPort("sample_valid", 1)
         self._applied = self.DeclareVectorInputPort("applied", 5 * n)
         self._training_pair = self.DeclareStateOutputPort("training_pair", self._pair_index)
+        self._search = None
+        if config.max_extra_lag:
+            self._search = LagSearch(n, config.max_extra_lag, config.period_s, config.lag_memory_s, config.lag_margin)
+            self._search_index = self.DeclareDiscreteState(self._search.initial())
+        self._estimated_delay = self.DeclareVectorOutputPort(
+            "estimated_delay", 1, self._calc_estimated_delay, prerequisites_of_calc={self.xd_ticket()})
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._update)
 
     @property
@@ -231,6 +275,38 @@ class TorqueResidualTarget(LeafSystem):
         """Output port ``training_pair`` (4n + 1): ``[X 3n, Y n, valid 1]`` of step ``k − lag``, held state."""
         return self._training_pair
 
+    def get_estimated_delay_output_port(self):
+        """Output port ``estimated_delay`` (1) [s]: the extra lag in use × Tc (0 without a search)."""
+        return self._estimated_delay
+
+    def extra_lag(self, context: Context) -> int:
+        """The extra pairing lag in use in ``context`` [periods] (0 without a search).
+
+        Parameters
+        ----------
+        context : Context
+            This system's context.
+        """
+        if self._search is None:
+            return 0
+        return LagSearch.lag(context.get_discrete_state(self._search_index).get_value())
+
+    def _calc_estimated_delay(self, context: Context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self.extra_lag(context) * self._config.period_s)
+
+    def _search_step(self, context: Context, discrete, records: np.ndarray, k: int, count: int) -> tuple[int, bool]:
+        """Add this step's sample to the lag search; the extra lag to pair with, and whether it just changed."""
+        search = discrete.get_mutable_value(self._search_index)
+        if count < self._depth or not self._sample_valid.Eval(context)[0] > 0.5:
+            self._search.restart(search)
+            return None, False
+        rows = records[2:].reshape(self._depth, self._record_size)
+        # the window average of the torque for the pairing lags lag + d, d = 0 … D + 1, weighted as the sample's q̈
+        tau = self._tables[:, k % self._depth, 0, :] @ rows[:, self._tau_cols]
+        n = self._n
+        switched = self._search.update(search, self._sample.Eval(context)[2 * n:3 * n], tau[:-1] - tau[1:])
+        return (LagSearch.lag(search) if LagSearch.trusted(search) else None), switched
+
     def _update(self, context: Context, state: State) -> None:
         """Store the record of step k and hold the pair of step ``k − lag``: the unrestricted update at ``t_k``.
 
@@ -252,19 +328,25 @@ class TorqueResidualTarget(LeafSystem):
         row[self._applied_cols] = applied[:4 * n]
         if self._limited:
             row[self._sat_col] = (np.abs(applied[4 * n:]) > self._limits).any()
+        row[self._tau_cols] = applied[4 * n:]
+        extra, switched = (0, False) if self._search is None else self._search_step(context, discrete, records, k,
+                                                                                    count)
         pair = discrete.get_mutable_value(self._pair_index)
-        if count < depth or not self._sample_valid.Eval(context)[0] > 0.5 or not self._pair(context, records, k, pair):
+        if (extra is None or count < self._lag + extra + self._half + 1 or not self._sample_valid.Eval(context)[0] > 0.5
+                or not self._pair(context, records, k, pair, extra)):
             pair[:] = 0.0
+        if switched:  # the pairs before this one were formed with another lag: the learner forgets them
+            pair[4 * n] = RESTART_AND_ADD if pair[4 * n] > 0.5 else RESTART
 
-    def _pair(self, context: Context, records: np.ndarray, k: int, pair: np.ndarray) -> bool:
-        """Write ``[X, Y, 1]`` of step ``k − lag`` into ``pair``; False (pair untouched) if the window was clipped."""
+    def _pair(self, context: Context, records: np.ndarray, k: int, pair: np.ndarray, extra: int) -> bool:
+        """Write ``[X, Y, 1]`` of step ``k − lag − extra`` into ``pair``; False (untouched) if the window was clipped."""
         n, combined, depth = self._n, self._combined, self._depth
-        np.dot(self._table[k % depth], records[2:].reshape(depth, self._record_size), out=combined)
+        np.dot(self._tables[extra, k % depth], records[2:].reshape(depth, self._record_size), out=combined)
         if self._skip and combined[1, self._sat_col] > 0.5:  # row 1: the window's sum
             return False
         values = self._sample.Eval(context).reshape(3, n)  # q, q̇, q̈ of step k − lag
         qddot = values[2]
-        offset = 2 + ((k - self._lag) % depth) * self._record_size  # the record of the sample's own step
+        offset = 2 + ((k - self._lag - extra) % depth) * self._record_size  # the record of the sample's own step
         own = records[offset: offset + self._record_size]
         if self._from_applied and not self._measured:  # the default: (q̂, q̂̇, u) of the step, one copy
             pair[:3 * n] = own[self._query_cols]
