@@ -42,16 +42,21 @@ def _drive(target: ActuatedResidualTarget, steps: int) -> tuple[Simulator, objec
     return simulator, context
 
 
+@pytest.mark.parametrize("discrete_plant", [True, False])
 @pytest.mark.parametrize("lag", [1, 2])
-def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag):
+def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag, discrete_plant):
+    """The record of the sample's step k − lag; on a continuous plant (``discrete_plant=False``) with the mean of
+    the actuations of that step and the one before (the two halves of the central stencil)."""
     plant, context = nominal_pendubot_plant(NOMINAL)
-    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, lag))
+    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, lag, discrete_plant=discrete_plant))
     simulator, ctx = _drive(target, 6)
     sample = np.array([0.4, -0.3, 1.2, -0.7, 3.0, -5.0])
     target.get_sample_input_port().FixValue(ctx, sample)
     record = _step_inputs(5 - lag)  # now in step 5: the sample is of step 5 − lag
     m_bar, n_bar = PendubotDynamics(NOMINAL).reduced_actuated_terms(record["state"])  # closed form, not the plant
-    expected = record["actuation"][0] - m_bar * sample[4] - n_bar
+    actuation = record["actuation"][0] if discrete_plant else 0.5 * (
+        record["actuation"][0] + _step_inputs(4 - lag)["actuation"][0])
+    expected = actuation - m_bar * sample[4] - n_bar
     assert target.get_training_pair_output_port().Eval(ctx)[5] == pytest.approx(expected, rel=1e-10)
     assert np.allclose(target.get_training_pair_output_port().Eval(ctx)[:5], np.r_[record["state"], sample[4]])
     assert target.get_training_pair_output_port().Eval(ctx)[6] == 1.0
@@ -62,7 +67,7 @@ def test_pair_uses_the_record_of_the_samples_step_and_the_closed_form_terms(lag)
 def test_commanded_input_sample_state_and_saturated_steps():
     plant, context = nominal_pendubot_plant(NOMINAL)
     config = ActuatedPairingConfig(TC, 1, acceleration_input="commanded", state_source="sample",
-                                          skip_saturated=True)
+                                   skip_saturated=True, discrete_plant=True)
     target = ActuatedResidualTarget(plant, context, config)
     sample = np.array([0.4, -0.3, 1.2, -0.7, 3.0, -5.0])
     simulator, ctx = _drive(target, 3)  # in step 2: the record of step 1
@@ -77,10 +82,16 @@ def test_commanded_input_sample_state_and_saturated_steps():
 
 def test_no_record_of_the_samples_step_is_not_valid():
     plant, context = nominal_pendubot_plant(NOMINAL)
-    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, 2))
+    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, 2, discrete_plant=True))
     _, ctx = _drive(target, 2)  # in step 1: step −1 was never stored
     assert target.get_training_pair_output_port().Eval(ctx)[6] == 0.0
     assert target.records.depth == 3
+    continuous = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, 2))
+    assert continuous.records.depth == 4  # the record before the sample's step too
+    _, ctx = _drive(continuous, 3)  # in step 2: the sample's step 0 is stored, step −1 (its first half) is not
+    assert continuous.get_training_pair_output_port().Eval(ctx)[6] == 0.0
+    _, ctx = _drive(continuous, 4)
+    assert continuous.get_training_pair_output_port().Eval(ctx)[6] == 1.0
 
 
 def _schedule() -> FeedbackSchedule:
@@ -110,6 +121,27 @@ def test_closed_loop_pairs_are_exact_with_the_true_model(acceleration_input):
     step_change = np.abs(np.diff(torque)).max()
     assert np.abs(data.Y).max() < 2.5e-4  # discrete-plant O(Tc) terms (implicit joint damping) remain
     assert np.abs(data.Y).max() < 0.1 * step_change
+
+
+def test_on_a_continuous_plant_the_mean_of_two_torques_is_the_exact_pair():
+    """The true model behind a zero-order hold (a continuous plant, ``plant_time_step_s=0``): the pairs use the mean
+    of the actuations of the two steps the sample's stencil spans, and Y_a stays far below half the largest
+    step-to-step torque change -- the error of pairing with the sample's own step (Y_a would be off by
+    ½ (τ_s − τ_{s−1}))."""
+    params = PendubotParameters()
+    gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0,) * 5), GPConfig(capacity=1000))
+    settings = TrialSettings(estimator=EstimatorConfig(), actuated=ResidualLearningConfig(skip_saturated=False))
+    config = SwingUpTrialConfig(true_parameters=params, nominal_parameters=params, schedule=_schedule(),
+                                actuated_gp=gp, settings=settings, plant_time_step_s=0.0)
+    assert not config.discrete_plant
+    trial = build_swingup_diagram(config)
+    simulator = Simulator(trial.diagram)
+    simulator.AdvanceTo(0.5)
+    data = trial.learner.gp_in(trial.learner.GetMyContextFromRoot(simulator.get_context()))
+    assert data.n_samples > 400
+    torque = trial.loggers["torque"].FindLog(simulator.get_context()).data()[0]
+    half_step_change = 0.5 * np.abs(np.diff(torque)).max()
+    assert np.abs(data.Y).max() < 0.1 * half_step_change, (np.abs(data.Y).max(), half_step_change)
 
 
 def test_bad_config_is_rejected():

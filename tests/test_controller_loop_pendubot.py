@@ -68,7 +68,7 @@ def _outside_loop(trial, duration, slip=0):
         ApplySimulatorConfig(CONTINUOUS, simulator)
     context = simulator.get_mutable_context()
     simulator.Initialize()
-    controller = build_pendubot_controller(trial, trial.learn_online)
+    controller = build_pendubot_controller(trial, trial.learn_online, discrete_plant=trial.discrete_plant)
     loop = ControllerLoop(controller)
     measured = world.GetOutputPort("measured_position")
     history = [measured.Eval(context).copy()]

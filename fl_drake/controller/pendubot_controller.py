@@ -90,7 +90,7 @@ def _parts(policy: object) -> _Parts:
 
 
 def build_pendubot_controller(policy: object, learn_online: bool = True, *,
-                              estimate_perturbation: bool = False) -> ControllerDiagram:
+                              estimate_perturbation: bool = False, discrete_plant: bool = False) -> ControllerDiagram:
     """The plant-free swing-up controller of a policy (see the module docstring).
 
     Parameters
@@ -103,6 +103,11 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
         Whether ε_a adds samples during the run (False: prediction from the policy's GP only).
     estimate_perturbation : bool
         Add the input ``estimate_perturbation`` (4), added to ``(q̂, q̂̇)`` (velocity noise of a robustness test).
+    discrete_plant : bool
+        The robot is a discrete plant stepping at the period (fl_drake's own default simulation): ε_a pairs each
+        sample with its own step's torque. False (a physical robot, a continuous simulation such as DFKI's RK4
+        loop): with the mean of the torques of the two steps the sample's stencil spans
+        (:class:`~fl_drake.residual.ActuatedPairingConfig`'s ``discrete_plant``).
 
     Returns
     -------
@@ -139,8 +144,9 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
     if parts.actuated_gp is None:
         residual = builder.AddNamedSystem("zero_residual", ConstantVectorSource(np.zeros(1))).get_output_port()
     else:
-        target_config = ActuatedPairingConfig.for_estimator(parts.estimator, tc, parts.actuated,
-                                                                   parts.sensing.delay_steps(tc))
+        target_config = ActuatedPairingConfig.for_estimator(
+            parts.estimator, tc, parts.actuated, parts.sensing.delay_steps(tc),
+            discrete_plant=v.boolean("build_pendubot_controller", "discrete_plant", discrete_plant))
         pairing = systems["pairing"] = builder.AddNamedSystem(
             "pairing", ActuatedResidualTarget(nominal, context, target_config))
         learner = systems["learner"] = learners["actuated"] = builder.AddNamedSystem(

@@ -124,6 +124,12 @@ class SwingUpTrialConfig:
         """The true plant's time step [s]: ``plant_time_step_s``, or the period when it is None (0: continuous)."""
         return self.period_s if self.plant_time_step_s is None else self.plant_time_step_s
 
+    @property
+    def discrete_plant(self) -> bool:
+        """Whether the true plant is a discrete plant stepping at the period (then ε_a pairs each sample with its own
+        step's torque; see :func:`~fl_drake.controller.build_pendubot_controller`)."""
+        return abs(self.plant_time_step - self.period_s) <= 1e-12 * self.period_s
+
 
 @dataclass(frozen=True)
 class SwingUpDiagram:
@@ -221,7 +227,8 @@ def build_swingup_diagram(config: SwingUpTrialConfig, meshcat: Meshcat | None = 
     v.instance("build_swingup_diagram", "config", config, SwingUpTrialConfig)
     tc, d = config.period_s, config.disturbances
     noisy_velocity = bool(np.any(np.asarray(d.velocity_noise_std, dtype=float) > 0.0))
-    controller = build_pendubot_controller(config, config.learn_online, estimate_perturbation=noisy_velocity)
+    controller = build_pendubot_controller(config, config.learn_online, estimate_perturbation=noisy_velocity,
+                                           discrete_plant=config.discrete_plant)
     builder = DiagramBuilder()
     scene_graph = _named(builder, SceneGraph(), "scene_graph") if meshcat is not None else None
     plant = _true_plant(builder, config, scene_graph)

@@ -15,8 +15,9 @@ Record scheme (:class:`~fl_drake.residual.step_records.StepRecords`, the scheme 
 :class:`~fl_drake.residual.TorqueResidualTarget`): a periodic **unrestricted** update at every tick ``t_k = k Tc``
 stores the record of step k -- the controller's state estimate, the actuation it applied, its acceleration command
 and its saturation flag, read from the same context as the discrete plant's own update at ``t_k`` -- and keeps the
-last ``lag + 1`` records, indexed by step. The outputs pair the estimator's a-posteriori ``sample`` of step
-``k − lag`` with the record *whose step index is* ``k − lag`` (``k = floor(t / Tc)``): it is held both before and
+last ``lag + 2`` records (``lag + 1`` with ``discrete_plant``), indexed by step. The outputs pair the estimator's a-posteriori ``sample`` of step
+``k − lag`` with the record *whose step index is* ``k − lag`` (``k = floor(t / Tc)``; and, unless ``discrete_plant``, the
+record before it, whose actuation acted over the first half of the sample's stencil): it is held both before and
 after this system's update at ``t_k``, so a learner updating at ``t_k`` (in the discrete phase, after the
 unrestricted one) adds the pair of step ``k − lag`` either way, and a missing record (the first ticks) is simply not
 found.
@@ -60,6 +61,14 @@ class ActuatedPairingConfig:
         ideal encoder the discrete plant's own state of that step) or the estimator's a-posteriori ``"sample"``.
     skip_saturated : bool
         Flag the pairs of clipped steps invalid (needed with ``"commanded"``; Y_a itself stays exact).
+    discrete_plant : bool
+        How the sample's q̈ relates to the torques. True: the robot is a discrete plant stepping at Tc
+        (semi-implicit Euler, fl_drake's own default simulation), whose central q̈ of step s is exactly the
+        acceleration produced by τ_s: the pair uses τ_s. False (default: a physical robot, or any continuous
+        simulation behind a zero-order hold, e.g. DFKI's RK4 loop): the central q̈ of step s averages the
+        acceleration over [t_{s−1}, t_{s+1}], half under τ_{s−1} and half under τ_s: the pair uses their mean.
+        Measured in DFKI's 2-ms RK4 loop (C.0, 30 %, seeds 0–9): the mean made the swing-up succeed at median
+        trial 2 (v2 ≥ 0.665 on 9 seeds) against 3 (v2 min 0.44) with τ_s alone.
     """
 
     period_s: float = 1e-3
@@ -67,13 +76,15 @@ class ActuatedPairingConfig:
     acceleration_input: AccelerationInput = AccelerationInput.MEASURED
     state_source: StateSource = StateSource.APPLIED
     skip_saturated: bool = False
+    discrete_plant: bool = False
 
     def __post_init__(self) -> None:
-        check_pairing_fields(self)
+        o = check_pairing_fields(self)
+        object.__setattr__(self, "discrete_plant", v.boolean(o, "discrete_plant", self.discrete_plant))
 
     @classmethod
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
-                      delay_steps: int = 0) -> ActuatedPairingConfig:
+                      delay_steps: int = 0, discrete_plant: bool = False) -> ActuatedPairingConfig:
         """The target that pairs the samples of ``estimator`` (as
         :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator` for the fully actuated one).
 
@@ -81,8 +92,11 @@ class ActuatedPairingConfig:
         ----------
         estimator, period_s, learning, delay_steps
             As for :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator`.
+        discrete_plant : bool
+            See the class's field.
         """
-        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps)
+        return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps,
+                                     extra=lambda: {"discrete_plant": discrete_plant})
 
 
 class ActuatedResidualTarget(LeafSystem):
@@ -110,7 +124,7 @@ class ActuatedResidualTarget(LeafSystem):
     * output ``training_pair`` (2n + 2m + 1,): ``[X (2n + m), Y_a (m) [N·m], valid (1)]``.
 
     The outputs depend on time, ``sample``, ``sample_valid`` and the records only (never on the ``applied_*``
-    inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 1`` records of the fields
+    inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 2`` (``discrete_plant``: ``lag + 1``) records of the fields
     ``state`` (2n), ``actuation`` (m), ``command`` (m), ``saturated`` (1). The cloned nominal context is a
     performance cache without memory.
     """
@@ -128,7 +142,8 @@ class ActuatedResidualTarget(LeafSystem):
         self._model = ReducedActuatedModel(plant, context)
         n, m = self._model.num_velocities, self._model.num_actuators
         self._n, self._m = n, m
-        self._records = StepRecords({"state": 2 * n, "actuation": m, "command": m, "saturated": 1}, config.lag + 1)
+        self._records = StepRecords({"state": 2 * n, "actuation": m, "command": m, "saturated": 1},
+                                    config.lag + (1 if config.discrete_plant else 2))
         self._state_index = self.DeclareDiscreteState(self._records.initial())
         self._sample_port = self.DeclareVectorInputPort("sample", 3 * n)
         self._valid_port = self.DeclareVectorInputPort("sample_valid", 1)
@@ -190,14 +205,17 @@ class ActuatedResidualTarget(LeafSystem):
         out = value.get_mutable_value()
         out[:] = 0.0
         state = context.get_discrete_state(self._state_index).get_value()
-        slot = self._records.slot(state, step_index(context.get_time(), self._config.period_s) - self._config.lag)
-        if slot is None or self._valid_port.Eval(context)[0] <= 0.5:
+        step = step_index(context.get_time(), self._config.period_s) - self._config.lag
+        slot = self._records.slot(state, step)
+        older = slot if self._config.discrete_plant else self._records.slot(state, step - 1)
+        if slot is None or older is None or self._valid_port.Eval(context)[0] <= 0.5:
             return
-        field = lambda name: self._records.field(state, slot, name)  # noqa: E731
-        if self._config.skip_saturated and field("saturated")[0] > 0.5:
+        field = lambda name, at=slot: self._records.field(state, at, name)  # noqa: E731
+        if self._config.skip_saturated and (field("saturated")[0] > 0.5 or field("saturated", older)[0] > 0.5):
             return
         n, m = self._n, self._m
-        x, y = self.pair(self._sample_port.Eval(context), field("state"), field("actuation"), field("command"))
+        actuation = field("actuation") if older == slot else 0.5 * (field("actuation") + field("actuation", older))
+        x, y = self.pair(self._sample_port.Eval(context), field("state"), actuation, field("command"))
         out[: 2 * n + m] = x
         out[2 * n + m: 2 * n + 2 * m] = y
         out[-1] = 1.0
