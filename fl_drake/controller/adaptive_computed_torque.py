@@ -1,4 +1,4 @@
-"""Slotine–Li adaptive computed torque: ``τ = Y(q, q̇, q̇_r, q̈_r) θ̂ − K_D s`` with ``θ̂̇ = −Γ Yᵀ s``.
+"""Slotine–Li adaptive computed torque: ``τ = Y(q, q̇, q̇_r, q̈_r) θ̂ − K_D s`` with ``θ̂̇ = −Γ Yᵀ s`` (robustified).
 
 With ``e = q − q_d``: reference velocity ``q̇_r = q̇_d − Λ e``, reference acceleration ``q̈_r = q̈_d − Λ ė``, sliding
 variable ``s = q̇ − q̇_r = ė + Λ e``. ``Y`` is the regressor of :class:`fl_drake.inertial_regressor.InertialRegressor`
@@ -7,18 +7,29 @@ Lyapunov function ``V = ½ sᵀ M s + ½ θ̃ᵀ Γ⁻¹ θ̃`` the law gives ``
 ``s → 0`` hence ``e → 0`` for any constant true θ, without a correct nominal model and without acceleration
 measurements. ``θ̂`` need not converge to the true θ (only along persistently excited directions).
 
-Discrete time (period ``Tc``): ``θ̂_{k+1} = Π(θ̂_k − Tc Γ Y_kᵀ s_k)``, ``Y_k`` and ``s_k`` from the inputs at
-``t_k`` (those that produced the torque ``τ_k``), ``Π`` the clip onto optional box bounds (a projection: with a
-diagonal Γ it keeps ``V̇ ≤ 0``). ``θ̂`` is discrete state, advanced by a periodic *unrestricted*-update event:
-a discrete MultibodyPlant steps in the unrestricted phase, before the discrete updates of the same tick, so an
-unrestricted update reads the state ``q_k`` that acted with ``τ_k`` (a discrete update would pair ``q_{k+1}`` with
-``q_d(t_k)``). ``τ`` is a direct-feedthrough function of the inputs and ``θ̂_k``; ``Y`` is computed once per tick
-(a cache entry shared by the output and the update), ≈ 0.17 ms for the iiwa 7.
+Robust modifications (Ioannou & Sun, *Robust Adaptive Control*, ch. 8; Slotine & Li, *Applied Nonlinear
+Control*, 8.5), all on by default because a measured robot has quantised positions and unmodeled friction, and
+the plain law drifts with either: a 20-bit encoder with the iiwa's friction drove link 7's ``I_zz`` from 6e-4 to
+2.6e3 kg·m² in 0.5 s (final RMS error 2 rad). (a) A dead zone: the adaptation sees ``s_Δ = s − clip(s, −δ, δ)``
+per joint, ``δ`` the band the stated sensor's error alone can put ``s`` in (:mod:`fl_drake.controller._adaptive_robust`;
+0 for an ideal sensor). (b) σ-modification (optional, ``leakage``): ``− σ (θ̂ − θ̂₀)``. (c) Projection onto a box
+around the nominal θ̂₀ in each body's own scale, masses and diagonal inertias >= 0 (``projection_radius``),
+intersected with optional explicit bounds. The dead zone stops the adaptation where ``s`` may be sensor error
+only, and the projection keeps θ̂ bounded whatever unmodeled forces do (the errors then stay bounded instead of
+tending to 0). The velocity in ``s`` is the one the learned controller uses (the tracking builder gives both the
+same estimator and tells this law its weights and the stated sensor).
+
+Discrete time (period ``Tc``): ``θ̂_{k+1} = Π(θ̂_k − Tc Γ Y_kᵀ s_Δ,k − Tc σ (θ̂_k − θ̂₀))``, ``Y_k`` and ``s_k``
+from the inputs at ``t_k`` (those that produced the torque ``τ_k``), ``Π`` the clip onto the box (a projection:
+with a diagonal Γ it does not increase ``V``). ``θ̂`` is discrete state, advanced by a periodic
+*unrestricted*-update event: a discrete MultibodyPlant steps in the unrestricted phase, before the discrete updates
+of the same tick, so an unrestricted update reads the state ``q_k`` that acted with ``τ_k`` (a discrete update would
+pair ``q_{k+1}`` with ``q_d(t_k)``). ``τ`` is a direct-feedthrough function of the inputs and ``θ̂_k``; ``Y`` is
+computed once per tick (a cache entry shared by the output and the update), ≈ 0.17 ms for the iiwa 7.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,43 +37,44 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State, ValueProducer
 
-from fl_drake._validation import boolean, broadcast, check_plant, fail, instance, is_real, per_joint, positive
+from fl_drake._validation import boolean, broadcast, check_plant, fail, instance, per_joint, positive
+from fl_drake.config.sensing import SensingConfig
+from fl_drake.controller._adaptive_robust import optional_bounds, outside_dead_zone, projection_box, sliding_dead_zone
 from fl_drake.controller.feedback_linearization import actuation_permutation, effort_limits, saturate_into
 from fl_drake.inertial_regressor import InertialRegressor
+from fl_drake.residual.finite_difference import check_velocity_weights
 
 __all__ = ["AdaptiveComputedTorqueController", "AdaptiveGains"]
-
-
-def _optional_bounds(name: str, value: object) -> tuple[float, ...] | None:
-    """None or a non-empty sequence of reals, NaN excluded (±inf allowed: an open side)."""
-    what = "None or a sequence of numbers (not NaN; ±inf for no bound)"
-    if value is None:
-        return None
-    if isinstance(value, str | bytes) or not isinstance(value, tuple | list | np.ndarray):
-        raise fail("AdaptiveGains", name, what, value)
-    items = list(np.asarray(value, dtype=object).reshape(-1))
-    if not items or not all(is_real(v) and not math.isnan(float(v)) for v in items):
-        raise fail("AdaptiveGains", name, what, value)
-    return tuple(float(v) for v in items)
 
 
 @dataclass(frozen=True)
 class AdaptiveGains:
     """Gains of :class:`AdaptiveComputedTorqueController` (all diagonal).
 
-    Defaults, chosen to match :class:`~fl_drake.controller.FLGains` (``K_P = 100 1/s²``, ``K_D = 20 1/s``: a critically
-    damped double pole at −10 rad/s): with a perfect model the closed loop is ``(d/dt + Λ) e = s`` and
-    ``M ṡ + (C + K_D) s = 0``. ``Λ = 10 1/s`` puts the sliding surface's pole at −10 rad/s; ``K_D = Λ · diag M̂(q_0)``
-    (``kd=None``) gives each joint ``K_D,j / M_jj = Λ``: were ``M`` diagonal, the same double pole, i.e. the FL's
-    ``ë + 20 ė + 100 e = 0``. For the iiwa at the task centre this is ``K_D ≈ (18.4, 23.8, 5.0, 5.4, 0.12, 0.087,
-    0.005) N·m·s/rad``; the coupled eigenvalues of ``M⁻¹ K_D`` there are 5-107 rad/s (discrete-stable at 1 kHz).
-    The adaptation-gain default ``Γ = 1`` (SI, every parameter) comes from closed-loop runs at 1 kHz (iiwa, discrete
-    plant, the 4 s task of ``SinusoidalTrajectoryConfig.iiwa_default()``, plant state as estimate, nominal model
-    off by ±20 %, 8 s, RMS error of the second period): Γ = 0.1 (seed 0), 1 and 3 (seeds 0-2) converged (0.6-3.1,
-    0.1-1.1 and 0.07-0.45 mrad per joint, against 1.3-123 mrad with Γ = 0 and 2-117 mrad for the nominal FL; the
-    true-model FL's floor is 0.1-0.3 mrad); Γ = 5 (seed 0) diverged within the first second. Continuous-time
-    Slotine–Li is stable for every Γ > 0; the limit comes from the sampling, so Γ = 1 keeps a factor 3-5 of margin
-    (lower it for slower sampling or larger regressors: the adaptation loop gain grows with ``Tc Γ |Y|²``).
+    Structure of the defaults: with a perfect model the closed loop is ``(d/dt + Λ) e = s`` and
+    ``M ṡ + (C + K_D) s = 0``; ``K_D = Λ · diag M̂(q_0)`` (``kd=None``) gives each joint ``K_D,j / M_jj = Λ``, so
+    were ``M`` diagonal both poles sit at −Λ (``Λ = 10 1/s`` would be the double pole at −10 rad/s of the FL's
+    ``K_P = 100 1/s²``, ``K_D = 20 1/s``). For the iiwa at the task centre ``K_D ≈ Λ · (1.84, 2.38, 0.50, 0.54,
+    0.012, 0.0087, 0.0005) kg·m²``; the coupled eigenvalues of ``M⁻¹ K_D`` there are Λ · (0.5-10.7).
+
+    **The one gain set** ``Γ = 3`` (SI, every parameter), ``Λ = 40 1/s`` was chosen on a training scenario by the
+    grid of ``benchmarks/bench_adaptive_gains.py`` (``docs/results/bench_adaptive_gains.json``): ideal sensing, the
+    default task, mismatch 0.2, seed 0, 20 s at 1 kHz, the robust modifications at their defaults; the score is the
+    min over joints 1-6 of nominal / adaptive (final-period RMS). Min (median) of the grid::
+
+        Γ    Λ [1/s]: 5            10           20           40           80
+        0.1            7.1 (25)     16 (63)      43 (108)     116 (237)    2.5 (32)
+        0.3            9.2 (25)     33 (86)      84 (289)     203 (553)    2.4 (26)
+        1              13 (35)      36 (94)      129 (303)    419 (884)    2.3 (24)
+        3              11 (32)      34 (72)      161 (252)    491 (819)    2.2 (18)
+        10             21 (58)      41 (85)      77 (148)     178 (525)    2.2 (18)
+
+    Λ = 80 saturates the actuators a quarter of the time; Γ = 10 still converges (inside the projection box; the
+    earlier, unprojected law with Λ = 10 diverged within a second at Γ = 5 on this task, measured with the plant
+    state as estimate: the sampled adaptation loop's gain grows with ``Tc Γ |Y|²``). The set is used
+    unchanged in every scenario. Note that Λ = 40 is a 4× stiffer feedback than the FL controllers' (poles at −10):
+    part of what this baseline gains over nominal, learned and oracle FL is that bandwidth, not the adaptation (with
+    Λ = 10 the best min on the training scenario is 41, at Γ = 10; 36 at Γ = 1).
 
     Parameters
     ----------
@@ -78,14 +90,30 @@ class AdaptiveGains:
         first moments, kg²·m⁴/J for the inertias; a scalar applies the same SI number to all.
     theta_lower, theta_upper : tuple[float, ...] or None
         Optional box bounds on θ̂ (one value per parameter, ±inf for an open side) [kg, kg·m, kg·m²]; θ̂ is clipped
-        onto them after every step (projection). None: unbounded.
+        onto them after every step (projection), together with the box of ``projection_radius``. None: unbounded.
+    dead_zone : float or tuple[float, ...] or None
+        Half width δ of the dead zone on ``s`` [rad/s], >= 0, per joint or scalar: the adaptation sees
+        ``s − clip(s, −δ, δ)``. None: sized from the sensor the controller is told about (its ``sensing`` and
+        ``velocity_weights``; :mod:`fl_drake.controller._adaptive_robust`), 0 for an ideal sensor.
+    leakage : float
+        σ [1/s], >= 0: the σ-modification ``− σ (θ̂ − θ̂₀)`` of ``θ̂̇`` (leakage toward the nominal θ̂₀, time
+        constant 1/σ; 0 turns it off). ``Tc σ`` must be < 1.
+    projection_radius : float or None
+        r (dimensionless), >= 0: θ̂ is kept in the box ``θ̂₀ ± r · scale`` (each body's own scale: mass, mass ×
+        radius of gyration, mass × radius²; masses and diagonal inertias also >= 0). None: no box. The default 1 was
+        set a priori (each body's parameters known to within their own scale: 5× the 20 % mismatch of the
+        experiments), not tuned; a change beyond it is only partly learned -- the 2-kg payload on the iiwa's
+        0.4-kg link 7 lies outside it (final-period RMS of joint 6 0.027 rad with r = 1, 5e-5 rad with r = 5).
     """
 
-    sliding_gain: float | tuple[float, ...] = 10.0
+    sliding_gain: float | tuple[float, ...] = 40.0
     kd: float | tuple[float, ...] | None = None
-    gamma: float | tuple[float, ...] = 1.0
+    gamma: float | tuple[float, ...] = 3.0
     theta_lower: tuple[float, ...] | None = None
     theta_upper: tuple[float, ...] | None = None
+    dead_zone: float | tuple[float, ...] | None = None
+    leakage: float = 0.0
+    projection_radius: float | None = 1.0
 
     def __post_init__(self) -> None:
         owner = "AdaptiveGains"
@@ -93,8 +121,8 @@ class AdaptiveGains:
         if self.kd is not None:
             object.__setattr__(self, "kd", per_joint(owner, "kd", self.kd, 0.0, True, "N·m·s/rad"))
         object.__setattr__(self, "gamma", per_joint(owner, "gamma", self.gamma, 0.0, False))
-        lower = _optional_bounds("theta_lower", self.theta_lower)
-        upper = _optional_bounds("theta_upper", self.theta_upper)
+        lower = optional_bounds("theta_lower", self.theta_lower)
+        upper = optional_bounds("theta_upper", self.theta_upper)
         if lower is not None and upper is not None:
             if len(lower) != len(upper):
                 raise fail(owner, "theta_upper", f"{len(lower)} values (as many as theta_lower)", self.theta_upper)
@@ -102,6 +130,12 @@ class AdaptiveGains:
                 raise fail(owner, "theta_upper", "values >= theta_lower", self.theta_upper)
         object.__setattr__(self, "theta_lower", lower)
         object.__setattr__(self, "theta_upper", upper)
+        if self.dead_zone is not None:
+            object.__setattr__(self, "dead_zone", per_joint(owner, "dead_zone", self.dead_zone, 0.0, False, "rad/s"))
+        object.__setattr__(self, "leakage", positive(owner, "leakage", self.leakage, allow_zero=True, unit="1/s"))
+        if self.projection_radius is not None:
+            object.__setattr__(self, "projection_radius", positive(owner, "projection_radius",
+                                                                   self.projection_radius, allow_zero=True))
 
     def as_arrays(self, num_joints: int, num_parameters: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray,
                                                                         np.ndarray, np.ndarray]:
@@ -165,17 +199,23 @@ class AdaptiveComputedTorqueController(LeafSystem):
         Adaptation period ``Tc`` [s], > 0 (keyword only; the control period of the loop).
     saturate : bool
         Clip the actuation at the actuators' effort limits (non-positive or infinite limits mean unlimited).
+    sensing : SensingConfig, optional
+        The stated position sensor (keyword): sizes the dead zone when ``gains.dead_zone`` is None. None: ideal.
+    velocity_weights : array_like, optional
+        Causal FIR weights [1/s], newest first, of the velocity in ``estimated_state`` (keyword; the estimator's,
+        :meth:`fl_drake.config.SensingConfig.controller_velocity_weights`); None: the backward difference.
 
     Notes
     -----
     Performance cache: the regressor's plant context is scratch space (see
     :class:`~fl_drake.inertial_regressor.InertialRegressor`); all memory of the controller is θ̂ in the Context.
     The adaptation keeps running while the actuation saturates (no anti-windup): ``s`` then also reflects the
-    clipped torque, which θ̂ tries to explain; bound θ̂ if a task saturates for long.
+    clipped torque, which θ̂ tries to explain; the projection box (default) keeps θ̂ bounded meanwhile.
     """
 
     def __init__(self, plant: MultibodyPlant, plant_context: Context | None = None,
-                 gains: AdaptiveGains | None = None, *, period_s: float, saturate: bool = True) -> None:
+                 gains: AdaptiveGains | None = None, *, period_s: float, saturate: bool = True,
+                 sensing: SensingConfig | None = None, velocity_weights: np.ndarray | None = None) -> None:
         super().__init__()
         n = check_plant(plant, fully_actuated=True)
         B = actuation_permutation(plant).T  # τ = B @ actuation
@@ -183,6 +223,9 @@ class AdaptiveComputedTorqueController(LeafSystem):
                                                                 AdaptiveGains)
         self._period = positive("AdaptiveComputedTorqueController", "period_s", period_s, unit="s")
         saturate = boolean("AdaptiveComputedTorqueController", "saturate", saturate)
+        sensing = SensingConfig() if sensing is None else instance("AdaptiveComputedTorqueController", "sensing",
+                                                                   sensing, SensingConfig)
+        velocity_weights = check_velocity_weights("AdaptiveComputedTorqueController", velocity_weights, self._period)
         if plant_context is None:
             plant_context = plant.CreateDefaultContext()
         else:
@@ -195,6 +238,17 @@ class AdaptiveComputedTorqueController(LeafSystem):
         theta0 = self._regressor.theta(plant_context)
         p = self._regressor.num_parameters
         self._sliding, kd, self._gamma, self._lower, self._upper = gains.as_arrays(n, p)
+        if gains.projection_radius is not None:
+            box = projection_box(theta0, gains.projection_radius)
+            self._lower, self._upper = np.maximum(self._lower, box[0]), np.minimum(self._upper, box[1])
+        if gains.dead_zone is None:
+            self._dead_zone = sliding_dead_zone(self._sliding, sensing.quantization_step, sensing.noise_std,
+                                                velocity_weights)
+        else:
+            self._dead_zone = broadcast("AdaptiveGains", "dead_zone", gains.dead_zone, n)
+        if gains.leakage * self._period >= 1.0:
+            raise fail("AdaptiveGains", "leakage", f"< 1/period_s = {1.0 / self._period:g} 1/s", gains.leakage)
+        self._theta0 = theta0.copy()
         if not np.all((self._lower <= theta0) & (theta0 <= self._upper)):
             outside = [name for name, inside in zip(self._regressor.parameter_names,
                                                     (self._lower <= theta0) & (theta0 <= self._upper), strict=True)
@@ -247,6 +301,18 @@ class AdaptiveComputedTorqueController(LeafSystem):
     def regressor(self) -> InertialRegressor:
         """The parametrisation of θ̂ (names, order)."""
         return self._regressor
+
+    @property
+    def dead_zone(self) -> np.ndarray:
+        """``(n,)`` half widths δ of the dead zone on ``s`` in use [rad/s] (sized from the sensor when
+        ``gains.dead_zone`` is None)."""
+        return self._dead_zone.copy()
+
+    @property
+    def theta_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``((10 b,), (10 b,))`` the box θ̂ is projected onto (``theta_lower/upper`` ∩ the projection box; ∓inf
+        for an open side) [kg, kg·m, kg·m²]."""
+        return self._lower.copy(), self._upper.copy()
 
     @property
     def kd(self) -> np.ndarray:
@@ -313,7 +379,8 @@ class AdaptiveComputedTorqueController(LeafSystem):
     def _adapt(self, context: Context, state: State) -> None:
         ys = self._regressor_cache.Eval(context)
         theta = context.get_discrete_state(self._theta_index).get_value()
-        step = ys[:, :self._p].T @ ys[:, self._p]
+        step = ys[:, :self._p].T @ outside_dead_zone(ys[:, self._p], self._dead_zone)
         step *= self._period * self._gamma
+        step += (self._period * self._gains.leakage) * (theta - self._theta0)
         new = np.clip(theta - step, self._lower, self._upper)
         state.get_mutable_discrete_state(self._theta_index).SetFromVector(new)

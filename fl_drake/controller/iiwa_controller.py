@@ -158,7 +158,10 @@ def _law(builder: DiagramBuilder, config: object, nominal: MultibodyPlant, conte
         mode = ControlMode.PD if kind == Controller.PD else ControlMode.COMPUTED_TORQUE
         system = FeedbackLinearizationLaw(nominal, context, config.gains, mode)
     elif kind == Controller.ADAPTIVE:
-        system = AdaptiveComputedTorqueController(nominal, context, config.adaptive_gains, period_s=config.period_s)
+        velocity = config.sensing.controller_velocity_weights(config.period_s, config.velocity_scale,
+                                                              friction=config.friction_parameters() is not None)
+        system = AdaptiveComputedTorqueController(nominal, context, config.adaptive_gains, period_s=config.period_s,
+                                                  sensing=config.sensing, velocity_weights=velocity)  # the estimator's
     else:
         system = make_drake_idc(nominal, context, config.gains)
     return builder.AddNamedSystem("law", system)
