@@ -4,6 +4,10 @@ Prints each iteration as it ends, then a table, and writes JSON (``--out``)::
 
     python benchmarks/bench_swingup.py [--seeds 10] [--first-seed 0] [--robot default|dfki_c0] [--mismatch 0.3]
         [--max-iterations 5] [--encoder-bits B] [--cost effort|energy|min_time|leaderboard] [--baseline]
+        [--paper | --no-refit]
+
+``--paper`` runs :meth:`~fl_drake.experiments.PendubotSwingUpConfig.paper` (the paper's loop: GPs only),
+``--no-refit`` the default loop without the base-parameter refit (its GP-only variant).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ from fl_drake.reporting.benchmarks import swingup_seeds_table  # noqa: E402
 
 
 def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
-               cost: str | None, *, learn: bool = True, paper: bool = False) -> PendubotSwingUpConfig:
+               cost: str | None, *, learn: bool = True, paper: bool = False, refit: bool = True
+               ) -> PendubotSwingUpConfig:
     """The run of one seed (also used by ``bench_pendubot_costs.py``).
 
     Parameters
@@ -52,8 +57,14 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
         False = the no-learning baseline.
     paper : bool
         Start from :meth:`PendubotSwingUpConfig.paper` (the paper's loop: GPs only) instead of the defaults.
+    refit : bool
+        False = no base-parameter refit of the nominal model between trials (``refit_nominal=False``; the paper's
+        loop never refits).
     """
     base = PendubotSwingUpConfig.paper() if paper else PendubotSwingUpConfig()
+    if not refit:
+        data = dataclasses.replace(base.offline.trial_data, refit_nominal=False)
+        base = dataclasses.replace(base, offline=dataclasses.replace(base.offline, trial_data=data))
     planning = base.planning
     if cost is not None:
         planning = dataclasses.replace(planning, planner=dataclasses.replace(planning.planner, cost=cost))
@@ -64,7 +75,7 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
 
 
 def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iterations: int, encoder_bits: int | None,
-                  cost: str | None, baseline: bool, paper: bool = False) -> dict[str, object]:
+                  cost: str | None, baseline: bool, paper: bool = False, refit: bool = True) -> dict[str, object]:
     """Run the learning loop (and optionally the no-learning baseline) for every seed; return the JSON report.
 
     Parameters
@@ -77,18 +88,21 @@ def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iteratio
         Also run the no-learning baseline of each seed.
     paper : bool
         The paper's loop (:meth:`PendubotSwingUpConfig.paper`).
+    refit : bool
+        False = the loop without the nominal refit (see :func:`config_for`).
     """
     runs, baselines = [], []
     for seed in seeds:
         start = time.perf_counter()
         run = config_for(seed, robot, mismatch=mismatch, max_iterations=max_iterations, encoder_bits=encoder_bits,
-                         cost=cost, paper=paper)
+                         cost=cost, paper=paper, refit=refit)
         result = run_pendubot_swingup(run, progress=lambda p, s=seed: print(f"seed {s}: {p.line()}", file=sys.stderr,
                                                                             flush=True))
         runs.append(result.summary())
         if baseline:
             base = run_pendubot_swingup(config_for(seed, robot, mismatch=mismatch, max_iterations=1,
-                                                   encoder_bits=encoder_bits, cost=cost, learn=False, paper=paper))
+                                                   encoder_bits=encoder_bits, cost=cost, learn=False, paper=paper,
+                                                   refit=refit))
             baselines.append(base.summary())
         print(f"seed {seed}: success={result.success} trials={result.iterations_to_success} "
               f"score={runs[-1]['score_v2']} ({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
@@ -98,7 +112,8 @@ def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iteratio
     first = [r["iterations"][0]["planner_time_s"] for r in runs]
     warm = [it["planner_time_s"] for r in runs for it in r["iterations"][1:]]
     return {
-        "robot": robot, "paper": paper, "mismatch": mismatch, "encoder_bits": encoder_bits, "cost": cost or "default",
+        "robot": robot, "paper": paper, "refit": refit and not paper, "mismatch": mismatch,
+        "encoder_bits": encoder_bits, "cost": cost or "default",
         "seeds": seeds, "max_iterations": max_iterations,
         "successes": len(successes), "within_5": sum(1 for n in successes if n <= 5),
         "within_3": sum(1 for n in successes if n <= 3),
@@ -132,12 +147,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--encoder-bits", type=int, default=None)
     parser.add_argument("--cost", choices=values(PlannerCost), default=None)
     parser.add_argument("--baseline", action="store_true", help="also run the no-learning baseline")
-    parser.add_argument("--paper", action="store_true", help="the paper's loop (GPs only, no model refit)")
+    variant = parser.add_mutually_exclusive_group()
+    variant.add_argument("--paper", action="store_true", help="the paper's loop (GPs only, no model refit)")
+    variant.add_argument("--no-refit", action="store_true",
+                         help="the default loop without the nominal model's refit (GPs only)")
     add_out_argument(parser, "bench_swingup.json")
     args = parser.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = run_benchmark(seeds, args.robot, mismatch=args.mismatch, max_iterations=args.max_iterations,
-                           encoder_bits=args.encoder_bits, cost=args.cost, baseline=args.baseline, paper=args.paper)
+                           encoder_bits=args.encoder_bits, cost=args.cost, baseline=args.baseline, paper=args.paper,
+                           refit=not args.no_refit)
     print(swingup_seeds_table(report))
     write_json(args.out, report)
     return 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from fl_drake.planning import SwingUpConfig, check_planner_gradients
 from fl_drake.planning import transcription as transcription_module
 from fl_drake.planning.pendubot_derivatives import gp_mean_and_jacobian, pfl_torque_and_jacobians
 from fl_drake.planning.residual_dynamics import PendubotDynamics
+from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 
 def _random_gp(seed: int, output_scale: float) -> OnlineGaussianProcess:
@@ -38,6 +41,33 @@ def test_analytic_jacobians_match_autodiff_and_central_differences(name):
     assert set(check.errors) >= {"pfl_dynamics", "torque_dynamics", "pfl_torque", "constraint[acceleration]",
                                  "constraint[torque]", "cost[acceleration, leaderboard]", "cost[torque, energy]"}
     assert check.passed(1e-6), check.errors
+
+
+def test_the_trust_region_term_has_its_analytic_gradient():
+    dynamics = CASES["default+gp"]
+    gp = dynamics.residual
+    rng = np.random.default_rng(7)
+    Q = np.vstack([gp.X[:2] + 0.05, rng.uniform(-1.0, 1.0, size=(3, 5)) * np.array([np.pi, np.pi, 6.0, 6.0, 20.0])])
+    ratio, grad = gp.variance_ratio_with_gradient(Q)
+    _, std = gp.predict(Q, return_std=True)
+    prior = np.sqrt(gp.kernel.signal_variance) * gp.output_scale[0]
+    assert np.allclose(ratio, (std[:, 0] / prior) ** 2) and np.all((ratio >= 0.0) & (ratio <= 1.0))
+    h = 1e-6
+    fd = np.stack([(gp.variance_ratio_with_gradient(Q + h * e)[0] - gp.variance_ratio_with_gradient(Q - h * e)[0])
+                   / (2 * h) for e in np.eye(5)], axis=1)
+    assert np.allclose(grad, fd, atol=1e-7) and np.abs(grad).max() > 1e-3
+    config = SwingUpConfig(num_knots=6, torque_samples_per_interval=2, max_duration=8.0, input_kind="acceleration",
+                           residual_variance_weight=30.0)
+    check = check_planner_gradients(dynamics, config, num_points=2, seed=3)
+    assert check.passed(1e-6), check.errors
+    # the term is in the cost: weight·price·∫ r dt on the knots (trapezoid)
+    with_term = HermiteSimpsonTranscription(dynamics, replace(config, cost="effort"), 3.0)
+    without = HermiteSimpsonTranscription(dynamics, replace(config, cost="effort", residual_variance_weight=0.0), 3.0)
+    X, U = rng.normal(size=(6, 4)), 5.0 * rng.normal(size=6)
+    z = with_term.join(0.1, X, U)
+    r = gp.variance_ratio_with_gradient(np.column_stack([X, U]))[0]
+    expected = 30.0 * 0.1 * (r.sum() - 0.5 * (r[0] + r[-1]))
+    assert with_term.cost_value_and_gradient(z)[0] - without.cost_value_and_gradient(z)[0] == pytest.approx(expected)
 
 
 def test_gp_terms_are_in_the_jacobians():

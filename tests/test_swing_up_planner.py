@@ -125,7 +125,9 @@ def test_tiny_torque_limit_raises_planning_error():
      ({"time_weight": "1"}, "SwingUpConfig.time_weight"), ({"num_knots": 41.0}, "num_knots"),
      ({"cost": "fastest"}, "cost"), ({"torque_samples_per_interval": -1}, "torque_samples_per_interval"),
      ({"torque_limit": "6"}, "torque_limit"), ({"x_start": (0, 0, 0, math.nan)}, "x_start"),
-     ({"torque_check_step": 0.0}, "torque_check_step"), ({"power_smoothing": 0.0}, "power_smoothing")],
+     ({"torque_check_step": 0.0}, "torque_check_step"), ({"power_smoothing": 0.0}, "power_smoothing"),
+     ({"residual_variance_weight": -1.0, "input_kind": "acceleration"}, "residual_variance_weight"),
+     ({"residual_variance_weight": 5.0, "input_kind": "torque"}, "residual_variance_weight")],
 )
 def test_bad_config_is_rejected(kwargs, field):
     with pytest.raises(ValueError, match=field):

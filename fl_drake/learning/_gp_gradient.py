@@ -11,7 +11,7 @@ import numpy as np
 
 from fl_drake.learning._kernel_math import as_points
 from fl_drake.learning._sliding_inverse import SlidingWindowInverse
-from fl_drake.learning._window_reads import mean_and_gradient
+from fl_drake.learning._window_reads import cross_kernel, mean_and_gradient
 
 
 class GPGradientMixin:
@@ -24,6 +24,7 @@ class GPGradientMixin:
     _core: SlidingWindowInverse
     _zscale: np.ndarray
     _out_scale: np.ndarray
+    _sf2: float
 
     def predict_with_gradient(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and its analytic Jacobian, vectorised over query points (one kernel evaluation).
@@ -59,6 +60,35 @@ class GPGradientMixin:
         Xq, single = as_points(x, self._d, "OnlineGaussianProcess.mean_gradient", "x")
         grad = self._mean_and_gradient(Xq)[1]
         return grad[0] if single else grad
+
+    def variance_ratio_with_gradient(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Latent posterior variance relative to the prior's, r = σ²(x)/σ²_prior ∈ [0, 1], and its gradient.
+
+        r is 1 far from the data and near 0 where the data pin the function down (it is the same for every
+        output: the kernel is shared). With the squared-exponential kernel k_i = sf2·exp(−|z − z_i|²/2) of the
+        scaled inputs z, σ² = sf2 − kᵀK⁻¹k and ∂σ²/∂z = 2 Σ_i (K⁻¹k)_i k_i (z − z_i).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            ``(m, d)`` queries (or one ``(d,)``), original input units; finite.
+
+        Returns
+        -------
+        tuple[numpy.ndarray, numpy.ndarray]
+            r ``(m,)`` (or a float) and ``dr / dx`` ``(m, d)`` (or ``(d,)``) per original input unit.
+        """
+        Xq, single = as_points(X, self._d, "OnlineGaussianProcess.variance_ratio_with_gradient", "X")
+        core, m = self._core, Xq.shape[0]
+        if core.n == 0:
+            ratio, grad = np.ones(m), np.zeros((m, self._d))
+        else:
+            Zq = Xq * self._zscale
+            Kq = cross_kernel(core, Zq)
+            V = core.kinv_right(Kq) * Kq  # (m, n): (K⁻¹k)_i k_i
+            ratio = np.clip(1.0 - V.sum(axis=1) / self._sf2, 0.0, 1.0)
+            grad = 2.0 * (Zq * V.sum(axis=1)[:, None] - V @ core.Z[:core.n]) / self._sf2 * self._zscale
+        return (float(ratio[0]), grad[0]) if single else (ratio, grad)
 
     def _mean_and_gradient(self, Xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mean ``(m, p)`` and Jacobian ``(m, p, d)`` at ``(m, d)`` validated queries, original units."""

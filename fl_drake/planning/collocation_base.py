@@ -21,7 +21,7 @@ import numpy as np
 from fl_drake.choices import InputKind
 from fl_drake.planning import hermite_simpson as hs
 from fl_drake.planning.config import SwingUpConfig
-from fl_drake.planning.costs import plan_cost
+from fl_drake.planning.costs import effort_price, plan_cost, variance_penalty
 from fl_drake.planning.pendubot_derivatives import (
     pfl_dynamics_and_jacobians,
     pfl_torque_values,
@@ -249,4 +249,10 @@ class CollocationProgram(ABC):
         cfg = self._config
         value, dh, dW = plan_cost(cfg.cost, e.h, e.X, e.tau, e.tau_jacobian, cfg.time_weight,
                                   cfg.effort_regularization, cfg.power_smoothing)
+        gp = self._dynamics.residual
+        if cfg.residual_variance_weight > 0.0 and self._acceleration and gp is not None and gp.n_samples:
+            ratio, dratio = gp.variance_ratio_with_gradient(np.column_stack([e.X, e.U]))
+            weight = cfg.residual_variance_weight * effort_price(cfg.cost, cfg.effort_regularization)
+            pv, ph, pW = variance_penalty(e.h, ratio, dratio, weight)
+            value, dh, dW = value + pv, dh + ph, dW + pW
         return value, np.r_[dh, dW.ravel()]

@@ -87,6 +87,13 @@ class SwingUpConfig:
         relative to the size of the solution vector, so the violation in physical units can be a few times larger
         (measured up to 5e-6 at the default 1e-6 on rest-to-rest problems with |q̇| up to ~10 rad/s). IPOPT keeps
         its own defaults.
+    residual_variance_weight : float
+        Weight w_σ of the ε_u trust-region penalty (>= 0; 0 = none): the cost gains w_σ·∫ r dt, priced as squared
+        torque [N²·m²] (each cost weighs it as it weighs ∫τ² dt: 1 for ``effort``, ``effort_regularization`` for
+        ``energy`` and ``min_time``, the τ-cost slope π/(5·20) at 0 for ``leaderboard``), where
+        r = σ²_u(x, u)/σ²_prior ∈ [0, 1] is ε_u's posterior variance relative to its prior's at the knots: ~0 where the
+        trials' samples pin ε_u down, 1 where it only extrapolates. It keeps re-plans where the learned model is
+        known (acceleration input only; no effect without an ε_u with samples).
     transcription : Transcription
         How the program is transcribed: ``"fast"`` (default) the Hermite–Simpson program of
         :class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription` (one shared step, vectorised analytic
@@ -125,6 +132,7 @@ class SwingUpConfig:
     effort_regularization: float = 1e-3
     power_smoothing: float = 0.3
     feasibility_tolerance: float = 1e-6
+    residual_variance_weight: float = 0.0
     transcription: Transcription = Transcription.FAST
 
     def __post_init__(self) -> None:
@@ -167,6 +175,11 @@ class SwingUpConfig:
         put("power_smoothing", v.positive(owner, "power_smoothing", self.power_smoothing, unit="W"))
         put("feasibility_tolerance",
             v.real(owner, "feasibility_tolerance", self.feasibility_tolerance, 0.0, 1.0, low_open=True, high_open=True))
+        put("residual_variance_weight",
+            v.positive(owner, "residual_variance_weight", self.residual_variance_weight, allow_zero=True))
+        if self.residual_variance_weight > 0.0 and InputKind(self.input_kind) != InputKind.ACCELERATION:
+            raise v.fail(owner, "residual_variance_weight", "0 with input_kind 'torque' (the trust region needs the "
+                         "acceleration input, ε_u's own input)", self.residual_variance_weight)
         put("transcription", v.choice(owner, "transcription", self.transcription, Transcription))
 
     @property

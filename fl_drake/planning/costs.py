@@ -24,7 +24,7 @@ import numpy as np
 
 from fl_drake.choices import PlannerCost
 
-__all__ = ["LEADERBOARD_V2", "plan_cost"]
+__all__ = ["LEADERBOARD_V2", "effort_price", "plan_cost", "variance_penalty"]
 
 LEADERBOARD_V2: dict[str, float] = {
     "swingup_time": 20.0,
@@ -81,6 +81,42 @@ def _terms(h: float, X: np.ndarray, tau: np.ndarray, dtau: np.ndarray, delta: fl
                    (_RECORD_STEP / (2.0 * rms * h * _RECORD_DURATION)) * ddiff)
     return {"swingup_time": duration, "energy": energy, "tau_cost": effort, "tau_smoothness": smooth,
             "velocity_cost": velocity}
+
+
+def effort_price(kind: PlannerCost, regularization: float) -> float:
+    """How much a cost weighs ∫τ² dt near zero: 1 (``effort``), ρ (``energy``, ``min_time``), π/(5·20)
+    (``leaderboard``, the τ-cost slope of its tanh at 0).
+
+    Parameters
+    ----------
+    kind : PlannerCost
+        The cost.
+    regularization : float
+        ρ of ``energy`` and ``min_time``.
+    """
+    if kind == PlannerCost.EFFORT:
+        return 1.0
+    if kind == PlannerCost.LEADERBOARD:
+        return math.pi / (len(LEADERBOARD_V2) * LEADERBOARD_V2["tau_cost"])
+    return float(regularization)
+
+
+def variance_penalty(h: float, ratio: np.ndarray, dratio: np.ndarray, weight: float) -> tuple[float, float, np.ndarray]:
+    """Value, ∂/∂h and ∂/∂(x_k, u_k) (N, 5) of the trust-region term weight·∫ r dt (trapezoid on the knots).
+
+    Parameters
+    ----------
+    h : float
+        Time step [s].
+    ratio : numpy.ndarray
+        (N,) r_k = σ²_u/σ²_prior at the knots.
+    dratio : numpy.ndarray
+        (N, 5) ∂r_k/∂(x_k, u_k).
+    weight : float
+        The weight (already in the cost's units per second).
+    """
+    term = _integral(h, ratio, dratio).scaled(weight)
+    return term.value, term.dh, term.dW
 
 
 def plan_cost(

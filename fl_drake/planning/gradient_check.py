@@ -138,7 +138,8 @@ def check_planner_gradients(
         errors[name] = worst
     limit = 0.9 * dynamics.params.torque_limit
     for kind in InputKind:
-        cfg = replace(config, input_kind=kind)
+        weight = config.residual_variance_weight if kind == InputKind.ACCELERATION else 0.0  # ε_u's own input only
+        cfg = replace(config, input_kind=kind, residual_variance_weight=weight)
         tr = HermiteSimpsonTranscription(dynamics, cfg, limit)
         worst = {cost: 0.0 for cost in PlannerCost}
         worst_constraint = 0.0
