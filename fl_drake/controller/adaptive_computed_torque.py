@@ -8,8 +8,8 @@ Lyapunov function ``V = ½ sᵀ M s + ½ θ̃ᵀ Γ⁻¹ θ̃`` the law gives ``
 measurements. ``θ̂`` need not converge to the true θ (only along persistently excited directions).
 
 Robust modifications (Ioannou & Sun, *Robust Adaptive Control*, ch. 8; Slotine & Li, *Applied Nonlinear
-Control*, 8.5), all on by default because a measured robot has quantised positions and unmodeled friction, and
-the plain law drifts with either: a 20-bit encoder with the iiwa's friction drove link 7's ``I_zz`` from 6e-4 to
+Control*, 8.5), on by default (except σ) because a measured robot has quantised positions and unmodeled friction,
+under which the plain law drifts: a 20-bit encoder with the iiwa's friction drove link 7's ``I_zz`` from 6e-4 to
 2.6e3 kg·m² in 0.5 s (final RMS error 2 rad). (a) A dead zone: the adaptation sees ``s_Δ = s − clip(s, −δ, δ)``
 per joint, ``δ`` the band the stated sensor's error alone can put ``s`` in (:mod:`fl_drake.controller._adaptive_robust`;
 0 for an ideal sensor). (b) σ-modification (optional, ``leakage``): ``− σ (θ̂ − θ̂₀)``. (c) Projection onto a box
@@ -17,7 +17,10 @@ around the nominal θ̂₀ in each body's own scale, masses and diagonal inertia
 intersected with optional explicit bounds. The dead zone stops the adaptation where ``s`` may be sensor error
 only, and the projection keeps θ̂ bounded whatever unmodeled forces do (the errors then stay bounded instead of
 tending to 0). The velocity in ``s`` is the one the learned controller uses (the tracking builder gives both the
-same estimator and tells this law its weights and the stated sensor).
+same estimator and tells this law its weights and the stated sensor). Which one does the work (the default gains,
+seed 0, 20 s, final-period RMS over joints 1-6): without the box the law still diverges with the 20-bit encoder +
+friction (1.9 rad) and after the 2-kg payload (1.9 rad); with the box and no dead zone it tracks the former to
+1.2e-4 rad, 1.9e-4 rad with the dead zone (whose band, δ/Λ ≈ 1.5e-4 rad, is the error floor it leaves).
 
 Discrete time (period ``Tc``): ``θ̂_{k+1} = Π(θ̂_k − Tc Γ Y_kᵀ s_Δ,k − Tc σ (θ̂_k − θ̂₀))``, ``Y_k`` and ``s_k``
 from the inputs at ``t_k`` (those that produced the torque ``τ_k``), ``Π`` the clip onto the box (a projection:
