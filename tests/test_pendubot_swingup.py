@@ -12,20 +12,27 @@ from fl_drake.choices import PlannerCost, SampleVelocity
 from fl_drake.config import EstimatorConfig, SensingConfig
 from fl_drake.diagrams.swingup import nominal_pendubot_plant
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
-from fl_drake.experiments.pendubot_learning import IterationProgress, run_pendubot_swingup
+from fl_drake.experiments.pendubot_learning import (
+    IterationProgress,
+    initial_nominal_parameters,
+    run_pendubot_swingup,
+)
 from fl_drake.experiments.pendubot_results import IterationResult, TrialRecord, evaluate_trial, failed_iteration
 from fl_drake.experiments.pendubot_samples import (
     actuated_residual_samples,
     passive_residual_samples,
     smoothed_samples,
 )
+from fl_drake.experiments.pendubot_session import PendubotLearningSession
 from fl_drake.experiments.pendubot_settings import SuccessCriteria, TrialSettings
 from fl_drake.experiments.pendubot_stages import (
+    GP_ONLY_TRUST_REGION_WEIGHT,
     OfflineLearningConfig,
     ReplanningConfig,
     TrialDataConfig,
     TrialLengthConfig,
 )
+from fl_drake.experiments.pendubot_trial import run_swingup_trial
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.reporting.pendubot import swingup_iterations_table
@@ -235,6 +242,34 @@ def test_paper_preset_changes_only_its_four_settings():
                                     horizons_s=(4.0,)))
     assert undo == default
     assert PendubotSwingUpConfig.paper(seed=3, max_iterations=2).seed == 3
+
+
+def test_the_papers_loop_keeps_its_nominal_model_and_learns_only_the_two_gps():
+    session = PendubotLearningSession(PendubotSwingUpConfig.paper(seed=0, max_iterations=3))
+    first = session.nominal_parameters
+    assert first == initial_nominal_parameters(session.config)  # the perturbed model the loop starts from
+    record, learned = run_swingup_trial(session.trial_config(), session.trial_duration_s)
+    result = session.finish_record(record, learned, session.config.true_parameters)
+    assert not result.success and not session.done  # seed 0: the first trial on the wrong model fails
+    # the second plan: the same nominal model (never refitted), corrected by the ε_u of the first trial and the
+    # ε_a it learned online, within ε_u's trust region
+    assert result.nominal_parameters == first and session.nominal_parameters == first
+    policy = session.policy
+    assert policy.nominal_parameters == first and policy.passive_gp.n_samples > 0
+    assert policy.actuated_gp is learned and learned.n_samples > 0
+    assert session.config.planning.trust_region_weight == GP_ONLY_TRUST_REGION_WEIGHT
+
+
+def test_the_trust_region_rule_follows_the_refit():
+    assert PendubotSwingUpConfig().resolved().planning.trust_region_weight == 0.0  # the refit corrects the model
+    assert PendubotSwingUpConfig.paper().resolved().planning.trust_region_weight == GP_ONLY_TRUST_REGION_WEIGHT
+    stated = PendubotSwingUpConfig.paper(planning=ReplanningConfig(trust_region_weight=3.0)).resolved()
+    assert stated.planning.trust_region_weight == 3.0
+    with pytest.raises(ValueError, match="ReplanningConfig.trust_region_weight"):
+        ReplanningConfig(trust_region_weight=-1.0)
+    torque = replace(PendubotSwingUpConfig().planning.planner, input_kind="torque")
+    with pytest.raises(ValueError, match="residual_variance_weight"):
+        ReplanningConfig(planner=torque, trust_region_weight=5.0)
 
 
 def test_the_compatibility_names_are_gone():

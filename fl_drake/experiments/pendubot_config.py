@@ -9,7 +9,7 @@ scenario (mismatch, seed, true robot, disturbances) and one group per stage of a
     ├── mismatch, seed, max_iterations, true_parameters, period_s, sensing, disturbances   what a user states first
     ├── distribution, learn, compare_without_residual, verbose
     ├── estimator, actuated, criteria          the rest of TrialSettings (with period_s, sensing)
-    ├── planning: ReplanningConfig             planner, warm_start, seed_cost, horizons_s, feedback
+    ├── planning: ReplanningConfig             planner, warm_start, seed_cost, horizons_s, feedback, trust_region_weight
     ├── trial_length: TrialLengthConfig        balance_duration_s, min_duration_s
     └── offline: OfflineLearningConfig         passive (ε_u), trial_data: TrialDataConfig (smoothing: EstimatorConfig)
 
@@ -31,6 +31,7 @@ from fl_drake.experiments._pendubot_defaults import (
 )
 from fl_drake.experiments.pendubot_settings import SuccessCriteria, TrialSettings
 from fl_drake.experiments.pendubot_stages import (
+    GP_ONLY_TRUST_REGION_WEIGHT,
     OfflineLearningConfig,
     ReplanningConfig,
     TrialDataConfig,
@@ -166,11 +167,16 @@ class PendubotSwingUpConfig(TrialSettings):
     def paper(cls, **overrides: object) -> PendubotSwingUpConfig:
         """The paper's loop: a fixed nominal model corrected by the GPs alone, the paper's ε_a input, ∫τ² + T plans.
 
-        No base-parameter refit between trials (``offline.trial_data.refit_nominal=False``), ε_a input
-        X = (q, q̇, q̈_a) with the measured q̈_a, the planner's effort cost with no seed cost and no shorter horizon
-        first. Everything else (sensor-aware defaults, 10-s trial records, leaderboard scores per trial) as the
-        default. Measured at 30 % mismatch (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``): see
-        the closing table of :class:`PendubotSwingUpConfig`'s benchmark in the README.
+        What it is, and stays: the nominal model of the first trial is never changed (no base-parameter refit
+        between trials, ``offline.trial_data.refit_nominal=False``; every trial's ``nominal_parameters`` is the
+        first one's); the only learned parts are the two GP residuals -- ε_a online in every trial, with the
+        paper's input X = (q, q̇, q̈_a) of the measured q̈_a, and ε_u offline between trials, on
+        X_u = (q, q̇, q̈_a) of every trial's positions, planned through; the planner minimises the paper's effort
+        cost ∫τ² dt + w·T with no seed cost and no shorter horizon first. Without the refit the rule of
+        ``planning.trust_region_weight`` keeps each re-plan where ε_u has data (:data:`~fl_drake.experiments.
+        pendubot_stages.GP_ONLY_TRUST_REGION_WEIGHT`). Everything else (sensor-aware defaults, 10-s trial records,
+        leaderboard scores per trial) as the default. Measured at 30 % mismatch
+        (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``, ``docs/results/bench_swingup_paper_*.json``).
 
         Parameters
         ----------
@@ -194,7 +200,9 @@ class PendubotSwingUpConfig(TrialSettings):
         ``true_parameters`` None → ``PendubotParameters()`` (or ``nominal_parameters`` when stated);
         ``estimator`` and ``actuated.gp`` as
         :meth:`TrialSettings.resolved`; ``offline.trial_data.smoothing`` None → :meth:`TrialDataConfig.resolved`;
-        ``offline.passive.gp`` None → the noise rule for that offline smoothing (capacity 300).
+        ``offline.passive.gp`` None → the noise rule for that offline smoothing (capacity 300);
+        ``planning.trust_region_weight`` None →
+        :data:`~fl_drake.experiments.pendubot_stages.GP_ONLY_TRUST_REGION_WEIGHT` without the nominal refit, 0 with it.
         """
         config = super().resolved()
         a_s = config.acceleration_scale
@@ -208,4 +216,8 @@ class PendubotSwingUpConfig(TrialSettings):
         if data is not offline.trial_data or passive is not offline.passive:
             offline = replace(offline, passive=passive, trial_data=data)
         true = config.true_parameters or config.nominal_parameters or PendubotParameters()
-        return replace(config, true_parameters=true, offline=offline)
+        planning = config.planning
+        if planning.trust_region_weight is None:
+            weight = 0.0 if data.refit_nominal else GP_ONLY_TRUST_REGION_WEIGHT
+            planning = replace(planning, trust_region_weight=weight)
+        return replace(config, true_parameters=true, offline=offline, planning=planning)

@@ -15,7 +15,9 @@ iteration:
    ``planning.horizons_s`` first (a short swing-up scores better and its local optima are not found from long
    initial guesses), then up to ``planner.max_duration``; if no plan is found, once more with the bound at the knots
    only. With ``planning.seed_cost`` each solve is a continuation: first that cost (effort: reliable short
-   swing-ups), then the planner's own (the leaderboard score) warm-started from it;
+   swing-ups), then the planner's own (the leaderboard score) warm-started from it. With
+   ``planning.trust_region_weight`` (the rule: on when the nominal model is never refitted) the cost also pays for
+   the plan's time where ε_u's posterior variance is high, i.e. where the trials have no samples;
 2. compute time-varying LQR gains along it and the goal LQR on the same model
    (:func:`~fl_drake.planning.swing_up_feedback`);
 3. execute one trial of the iteration's :class:`~fl_drake.experiments.SwingUpPolicy`

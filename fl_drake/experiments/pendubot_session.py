@@ -194,7 +194,8 @@ class PendubotLearningSession:
                                     if config.verbose else None)
         self._start = time.perf_counter()
         self._initial = self._model = initial_nominal_parameters(config)
-        self._planner_config = replace(config.planning.planner, seed=config.seed)
+        self._planner_config = replace(config.planning.planner, seed=config.seed,
+                                       residual_variance_weight=config.planning.trust_region_weight)
         self._data = _Datasets(config)
         self._passive_gp = self._planner_actuated_gp = None
         self._actuated_gp = online_actuated_gp(config.actuated) if config.learn else None

@@ -22,6 +22,7 @@ from fl_drake.planning.config import SwingUpConfig
 from fl_drake.planning.stabilization import FeedbackConfig
 
 __all__ = [
+    "GP_ONLY_TRUST_REGION_WEIGHT",
     "OFFLINE_POLYORDER",
     "OFFLINE_SAMPLE_VELOCITY",
     "OfflineLearningConfig",
@@ -35,6 +36,10 @@ OFFLINE_POLYORDER = 3
 OFFLINE_SAMPLE_VELOCITY = SampleVelocity.BACKWARD
 """Sample velocity of the offline smoothing the rule picks: the state velocity of the discrete (semi-implicit Euler)
 plant."""
+GP_ONLY_TRUST_REGION_WEIGHT = 10.0
+"""Weight of the ε_u trust region [N²·m², priced as squared torque] the rule of ``ReplanningConfig.trust_region_weight``
+gives a loop whose nominal model stays fixed (GPs only). Measured with the paper's loop (30 % mismatch, trials to
+success over seeds 0, 2, 3 of the default robot): 4, 5, 4 without, 3, 4, 3 with 10, 4, 4, 4 with 50."""
 _OFFLINE_NOISE = 0.02  # offline q̈ noise allowed, as a fraction of the acceleration scale (the online rule's)
 
 
@@ -174,6 +179,13 @@ class ReplanningConfig:
         > 0; those >= ``planner.max_duration`` are skipped); () = plan over the planner's range only.
     feedback : FeedbackConfig
         TVLQR / goal LQR weights.
+    trust_region_weight : float or None
+        The ε_u trust region of every plan (the planner's ``residual_variance_weight``, which it replaces: the plan
+        pays this weight times ∫ σ²_u/σ²_prior dt, as squared torque [N²·m²]), >= 0. None = the rule
+        (:meth:`~fl_drake.experiments.PendubotSwingUpConfig.resolved`): :data:`GP_ONLY_TRUST_REGION_WEIGHT` when
+        the nominal model is never refitted (``TrialDataConfig.refit_nominal=False``: ε_u is then the model's only
+        correction, fitted on trials that seldom pass where the next plan goes), 0 with the refit (the default
+        loop's plans and scores were measured without it).
     """
 
     planner: SwingUpConfig = field(default_factory=default_planner)
@@ -181,6 +193,7 @@ class ReplanningConfig:
     seed_cost: PlannerCost | None = PlannerCost.EFFORT
     horizons_s: tuple[float, ...] = (4.0,)
     feedback: FeedbackConfig = field(default_factory=FeedbackConfig)
+    trust_region_weight: float | None = None
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -192,6 +205,11 @@ class ReplanningConfig:
         object.__setattr__(self, "horizons_s", () if isinstance(horizons, tuple | list) and not horizons else
                            v.real_tuple(o, "horizons_s", horizons, low=0.0, low_open=True))
         v.instance(o, "feedback", self.feedback, FeedbackConfig)
+        if self.trust_region_weight is not None:
+            object.__setattr__(self, "trust_region_weight", v.positive(o, "trust_region_weight",
+                                                                       self.trust_region_weight, allow_zero=True))
+            if self.trust_region_weight > 0.0:
+                replace(self.planner, residual_variance_weight=self.trust_region_weight)  # the planner's own check
 
 
 @dataclass(frozen=True, kw_only=True)
