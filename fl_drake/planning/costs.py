@@ -14,6 +14,10 @@ Integrals use the trapezoidal rule on the knots (as Drake's ``DirectCollocation.
   τ-smoothness c = Δt √(Σ_k (τ_k+1 − τ_k)² / (h t_f)) — the RMS of the per-step torque change Δτ of a
   first-order-hold torque sampled every Δt = 2 ms over the t_f = 10 s record (std(ΔU) of the benchmark), from the
   Σ Δτ² between knots; velocity cost c = ∫q̇ᵀq̇ dt.
+
+Any of them may add the ε_u trust region w_σ·p·∫ r dt (:func:`variance_penalty`, ``SwingUpConfig.
+residual_variance_weight``), r = σ²_u/σ²_prior at the knots, priced by the cost's own weight p of ∫τ² dt
+(:func:`effort_price`).
 """
 
 from __future__ import annotations
