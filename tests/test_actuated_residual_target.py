@@ -115,7 +115,7 @@ def test_closed_loop_pairs_are_exact_with_the_true_model(acceleration_input):
     simulator = Simulator(trial.diagram)
     simulator.AdvanceTo(0.5)
     data = trial.learner.gp_in(trial.learner.GetMyContextFromRoot(simulator.get_context()))
-    assert data.n_samples > 400
+    assert data.n_samples >= 350  # 500 ticks; the delay search trusts a lag after the first ~0.1 s
     # pairing a sample with the torque of a neighbouring step would err by |τ_k − τ_{k±1}|: the pairs are far better
     torque = trial.loggers["torque"].FindLog(simulator.get_context()).data()[0]
     step_change = np.abs(np.diff(torque)).max()
@@ -138,7 +138,7 @@ def test_on_a_continuous_plant_the_mean_of_two_torques_is_the_exact_pair():
     simulator = Simulator(trial.diagram)
     simulator.AdvanceTo(0.5)
     data = trial.learner.gp_in(trial.learner.GetMyContextFromRoot(simulator.get_context()))
-    assert data.n_samples > 400
+    assert data.n_samples >= 350  # 500 ticks; the delay search trusts a lag after the first ~0.1 s
     torque = trial.loggers["torque"].FindLog(simulator.get_context()).data()[0]
     half_step_change = 0.5 * np.abs(np.diff(torque)).max()
     assert np.abs(data.Y).max() < 0.1 * half_step_change, (np.abs(data.Y).max(), half_step_change)

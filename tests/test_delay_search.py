@@ -137,16 +137,16 @@ def test_for_estimator_searches_only_unsmoothed_samples():
 
 
 def test_an_unannounced_delay_is_learned_as_well_as_a_stated_one():
-    """iiwa task, 5 ms of measurement delay the controller is not told of: final-period RMS no more than 10 % above
-    the run with the delay stated, and more than 10× below the run with the search off (its wrong pairs blow the
-    loop up)."""
-    base = IiwaTrackingConfig(controller="learned", duration_s=1.5)
+    """iiwa task, 5 ms of measurement delay the controller is not told of: the RMS over 1.5–2 s is within 1 % of the
+    run with the delay stated (measured: 1e-4) and more than 10× below the run with the search off (measured
+    16–65×: its wrong pairs blow the loop up)."""
+    base = IiwaTrackingConfig(controller="learned", duration_s=2.0)
     unannounced = replace(base, disturbances=Disturbances(delay_s=0.005))
-    stated = run_iiwa_tracking(replace(base, sensing=SensingConfig(delay_s=0.005))).final_period_rms_error[:6]
-    found = run_iiwa_tracking(unannounced).final_period_rms_error[:6]
+    stated = run_iiwa_tracking(replace(base, sensing=SensingConfig(delay_s=0.005))).rms_error_over(1.5)[:6]
+    found = run_iiwa_tracking(unannounced).rms_error_over(1.5)[:6]
     blind = run_iiwa_tracking(replace(unannounced, learning=ResidualLearningConfig(max_unannounced_delay_s=0.0)))
-    assert np.all(found <= 1.1 * stated), found / stated  # measured 0.88–0.99
-    assert np.all(blind.final_period_rms_error[:6] > 10 * stated)
+    np.testing.assert_allclose(found, stated, rtol=0.01)
+    assert np.all(blind.rms_error_over(1.5)[:6] > 10 * stated)
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -164,3 +164,75 @@ def test_a_negative_unannounced_delay_is_refused():
     with pytest.raises(ValueError, match=re.escape("ResidualLearningConfig.max_unannounced_delay_s: expected a "
                                                    "finite number >= 0 [s], received -0.001")):
         ResidualLearningConfig(max_unannounced_delay_s=-0.001)
+
+
+def test_the_actuated_target_finds_the_delay_and_pairs_at_it():
+    """The Pendubot's ε_a pairing with the search: samples whose q̈_a answers the actuation drawn ``delay`` ticks
+    earlier (a continuous plant: the mean of two steps' actuations); the target's ``estimated_delay`` becomes
+    delay·Tc, the switch tick carries the restart flag, and later pairs use the records of step k − 1 − delay."""
+    from fl_drake.controller.pendubot_controller import nominal_pendubot_plant
+    from fl_drake.models import PendubotParameters
+    from fl_drake.planning.residual_dynamics import PendubotDynamics
+    from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig, ActuatedResidualTarget
+
+    params = PendubotParameters()
+    plant, context = nominal_pendubot_plant(params)
+    delay, ticks = 4, 80
+    target = ActuatedResidualTarget(plant, context, ActuatedPairingConfig(TC, 1, max_extra_lag=6, lag_memory_s=0.02))
+    rng = np.random.default_rng(11)
+    actuation = rng.uniform(-3, 3, ticks)
+    states = rng.uniform(-1, 1, (ticks, 4))
+    sim_context = target.CreateDefaultContext()
+    simulator = Simulator(target, sim_context)
+    flags, pairs, delays = [], [], []
+    for k in range(ticks):
+        j = k - 1 - delay
+        qdd_a = 0.5 * (actuation[j] + actuation[j - 1]) if j >= 1 else 0.0
+        target.get_sample_input_port().FixValue(sim_context, np.array([0, 0, 0, 0, qdd_a, 0.0]))
+        target.get_sample_valid_input_port().FixValue(sim_context, [1.0])
+        target.get_applied_state_input_port().FixValue(sim_context, states[k])
+        target.get_applied_actuation_input_port().FixValue(sim_context, actuation[k:k + 1])
+        target.get_acceleration_command_input_port().FixValue(sim_context, [0.0])
+        target.get_applied_saturated_input_port().FixValue(sim_context, [0.0])
+        simulator.AdvanceTo((k + 0.5) * TC)
+        pair = target.get_training_pair_output_port().Eval(sim_context).copy()
+        flags.append(pair[-1])
+        pairs.append(pair)
+        delays.append(target.get_estimated_delay_output_port().Eval(sim_context)[0])
+        simulator.AdvanceTo((k + 1) * TC)
+    switch = next(i for i, f in enumerate(flags) if f in (RESTART, RESTART_AND_ADD))
+    assert delays[switch] == pytest.approx(delay * TC) and target.extra_lag(sim_context) == delay
+    for k in range(switch + 1, ticks):
+        j = k - 1 - delay
+        m_bar, n_bar = PendubotDynamics(params).reduced_actuated_terms(states[j])
+        qdd_a = 0.5 * (actuation[j] + actuation[j - 1])
+        assert pairs[k][-1] == 1.0
+        np.testing.assert_allclose(pairs[k][:4], states[j], rtol=0, atol=0)
+        assert pairs[k][5] == pytest.approx(0.5 * (actuation[j] + actuation[j - 1]) - m_bar * qdd_a - n_bar,
+                                            rel=1e-10, abs=1e-10)
+
+
+def test_both_pairing_configs_search_by_the_same_rule():
+    from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig
+
+    learning = ResidualLearningConfig(max_unannounced_delay_s=0.004)
+    for cls in (TorquePairingConfig, ActuatedPairingConfig):
+        assert cls.for_estimator(EstimatorConfig(), 2e-3, learning).max_extra_lag == 2
+        assert cls.for_estimator(EstimatorConfig(smoothing_window=5), 2e-3, learning).max_extra_lag == 0
+        with pytest.raises(ValueError, match=re.escape(f"{cls.__name__}.lag_margin: expected")):
+            cls(lag_margin=-1.0)
+
+
+def test_the_pendubot_searches_the_protocols_40_ms_and_an_older_policy_file_gets_that_default():
+    """ε_a's default covers DFKI's delay sweep (0–40 ms); the committed robustness policy predates the field and
+    loads with the Pendubot's default, not the shared 10 ms."""
+    from pathlib import Path
+
+    from fl_drake.experiments import SwingUpPolicy
+    from fl_drake.experiments._pendubot_defaults import default_actuated_learning
+
+    assert default_actuated_learning().max_unannounced_delay_s == 0.04
+    assert ResidualLearningConfig().max_unannounced_delay_s == 0.01
+    path = Path(__file__).resolve().parents[1] / "docs" / "results" / "robustness" / "pendubot" / "policy"
+    assert "max_unannounced_delay_s" not in (path / "policy.json").read_text()
+    assert SwingUpPolicy.load(path).settings.actuated.max_unannounced_delay_s == 0.04

@@ -27,10 +27,15 @@ def default_actuated_learning() -> ResidualLearningConfig:
     (:meth:`~fl_drake.config.SensingConfig.recommended_gp`). The paper's measured q̈_a in X put the finite-difference
     noise of a 16-bit encoder into the GP's input: with the exact model, 0/3 first trials (seeds 0–2) swung up with it,
     3/3 with the command (and 3/3 without ε_a at all).
+
+    The delay search covers 40 ms (``max_unannounced_delay_s``; the shared default is 10 ms), the range of DFKI's
+    robustness protocol: the swing-up starts hanging at rest, so the deeper search's later start of learning (its
+    records must cover every candidate) costs nothing there. Measured on the committed robustness policy, online
+    delay row (0–40 ms, 21 values): 1/21 without the search, 6/21 with 10 ms, 17/21 with 40 ms.
     """
     return ResidualLearningConfig(acceleration_input=AccelerationInput.COMMANDED, state_source=StateSource.APPLIED,
                                   skip_saturated=True, input_scale=(1.0, 1.0, 10.0, 10.0, DEFAULT_ACCELERATION_SCALE),
-                                  output_scale=0.5)
+                                  output_scale=0.5, max_unannounced_delay_s=0.04)
 
 
 def default_passive_learning() -> ResidualLearningConfig:

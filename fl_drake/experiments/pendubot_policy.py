@@ -24,6 +24,7 @@ from fl_drake.analysis import LeaderboardScores, resample_record
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.diagrams.swingup import SwingUpTrialConfig
+from fl_drake.experiments._pendubot_defaults import default_actuated_learning
 from fl_drake.experiments.pendubot_results import TrialOutcome, TrialRecord, evaluate_trial
 from fl_drake.experiments.pendubot_settings import SuccessCriteria, TrialSettings
 from fl_drake.experiments.pendubot_trial import run_swingup_trial
@@ -53,10 +54,12 @@ def _plain(value: object) -> object:
 
 
 def _learning_from(data: dict) -> ResidualLearningConfig:
+    """The stored ε_a settings; a field the file predates takes the Pendubot's default
+    (:func:`~fl_drake.experiments._pendubot_defaults.default_actuated_learning`)."""
     data = dict(data)
     if data.get("gp") is not None:
         data["gp"] = GPConfig(**data["gp"])
-    return ResidualLearningConfig(**data)
+    return replace(default_actuated_learning(), **data)
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,10 +20,15 @@ every small lag scores alike and the lag hardly matters -- keeps the lag it has)
   correlation 0.10, −0.37, **0.66**, −0.36, 0.10 at d = 0 … 4 (the loop oscillates at the wrong lag, and the
   oscillation is what gives the delay away); on a well-tracked run without delay all lags score alike.
 
+The decision is re-made every 4 samples (a cost measure: scoring every candidate is most of the update's time).
 A switch needs the winner to be clear: ``margin`` above the lag in use and ``margin / 2`` above every other
 candidate. Learning waits while the lag in use is not trusted -- fewer than ``0.2 · memory_s`` of samples, or a
 candidate scoring more than ``margin / 2`` above it -- because pairs of the wrong lag make the correction blow up
-within a few periods (measured: |ε| > 1000 N·m 10 ms into an iiwa run with an unannounced 5-ms delay).
+within a few periods (measured: |ε| > 1000 N·m 10 ms into an iiwa run with an unannounced 5-ms delay). The
+statistics start once the records of every candidate are held (``max_extra_lag`` + a few periods after a start):
+the deeper the search, the later learning starts (measured on the iiwa with a *stated* 5-ms delay: a 40-period
+search delayed learning by ~70 ms, into the nominal loop's drift, and the run ended at 0.21 rad against 3.4e-3
+with a 10-period one).
 
 The search state is one vector (held by the owning system's discrete state): ``[lag_in_use, count, trusted,
 previous q̈ (n), S_aa (n), S_tt ((D+1)·n), S_at ((D+1)·n)]``.
@@ -36,6 +41,11 @@ import math
 import numpy as np
 
 __all__ = ["LagSearch"]
+
+_DECIDE_EVERY = 4
+"""The lag and its trust are re-decided every this many samples (the statistics accumulate every sample)."""
+_TINY = 1e-300
+"""Added under the square root of the correlation's denominator: a joint without variation scores 0."""
 
 
 class LagSearch:
@@ -78,14 +88,9 @@ class LagSearch:
 
     def scores(self, state: np.ndarray) -> np.ndarray:
         """(D_max + 1,) mean per-joint correlation of each candidate (0 where a joint has no variation)."""
-        n = self._n
-        saa = state[self._saa]
-        stt = state[self._stt].reshape(self._d, n)
-        sat = state[self._sat].reshape(self._d, n)
-        denominator = np.sqrt(stt * saa)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            corr = np.where(denominator > 0.0, sat / np.where(denominator > 0.0, denominator, 1.0), 0.0)
-        return corr.mean(axis=1)
+        n, d = self._n, self._d
+        denominator = np.sqrt(state[self._stt].reshape(d, n) * state[self._saa] + _TINY)
+        return (state[self._sat].reshape(d, n) / denominator).mean(axis=1)
 
     @staticmethod
     def trusted(state: np.ndarray) -> bool:
@@ -117,14 +122,21 @@ class LagSearch:
             return False
         change = qddot - previous
         f = self._forget
-        state[self._saa] = f * state[self._saa] + change * change
-        state[self._stt] = f * state[self._stt] + (torque_changes * torque_changes).ravel()
-        state[self._sat] = f * state[self._sat] + (torque_changes * change).ravel()
-        if count < self._min_count:
+        saa = state[self._saa]  # views: updated in place
+        statistics = state[self._stt.start:self._sat.stop].reshape(2, self._d, self._n)
+        saa *= f
+        saa += change * change
+        statistics *= f
+        statistics[0] += torque_changes * torque_changes
+        statistics[1] += torque_changes * change
+        if count < self._min_count or count % _DECIDE_EVERY:
             return False
         scores = self.scores(state)
-        best, current = int(np.argmax(scores)), self.lag(state)
-        runner_up = np.max(np.delete(scores, best))
+        best, current = int(scores.argmax()), self.lag(state)
+        top = scores[best]
+        scores[best] = -np.inf
+        runner_up = scores.max()
+        scores[best] = top
         switched = bool(best != current and scores[best] >= scores[current] + self._margin
                         and scores[best] >= runner_up + 0.5 * self._margin)
         if switched:

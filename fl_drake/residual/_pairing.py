@@ -8,6 +8,7 @@ estimator's lag, a stated delay and the learning choices of a :class:`~fl_drake.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -16,7 +17,7 @@ from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 
-__all__ = ["check_pairing_fields", "pairing_for_estimator"]
+__all__ = ["check_pairing_fields", "check_search_fields", "pairing_for_estimator", "searched_extra_lag"]
 
 
 def check_pairing_fields(config: Any) -> str:
@@ -42,10 +43,48 @@ def check_pairing_fields(config: Any) -> str:
     return o
 
 
+def check_search_fields(config: Any, owner: str) -> None:
+    """Check and normalise, in place, the three fields of the online delay search (``max_extra_lag``,
+    ``lag_memory_s``, ``lag_margin``; :mod:`fl_drake.residual._lag_search`).
+
+    Parameters
+    ----------
+    config : TorquePairingConfig or ActuatedPairingConfig
+        The instance being initialised.
+    owner : str
+        Its class name (of the messages).
+    """
+    object.__setattr__(config, "max_extra_lag", v.integer(owner, "max_extra_lag", config.max_extra_lag, 0))
+    object.__setattr__(config, "lag_memory_s", v.positive(owner, "lag_memory_s", config.lag_memory_s, unit="s"))
+    object.__setattr__(config, "lag_margin", v.real(owner, "lag_margin", config.lag_margin, 0.0, 2.0,
+                                                    low_open=True))
+
+
+def searched_extra_lag(estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig) -> int:
+    """``learning.max_unannounced_delay_s`` in whole periods (rounded down) for an unsmoothed estimator, else 0.
+
+    The search reads a step change of the torque in the same step's acceleration: a smoothed q̈ spreads it over
+    the window, and a coarse encoder's alternating quantisation then outscores the true lag (measured on the iiwa:
+    20-bit encoder + friction, wrist RMS 9.0e-3 rad with the search against 6.4e-4 without).
+
+    Parameters
+    ----------
+    estimator : EstimatorConfig
+        The estimator of the samples.
+    period_s : float
+        Tc [s].
+    learning : ResidualLearningConfig
+        Its ``max_unannounced_delay_s``.
+    """
+    if estimator.smoothing_window is not None:
+        return 0
+    return int(math.floor(learning.max_unannounced_delay_s / period_s + 1e-9))
+
+
 def pairing_for_estimator(cls: type, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig, *,
                           delay_steps: int, extra: Callable[[], dict[str, Any]] | None = None) -> Any:
-    """The pairing config ``cls`` of the samples of ``estimator``: ``lag = estimator.lag + delay_steps`` and the
-    learning choices of ``learning``.
+    """The pairing config ``cls`` of the samples of ``estimator``: ``lag = estimator.lag + delay_steps``, the
+    learning choices of ``learning`` and the extra lags searched online (:func:`searched_extra_lag`).
 
     Parameters
     ----------
@@ -62,4 +101,5 @@ def pairing_for_estimator(cls: type, estimator: EstimatorConfig, period_s: float
     more = {} if extra is None else extra()
     return cls(period_s=period_s, lag=estimator.lag + v.integer(o, "delay_steps", delay_steps, 0),
                acceleration_input=learning.acceleration_input, state_source=learning.state_source,
-               skip_saturated=learning.skip_saturated, **more)
+               skip_saturated=learning.skip_saturated,
+               max_extra_lag=searched_extra_lag(estimator, period_s, learning), **more)

@@ -36,7 +36,9 @@ from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, StateSource
 from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
-from fl_drake.residual._pairing import check_pairing_fields, pairing_for_estimator
+from fl_drake.residual._lag_search import LagSearch
+from fl_drake.residual._pairing import check_pairing_fields, check_search_fields, pairing_for_estimator
+from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD
 from fl_drake.residual.formulas import actuated_residual
 from fl_drake.residual.reduced_model import ReducedActuatedModel
 from fl_drake.residual.step_records import StepRecords, step_index
@@ -69,6 +71,9 @@ class ActuatedPairingConfig:
         acceleration over [t_{s−1}, t_{s+1}], half under τ_{s−1} and half under τ_s: the pair uses their mean.
         Measured in DFKI's 2-ms RK4 loop (C.0, 30 %, seeds 0–9): the mean made the swing-up succeed at median
         trial 2 (v2 ≥ 0.665 on 9 seeds) against 3 (v2 min 0.44) with τ_s alone.
+    max_extra_lag, lag_memory_s, lag_margin
+        The online search of an unannounced delay, as for
+        :class:`~fl_drake.residual.residual_targets.TorquePairingConfig` (on the actuated joints' q̈_a and τ_a).
     """
 
     period_s: float = 1e-3
@@ -77,10 +82,14 @@ class ActuatedPairingConfig:
     state_source: StateSource = StateSource.APPLIED
     skip_saturated: bool = False
     discrete_plant: bool = False
+    max_extra_lag: int = 0
+    lag_memory_s: float = 0.1
+    lag_margin: float = 0.3
 
     def __post_init__(self) -> None:
         o = check_pairing_fields(self)
         object.__setattr__(self, "discrete_plant", v.boolean(o, "discrete_plant", self.discrete_plant))
+        check_search_fields(self, o)
 
     @classmethod
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
@@ -121,7 +130,10 @@ class ActuatedResidualTarget(LeafSystem):
     * input ``applied_actuation`` (m,): the saturated actuator command acting over the current step [N·m];
     * input ``acceleration_command`` (m,): the PFL's u at the current step [rad/s²];
     * input ``applied_saturated`` (1,): the PFL's saturation flag at the current step;
-    * output ``training_pair`` (2n + 2m + 1,): ``[X (2n + m), Y_a (m) [N·m], valid (1)]``.
+    * output ``training_pair`` (2n + 2m + 1,): ``[X (2n + m), Y_a (m) [N·m], valid (1)]`` (``valid`` is
+      ``RESTART`` / ``RESTART_AND_ADD`` at the tick the delay search changes the lag, as for
+      :class:`~fl_drake.residual.TorqueResidualTarget`);
+    * output ``estimated_delay`` (1,): the extra lag in use × Tc [s].
 
     The outputs depend on time, ``sample``, ``sample_valid`` and the records only (never on the ``applied_*``
     inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 2`` (``discrete_plant``: ``lag + 1``) records of the fields
@@ -142,9 +154,15 @@ class ActuatedResidualTarget(LeafSystem):
         self._model = ReducedActuatedModel(plant, context)
         n, m = self._model.num_velocities, self._model.num_actuators
         self._n, self._m = n, m
+        self._span = 1 if config.discrete_plant else 2  # the steps whose actuation the sample's q̈ averages
+        search_depth = config.max_extra_lag + 1 if config.max_extra_lag else 0
         self._records = StepRecords({"state": 2 * n, "actuation": m, "command": m, "saturated": 1},
-                                    config.lag + (1 if config.discrete_plant else 2))
+                                    config.lag + self._span + search_depth)
         self._state_index = self.DeclareDiscreteState(self._records.initial())
+        self._search = None
+        if config.max_extra_lag:  # [step of the last switch (−1: none), the search]
+            self._search = LagSearch(m, config.max_extra_lag, config.period_s, config.lag_memory_s, config.lag_margin)
+            self._search_index = self.DeclareDiscreteState(np.concatenate([[-1.0], self._search.initial()]))
         self._sample_port = self.DeclareVectorInputPort("sample", 3 * n)
         self._valid_port = self.DeclareVectorInputPort("sample_valid", 1)
         self._applied_state_port = self.DeclareVectorInputPort("applied_state", 2 * n)
@@ -156,6 +174,9 @@ class ActuatedResidualTarget(LeafSystem):
             ValueProducer(allocate=AbstractValue.Make(np.zeros(2 * n + 2 * m + 1)).Clone, calc=self._calc_pair),
             {self.time_ticket(), self._sample_port.ticket(), self._valid_port.ticket(), self.xd_ticket()},
         )
+        self._estimated_delay = self.DeclareVectorOutputPort(
+            "estimated_delay", 1, lambda context, output: output.SetAtIndex(
+                0, (self.extra_lag(context) or 0) * config.period_s), prerequisites_of_calc={self.xd_ticket()})
         self._pair_port = self.DeclareVectorOutputPort(
             "training_pair", 2 * n + 2 * m + 1, lambda context, output: output.SetFromVector(
                 self._pair_cache.Eval(context)), prerequisites_of_calc={self._pair_cache.ticket()})
@@ -201,11 +222,30 @@ class ActuatedResidualTarget(LeafSystem):
         last = qdd_a if self._config.acceleration_input == AccelerationInput.MEASURED else np.asarray(command, float)
         return np.concatenate([x, last]), target
 
+    def extra_lag(self, context: Context) -> int | None:
+        """The extra pairing lag in use [periods]: 0 without a search, None while the search trusts no lag.
+
+        Parameters
+        ----------
+        context : Context
+            This system's context.
+        """
+        if self._search is None:
+            return 0
+        search = context.get_discrete_state(self._search_index).get_value()[1:]
+        return LagSearch.lag(search) if LagSearch.trusted(search) else None
+
     def _calc_pair(self, context: Context, value: AbstractValue) -> None:
         out = value.get_mutable_value()
         out[:] = 0.0
+        extra = self.extra_lag(context)
+        k = step_index(context.get_time(), self._config.period_s)
+        if self._search is not None and context.get_discrete_state(self._search_index).get_value()[0] == k:
+            out[-1] = RESTART  # the lag changed at this tick: the learner forgets the earlier pairs
+        if extra is None:
+            return
         state = context.get_discrete_state(self._state_index).get_value()
-        step = step_index(context.get_time(), self._config.period_s) - self._config.lag
+        step = k - self._config.lag - extra
         slot = self._records.slot(state, step)
         older = slot if self._config.discrete_plant else self._records.slot(state, step - 1)
         if slot is None or older is None or self._valid_port.Eval(context)[0] <= 0.5:
@@ -218,7 +258,7 @@ class ActuatedResidualTarget(LeafSystem):
         x, y = self.pair(self._sample_port.Eval(context), field("state"), actuation, field("command"))
         out[: 2 * n + m] = x
         out[2 * n + m: 2 * n + 2 * m] = y
-        out[-1] = 1.0
+        out[-1] = RESTART_AND_ADD if out[-1] == RESTART else 1.0
 
     def _store(self, context: Context, state: State) -> None:
         old = context.get_discrete_state(self._state_index).get_value()
@@ -232,6 +272,23 @@ class ActuatedResidualTarget(LeafSystem):
             "command": self._command_port.Eval(context),
             "saturated": self._saturated_port.Eval(context),
         })
+        if self._search is not None:
+            self._search_step(context, state.get_mutable_discrete_state(self._search_index).get_mutable_value(),
+                              new, step)
+
+    def _search_step(self, context: Context, search: np.ndarray, records: np.ndarray, k: int) -> None:
+        """Add this tick's sample to the delay search (``search`` = [switch step, search state], in place)."""
+        lag, span, d = self._config.lag, self._span, self._config.max_extra_lag
+        if self._records.count(records) < self._records.depth or self._valid_port.Eval(context)[0] <= 0.5:
+            self._search.restart(search[1:])  # (the statistics start once every candidate's records are held)
+            return
+        actuation = np.array([self._records.field(records, s, "actuation")  # slot s: step k − s
+                              for s in range(self._records.depth)])
+        back = lag + np.arange(d + 2)  # steps back of the sample's step, extra lags 0 … D + 1
+        torque = actuation[back] if span == 1 else 0.5 * (actuation[back] + actuation[back + 1])
+        qdd_a = self._sample_port.Eval(context)[2 * self._n:][self._model.actuated]
+        if self._search.update(search[1:], qdd_a, torque[:-1] - torque[1:]):
+            search[0] = k
 
     def get_sample_input_port(self):
         """Input ``sample`` (3n,)."""
@@ -260,3 +317,8 @@ class ActuatedResidualTarget(LeafSystem):
     def get_training_pair_output_port(self):
         """Output ``training_pair`` (2n + 2m + 1,): ``[X (2n + m), Y_a (m), valid (1)]``, the learner's layout."""
         return self._pair_port
+
+    def get_estimated_delay_output_port(self):
+        """Output ``estimated_delay`` (1,) [s]: the extra lag in use × Tc (0 without a search or while none is
+        trusted)."""
+        return self._estimated_delay

@@ -41,7 +41,6 @@ window's saturation count), then ``M̂(q)`` and :func:`~fl_drake.residual.formul
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,7 +53,7 @@ from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.config.sensing import acceleration_average_weights
 from fl_drake.residual._lag_search import LagSearch
-from fl_drake.residual._pairing import check_pairing_fields, pairing_for_estimator
+from fl_drake.residual._pairing import check_pairing_fields, check_search_fields, pairing_for_estimator
 from fl_drake.residual._residual_records import generalized_effort_limits, window_records
 from fl_drake.residual.formulas import torque_residual
 from fl_drake.residual.step_records import StepRecords, step_index
@@ -115,9 +114,7 @@ class TorquePairingConfig:
 
     def __post_init__(self) -> None:
         o = check_pairing_fields(self)
-        object.__setattr__(self, "max_extra_lag", v.integer(o, "max_extra_lag", self.max_extra_lag, 0))
-        object.__setattr__(self, "lag_memory_s", v.positive(o, "lag_memory_s", self.lag_memory_s, unit="s"))
-        object.__setattr__(self, "lag_margin", v.real(o, "lag_margin", self.lag_margin, 0.0, 2.0, low_open=True))
+        check_search_fields(self, o)
         if self.acceleration_weights is not None:
             weights = v.real_tuple(o, "acceleration_weights", self.acceleration_weights)
             if len(weights) % 2 == 0 or len(weights) // 2 >= self.lag:
@@ -148,17 +145,12 @@ class TorquePairingConfig:
         -------
         TorquePairingConfig
             ``lag = estimator.lag + delay_steps``, the estimator's window weights (with ``average``), and
-            ``max_extra_lag`` = ``learning.max_unannounced_delay_s`` in whole periods (rounded down) for an
-            estimator without a smoothing window, else 0 (the search needs the unsmoothed acceleration).
+            ``max_extra_lag`` from ``learning.max_unannounced_delay_s``
+            (:func:`~fl_drake.residual._pairing.searched_extra_lag`: 0 for a smoothing estimator).
         """
         def window() -> dict[str, object]:  # after the checks of estimator and learning
             weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
-            # the search reads a step change of the torque in the same step's acceleration: a smoothed q̈ spreads it
-            # over the window, and a coarse encoder's alternating quantisation then outscores the true lag (measured:
-            # 20-bit encoder + friction, wrist RMS 9.0e-3 rad with the search against 6.4e-4 without)
-            unsmoothed = estimator.smoothing_window is None
-            extra = int(math.floor(learning.max_unannounced_delay_s / period_s + 1e-9)) if unsmoothed else 0
-            return {"acceleration_weights": weights, "max_extra_lag": extra}
+            return {"acceleration_weights": weights}
 
         return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps, extra=window)
 
@@ -245,6 +237,8 @@ class TorqueResidualTarget(LeafSystem):
         if config.max_extra_lag:
             self._search = LagSearch(n, config.max_extra_lag, config.period_s, config.lag_memory_s, config.lag_margin)
             self._search_index = self.DeclareDiscreteState(self._search.initial())
+            # per phase, the window-average rows of every pairing lag: (depth, D + 2, depth), contiguous
+            self._torque_tables = np.ascontiguousarray(self._tables[:, :, 0, :].transpose(1, 0, 2))
         self._estimated_delay = self.DeclareVectorOutputPort(
             "estimated_delay", 1, self._calc_estimated_delay, prerequisites_of_calc={self.xd_ticket()})
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._update)
@@ -302,7 +296,7 @@ class TorqueResidualTarget(LeafSystem):
             return None, False
         rows = records[2:].reshape(self._depth, self._record_size)
         # the window average of the torque for the pairing lags lag + d, d = 0 … D + 1, weighted as the sample's q̈
-        tau = self._tables[:, k % self._depth, 0, :] @ rows[:, self._tau_cols]
+        tau = self._torque_tables[k % self._depth] @ rows[:, self._tau_cols]
         n = self._n
         switched = self._search.update(search, self._sample.Eval(context)[2 * n:3 * n], tau[:-1] - tau[1:])
         return (LagSearch.lag(search) if LagSearch.trusted(search) else None), switched
