@@ -41,8 +41,8 @@ def test_pd_tracks_with_the_lag_of_a_controller_without_feedforward(short):
 
 
 def test_slotine_li_with_the_true_model_and_no_adaptation_tracks_like_the_oracle():
-    """Mismatch 0 and Γ = 0: Slotine–Li is a computed-torque law on the true model (sliding gain Λ = 10 1/s, the FL's
-    double pole at −10 rad/s), so after its start-up it tracks to the same discretisation floor as the FL oracle."""
+    """Mismatch 0 and Γ = 0: Slotine–Li is a computed-torque law on the true model (its default sliding gain,
+    Λ = 40 1/s), so after its start-up it tracks at least as well as the FL oracle (to a 2× margin)."""
     from fl_drake.controller.adaptive_computed_torque import AdaptiveGains
 
     base = IiwaTrackingConfig(duration_s=1.0, mismatch=0.0, adaptive_gains=AdaptiveGains(gamma=0.0))

@@ -11,7 +11,9 @@ table: :func:`fl_drake.reporting.iiwa.baselines_table`).
   (:func:`fl_drake.controller.drake_idc.make_drake_idc`) -- the same law as ``nominal``, Drake's implementation;
 * ``adaptive``: Slotine–Li adaptive computed torque on the inertial-parameter regressor
   (:class:`~fl_drake.controller.adaptive_computed_torque.AdaptiveComputedTorqueController`, its default gains
-  Λ = 10 1/s, K_D = Λ diag M̂(q_0), Γ = 0.05);
+  Λ = 40 1/s, K_D = Λ diag M̂(q_0), Γ = 3 -- one set, chosen on the ideal-sensing seed-0 scenario by
+  ``benchmarks/bench_adaptive_gains.py`` -- with a dead zone on s sized from the stated sensor and a per-body
+  parameter box; note Λ = 40 is a loop 4× stiffer than the FL's poles at −10 rad/s);
 * ``learned``: FL + online GP, input ``(q, q̇, u)`` (the default); ``learned_measured``: the paper's input
   ``(q, q̇, q̈)``, everything else the same sensor-aware settings;
 * ``oracle``: FL on the true inertial model (friction stays unmodeled; the payload becomes known when it attaches).
