@@ -176,7 +176,7 @@ class ActuatedResidualTarget(LeafSystem):
         )
         self._estimated_delay = self.DeclareVectorOutputPort(
             "estimated_delay", 1, lambda context, output: output.SetAtIndex(
-                0, (self.extra_lag(context) or 0) * config.period_s), prerequisites_of_calc={self.xd_ticket()})
+                0, self.extra_lag(context) * config.period_s), prerequisites_of_calc={self.xd_ticket()})
         self._pair_port = self.DeclareVectorOutputPort(
             "training_pair", 2 * n + 2 * m + 1, lambda context, output: output.SetFromVector(
                 self._pair_cache.Eval(context)), prerequisites_of_calc={self._pair_cache.ticket()})
@@ -222,8 +222,8 @@ class ActuatedResidualTarget(LeafSystem):
         last = qdd_a if self._config.acceleration_input == AccelerationInput.MEASURED else np.asarray(command, float)
         return np.concatenate([x, last]), target
 
-    def extra_lag(self, context: Context) -> int | None:
-        """The extra pairing lag in use [periods]: 0 without a search, None while the search trusts no lag.
+    def extra_lag(self, context: Context) -> int:
+        """The extra pairing lag in use in ``context`` [periods] (0 without a search).
 
         Parameters
         ----------
@@ -232,13 +232,19 @@ class ActuatedResidualTarget(LeafSystem):
         """
         if self._search is None:
             return 0
+        return LagSearch.lag(context.get_discrete_state(self._search_index).get_value()[1:])
+
+    def _pairing_lag(self, context: Context) -> int | None:
+        """The extra lag to pair with, None while the search trusts no lag."""
+        if self._search is None:
+            return 0
         search = context.get_discrete_state(self._search_index).get_value()[1:]
         return LagSearch.lag(search) if LagSearch.trusted(search) else None
 
     def _calc_pair(self, context: Context, value: AbstractValue) -> None:
         out = value.get_mutable_value()
         out[:] = 0.0
-        extra = self.extra_lag(context)
+        extra = self._pairing_lag(context)
         k = step_index(context.get_time(), self._config.period_s)
         if self._search is not None and context.get_discrete_state(self._search_index).get_value()[0] == k:
             out[-1] = RESTART  # the lag changed at this tick: the learner forgets the earlier pairs
@@ -319,6 +325,5 @@ class ActuatedResidualTarget(LeafSystem):
         return self._pair_port
 
     def get_estimated_delay_output_port(self):
-        """Output ``estimated_delay`` (1,) [s]: the extra lag in use × Tc (0 without a search or while none is
-        trusted)."""
+        """Output ``estimated_delay`` (1,) [s]: the extra lag in use × Tc (0 without a search)."""
         return self._estimated_delay
