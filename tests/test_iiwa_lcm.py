@@ -4,7 +4,10 @@ Everything goes through ``IIWA_STATUS`` / ``IIWA_COMMAND`` on ``DrakeLcm("memq:/
 ``BuildIiwaControl`` unchanged on the true iiwa. Measured here (drake 1.51.1): the driver publishes every 5 ms, the
 bus adds one period of round-trip delay (measurement 0, actuation 1), and over 10 s with ideal sensing, mismatch 0.2,
 seed 0, the learned controller's RMS error is 0.89–1.03× the oracle's and 4.7–8.0× below the nominal's on the
-moving joints (nominal/oracle, the ceiling, is 4.7 on joint 6).
+moving joints (nominal/oracle, the ceiling, is 4.7 on joint 6). With a 20-bit encoder and the iiwa friction preset
+on the simulated robot (``IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20), friction=True)``) the status
+positions are multiples of ``2π/2**20`` rad within half a count of the true ones, and learning still beats the
+nominal controller, by far less: 1.5–2.9× over 10 s, seeds 0–2 (``benchmarks/bench_iiwa_lcm.py``).
 """
 
 from __future__ import annotations
@@ -18,6 +21,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
 
+from fl_drake.config import SensingConfig
+from fl_drake.config.disturbances import Disturbances
+from fl_drake.config.payload import Payload
 from fl_drake.experiments import IiwaTrackingConfig
 from fl_drake.interfaces import (
     SIMULATED_STATUS_PERIOD_S,
@@ -74,6 +80,53 @@ def test_the_delay_search_finds_the_unstated_bus_delay_and_without_it_learning_i
     stated, found, wrong = run_iiwa_lcm(config, 2.0), run_iiwa_lcm(unstated, 2.0), run_iiwa_lcm(blind, 2.0)
     np.testing.assert_allclose(found.rms_error[MOVING], stated.rms_error[MOVING], rtol=1e-2)  # measured: 6e-4
     assert np.all(wrong.rms_error[MOVING] > 3.0 * stated.rms_error[MOVING])
+
+
+def _encoder_friction(controller: str, seed: int = 0) -> IiwaLcmConfig:
+    return simulated_robot_config(IiwaTrackingConfig(controller=controller, seed=seed,
+                                                     sensing=SensingConfig(encoder_bits=20), friction=True))
+
+
+def test_a_20_bit_encoder_and_friction_through_lcm_quantise_the_status_and_learning_still_helps():
+    """2 s, seed 0. Measured (drake 1.51.1): nominal/learned 1.82 2.05 2.00 2.32 1.46 1.52 on joints 1–6 (seeds 1
+    and 2: min 2.21 and 1.70; over 10 s 1.5–2.9 on seeds 0–2, below the issue's 5: the Coulomb part with the
+    one-period round trip, ``benchmarks/bench_iiwa_lcm.py``); the friction raises the oracle's error 20–180× over the
+    ideal robot's (the oracle does not know it); received positions are 3e-11 counts off the grid at most."""
+    runs = {kind: run_iiwa_lcm(_encoder_friction(kind), 2.0) for kind in ("nominal", "learned", "oracle")}
+    step = 2.0 * np.pi / 2**20
+    for run in runs.values():
+        counts = run.measured / step
+        np.testing.assert_allclose(counts, np.round(counts), rtol=0.0, atol=1e-6)  # measured: 3e-11 counts
+        assert np.abs(run.measured - run.q).max() <= 0.5 * step * (1 + 1e-9)  # the same tick, half a count
+        assert np.abs(run.measured - run.q).max() > 0.4 * step
+    assert measure_bus_delay(runs["oracle"])["measurement_periods"] == 0
+    nominal, learned = runs["nominal"].rms_error[MOVING], runs["learned"].rms_error[MOVING]
+    print("nominal/learned", np.round(nominal / learned, 2))
+    assert runs["learned"].num_gp_points > 0
+    assert np.all(nominal / learned >= 1.3)
+    ideal_oracle = run_iiwa_lcm(_config("oracle"), 2.0).rms_error[MOVING]
+    assert np.all(runs["oracle"].rms_error[MOVING] > 10.0 * ideal_oracle)
+
+
+def test_the_world_is_built_from_the_tracking_config_and_what_it_cannot_apply_is_refused():
+    session = SimulatedIiwaSession(_encoder_friction("nominal"))
+    assert session.world.encoder.config.encoder_bits == 20 and session.world.encoder.delay_steps == 0
+    assert session.world.friction.params.viscous[0] == pytest.approx(0.2415)
+    ideal = SimulatedIiwaSession(_config("nominal"))
+    assert ideal.world.encoder is None and ideal.world.friction is None
+    noisy = SimulatedIiwaSession(simulated_robot_config(IiwaTrackingConfig(
+        controller="nominal", seed=3, sensing=SensingConfig(noise_std=1e-4))))
+    noisy.advance_to(0.05)
+    run = noisy.result()
+    assert 2e-5 < np.std(run.measured - run.q) < 5e-4
+    tracking = IiwaTrackingConfig(controller="nominal")
+    with pytest.raises(ValueError, match=r"simulated_robot_config\.tracking\.sensing\.delay_s: expected 0 s"):
+        simulated_robot_config(replace(tracking, sensing=SensingConfig(delay_s=0.005)))
+    refused = {"disturbances": Disturbances(damping=0.1), "payload": Payload(mass_kg=1.0),
+               "plant_time_step_s": 0.001}
+    for name, value in refused.items():
+        with pytest.raises(ValueError, match=rf"SimulatedIiwaSession\.config\.tracking\.{name}: expected"):
+            SimulatedIiwaSession(simulated_robot_config(replace(tracking, **{name: value})))
 
 
 def test_the_command_leaves_out_the_nominal_gravity():

@@ -4,12 +4,16 @@
 own ``LcmInterfaceSystem`` and ``Simulator`` -- the robot's process and the controller's, stepped in lockstep::
 
     robot:      true iiwa MultibodyPlant ◀─▶ BuildIiwaControl(IiwaDriver(control_mode="torque_only"))  (unchanged)
+                [+ friction]  └─▶ [encoder] ─▶ status positions
                                                  │ IIWA_STATUS            ▲ IIWA_COMMAND
     controller:                                  ▼                        │
                 build_iiwa_lcm_controller(config, lcm) + LcmInterfaceSystem(lcm)
 
-The two sides meet through LCM messages only. The driver's controller plant is a second iiwa from
-:func:`fl_drake.models.add_iiwa7` (the true model: its gravity compensation is exact, as a well-calibrated cabinet's).
+The robot's world (optional, from the tracking config as in :func:`~fl_drake.diagrams.build_tracking_diagram`;
+:mod:`fl_drake.interfaces._iiwa_lcm_world`): ``sensing``'s encoder quantises (and ``noise_std`` corrupts) the status
+positions, ``friction`` adds unmodelled joint friction to the true plant. The two sides meet through LCM messages
+only. The driver's controller plant is a second iiwa from :func:`fl_drake.models.add_iiwa7` (the true model: its
+gravity compensation is exact, as a well-calibrated cabinet's).
 One period k: the robot advances to ``t_k`` and publishes its status, the bus delivers it, the controller advances
 to ``t_k`` and publishes ``τ_k`` computed from that status, the bus delivers it, and so on.
 
@@ -29,6 +33,12 @@ to ``t_k`` and publishes ``τ_k`` computed from that status, the bus delivers it
   cabinet compensating gravity the nominal model's error is its inertial error only, and the one-period delay sets
   the oracle's floor, so nominal/oracle (the ceiling) is below 5 on 2–4 joints of every seed. With the delay not
   stated (``delay_s = 0``) the learned controller's error is 38–260× larger: state it.
+* With a 20-bit encoder and the iiwa friction preset (``IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20),
+  friction=True)``; ``benchmarks/bench_iiwa_lcm.py``, 10 s, seeds 0–2): every received position is a multiple of
+  ``2π/2**20`` rad within half a count of the true one at the same tick; nominal/learned is 1.5–2.9 on joints 1–6,
+  below the issue's 5 on every joint and seed. The plain simulation at the same 5 ms period gives 5.8–13.4 without
+  a loop delay and 1.6–3.3 with a one-period one; the preset's viscous part alone gives 2.8–182 through LCM: the
+  Coulomb part under the one-period round trip is what is not learned.
 """
 
 from __future__ import annotations
@@ -49,6 +59,7 @@ from pydrake.systems.primitives import VectorLogSink
 from fl_drake import _validation as v
 from fl_drake._blas import single_threaded_blas
 from fl_drake.diagrams.tracking_config import TrackingDiagramConfig
+from fl_drake.interfaces._iiwa_lcm_world import RobotWorld, add_robot_world, check_world
 from fl_drake.interfaces.iiwa_lcm import IiwaLcmConfig, IiwaLcmController, build_iiwa_lcm_controller
 from fl_drake.models import add_iiwa7
 
@@ -68,11 +79,21 @@ def simulated_robot_config(tracking: TrackingDiagramConfig, **overrides: object)
     Parameters
     ----------
     tracking : TrackingDiagramConfig
-        The controller (its period and ``sensing.delay_s`` are replaced).
+        The controller and the simulated robot's world (its period is replaced by the status period, its
+        ``sensing.delay_s`` by the bus's delay; ``sensing``'s resolution and noise and ``friction`` are what the
+        robot applies, see :class:`SimulatedIiwaSession`).
     **overrides
         Other :class:`IiwaLcmConfig` fields (``cabinet_gravity_compensation``, ``max_status_age_s``, ...).
+
+    Raises
+    ------
+    ValueError
+        If ``tracking.sensing.delay_s`` is not 0: the bus's round trip is the simulated robot's only delay.
     """
     v.instance("simulated_robot_config", "tracking", tracking, TrackingDiagramConfig)
+    if tracking.sensing.delay_s != 0.0:
+        raise v.fail("simulated_robot_config", "tracking.sensing.delay_s", "0 s (the simulated robot's only delay "
+                     "is the bus's, stated here)", tracking.sensing.delay_s)
     tc = SIMULATED_STATUS_PERIOD_S
     sensing = replace(tracking.sensing, delay_s=SIMULATED_BUS_DELAY_PERIODS * tc)
     return IiwaLcmConfig(replace(tracking, period_s=tc, sensing=sensing), status_period_s=tc, **overrides)
@@ -120,6 +141,12 @@ class IiwaLcmRun:
 class SimulatedIiwaSession:
     """Drake's simulated torque-only iiwa and the LCM controller, two Simulators on one bus, stepped in lockstep.
 
+    The robot's world comes from ``config.tracking`` as :func:`~fl_drake.diagrams.build_tracking_diagram` builds it
+    (:mod:`fl_drake.interfaces._iiwa_lcm_world`): ``sensing``'s resolution and noise quantise and corrupt the
+    status positions (a :class:`~fl_drake.world.JointEncoder` seeded by ``seed``; ``sensing.delay_s`` is the bus's
+    delay stated to the controller, not applied again), ``friction`` adds unmodelled joint friction to the true
+    plant; ``disturbances``, a ``payload``, another true model or plant time step are refused.
+
     Parameters
     ----------
     config : IiwaLcmConfig
@@ -134,6 +161,13 @@ class SimulatedIiwaSession:
         The controller Diagram (its own Simulator: :attr:`controller_context`).
     plant : MultibodyPlant
         The true plant (discrete at the status period) in the robot's Diagram.
+    world : RobotWorld
+        The robot's encoder and friction systems (None where ideal / frictionless).
+
+    Raises
+    ------
+    ValueError
+        For a status period other than the simulated driver's, or a world field it cannot apply (named).
     """
 
     def __init__(self, config: IiwaLcmConfig, lcm: DrakeLcmInterface | None = None) -> None:
@@ -141,6 +175,7 @@ class SimulatedIiwaSession:
         if abs(config.status_period_s - SIMULATED_STATUS_PERIOD_S) > 1e-12:
             raise v.fail("SimulatedIiwaSession", "config.status_period_s",
                          f"the simulated driver's {SIMULATED_STATUS_PERIOD_S:g} s", config.status_period_s)
+        check_world("SimulatedIiwaSession", config.tracking, config.status_period_s)
         self._lcm = DrakeLcm("memq://") if lcm is None else lcm
         self._period = config.status_period_s
         self.controller = build_iiwa_lcm_controller(config, self._lcm)
@@ -153,6 +188,7 @@ class SimulatedIiwaSession:
         self._controller_plant.Finalize()
         BuildIiwaControl(robot, self._lcm, self.plant, instance,
                          IiwaDriver(control_mode="torque_only", lcm_status_period=0.001), self._controller_plant)
+        self.world: RobotWorld = add_robot_world(robot, self.plant, instance, config.tracking, self._period)
         robot.AddNamedSystem("lcm_interface", LcmInterfaceSystem(self._lcm))
         self._state_log = robot.AddNamedSystem("log_plant_state", VectorLogSink(14, self._period))
         robot.Connect(self.plant.get_state_output_port(instance), self._state_log.get_input_port())
