@@ -20,7 +20,8 @@ every small lag scores alike and the lag hardly matters -- keeps the lag it has)
   correlation 0.10, −0.37, **0.66**, −0.36, 0.10 at d = 0 … 4 (the loop oscillates at the wrong lag, and the
   oscillation is what gives the delay away); on a well-tracked run without delay all lags score alike.
 
-The decision is re-made every 4 samples (a cost measure: scoring every candidate is most of the update's time).
+The decision is re-made at every sample: deciding every 4th let a 5-ms loop (the LCM iiwa) learn 4 samples with
+a lag whose trust was already stale, and those few wrong pairs spoilt the run (measured: 20–80× the error).
 A switch needs the winner to be clear: ``margin`` above the lag in use and ``margin / 2`` above every other
 candidate. Learning waits while the lag in use is not trusted -- fewer than ``0.2 · memory_s`` of samples, or a
 candidate scoring more than ``margin / 2`` above it -- because pairs of the wrong lag make the correction blow up
@@ -42,8 +43,6 @@ import numpy as np
 
 __all__ = ["LagSearch"]
 
-_DECIDE_EVERY = 4
-"""The lag and its trust are re-decided every this many samples (the statistics accumulate every sample)."""
 _TINY = 1e-300
 """Added under the square root of the correlation's denominator: a joint without variation scores 0."""
 
@@ -129,7 +128,7 @@ class LagSearch:
         statistics *= f
         statistics[0] += torque_changes * torque_changes
         statistics[1] += torque_changes * change
-        if count < self._min_count or count % _DECIDE_EVERY:
+        if count < self._min_count:
             return False
         scores = self.scores(state)
         best, current = int(scores.argmax()), self.lag(state)
