@@ -75,7 +75,10 @@ class IiwaLcmConfig:
     tracking : TrackingDiagramConfig
         The controller (an :class:`~fl_drake.experiments.IiwaTrackingConfig` too): controller kind, nominal model,
         gains, trajectory, learning; its ``period_s`` must be ``status_period_s`` and its ``sensing.delay_s`` the
-        bus's round-trip delay; its world fields (disturbances, friction, payload) mean nothing here.
+        bus's round-trip delay (or 0: the pairing's delay search finds it). On a real robot its world fields
+        (``friction``, ``disturbances``, ``payload``) mean nothing; fl_drake's simulated robot
+        (:class:`~fl_drake.interfaces.SimulatedIiwaSession`) applies ``sensing``'s encoder and ``friction`` and
+        refuses the others.
     cabinet_gravity_compensation : bool
         The robot side adds its own gravity compensation (the KUKA cabinet in torque mode, Drake's simulated
         driver): the command leaves out the nominal gravity torque.
