@@ -25,32 +25,33 @@ Measured (drake 1.51.1, mismatch 0.2, 10 s, seeds 0 1 2; ``docs/results/bench_ii
 100 s wall in all), nominal/learned on the moving joints::
 
     scenario         seed   nominal/learned, joints 1-6            learned/oracle   nominal/learned >= 5
-    ideal            0      7.97  5.47  6.45  5.85  6.85  4.68     0.89-1.03        missed (joint 6)
-    ideal            1      5.21  3.04  7.08  4.14  1.62  5.28     0.89-1.03        missed
-    ideal            2      3.22  4.15  4.91  5.18  1.93  2.80     0.89-1.03        missed
-    20bit_friction   0      1.82  1.79  1.85  1.71  1.68  1.49     0.42-0.72        missed
-    20bit_friction   1      2.74  2.93  2.81  2.64  2.48  1.97     0.37-0.59        missed
-    20bit_friction   2      1.89  1.92  1.87  1.76  1.69  1.59     0.47-0.59        missed
-    20bit_viscous    0      8.21  7.06  6.53 12.94 59.76 97.51     0.01-0.19        met
-    20bit_viscous    1      5.60  3.31  9.51  2.79  7.49  6.79     0.14-0.38        missed
-    20bit_viscous    2      9.61  6.63  6.97 17.57 69.05 181.81    0.01-0.18        met
+    ideal            0       7.97  5.47  6.45  5.85  6.85  4.68     0.89-1.03        missed
+    ideal            1       5.21  3.04  7.08  4.14  1.62  5.28     0.89-1.03        missed
+    ideal            2       3.22  4.15  4.91  5.18  1.93  2.80     0.89-1.03        missed
+    20bit_friction   0       1.83  1.99  1.80  1.71  1.71  1.48     0.43-0.73        missed
+    20bit_friction   1       2.47  2.66  2.57  2.30  2.17  1.85     0.41-0.63        missed
+    20bit_friction   2       2.10  2.05  2.07  1.90  1.83  1.72     0.42-0.55        missed
+    20bit_viscous    0      10.73  7.28  7.15 16.66 92.40 358.5     0.00-0.19        met
+    20bit_viscous    1      11.46  4.97 12.19 19.53 75.88 80.25     0.01-0.23        missed
+    20bit_viscous    2       9.28  6.55  6.91 17.33 72.41 194.4     0.00-0.19        met
 
-* **The issue's 20-bit + friction target (nominal/learned >= 5) is missed through LCM**: 1.5–2.9 on every moving
+* **The issue's 20-bit + friction target (nominal/learned >= 5) is missed through LCM**: 1.5–2.7 on every moving
   joint and seed. The encoder does what it says: every received position is a multiple of ``2π/2**20`` rad (within
   3e-11 counts) and within half a count of the true one at the same tick. With friction the oracle does not know
   it, so learned/oracle < 1 and nominal/oracle (0.77–1.16) is no ceiling.
 * **Not the LCM path, the loop delay with the Coulomb part**: the plain simulation of the same scenario at the same
-  5 ms period (``--plain``) gives nominal/learned 5.8–13.4 without a loop delay and 1.6–3.3 with a one-period
+  5 ms period (``--plain``) gives nominal/learned 5.6–11.9 without a loop delay and 1.5–2.9 with a one-period
   measurement delay (the LCM robot's round trip is one period of actuation delay); viscous friction alone
-  (``20bit_viscous``: the preset's viscous part, Coulomb 0) gives 2.8–182 and meets the target on seeds 0 and 2,
+  (``20bit_viscous``: the preset's viscous part, Coulomb 0) gives 5.0–358 and meets the target on seeds 0 and 2,
   so it is the Coulomb part (0.03–0.32 N·m on wrist links of 5e-4–1.2e-2 kg·m² in the reference posture) that the
   delayed loop does not learn; joint 7, which rests, is driven to 0.17–0.36 rad of error by the learned controller.
 * ``ideal`` reproduces the earlier figures (learned/oracle 0.89–1.03; nominal/oracle, the ceiling, 1.7–7.5). The
   bus delay fit of ``20bit_friction`` reports actuation 0 periods: the fit leaves the friction out, not a delay.
-* The learned controller with the bus delay not stated: within 18 % of the stated run on seeds 1 and 2 of ``ideal``
-  and every seed of ``20bit_friction``, 0.27–3.7× it in ``20bit_viscous``, 32–138× worse on seed 0 of ``ideal``
-  (the pairing's delay search; ``tests/test_iiwa_lcm.py``'s delay-search test, seed 0 over 2 s, fails since commit
-  8bee6b9 and passed at c8ebdf9).
+* The learned controller with the bus delay not stated (the pairing's delay search): equal to the stated run
+  (ratio 1.00) on every joint and seed of ``ideal``, within 14 % in ``20bit_friction`` and on seeds 0 and 2 of
+  ``20bit_viscous``, 2.1–35× worse on seed 1 of ``20bit_viscous``: a stated 20-bit encoder brings a smoothing
+  window, which turns the search off (it needs the unsmoothed acceleration), so there the delay must be stated.
+  (Re-run after the search decided at every sample again, commit 184f589.)
 
 Usage: ``python benchmarks/bench_iiwa_lcm.py [--scenarios ideal 20bit_friction 20bit_viscous] [--duration 10]
 [--seeds 0 1 2] [--mismatch 0.2] [--plain] [--out PATH]``

@@ -32,12 +32,13 @@ to ``t_k`` and publishes ``τ_k`` computed from that status, the bus delivers it
   0.89–1.03 on every joint and seed; nominal/learned 1.6–8.1, equal to nominal/oracle within 6 % -- with the
   cabinet compensating gravity the nominal model's error is its inertial error only, and the one-period delay sets
   the oracle's floor, so nominal/oracle (the ceiling) is below 5 on 2–4 joints of every seed. With the delay not
-  stated (``delay_s = 0``) the learned controller's error is 38–260× larger: state it.
+  stated (``delay_s = 0``) the pairing's delay search finds it (the learned run equals the stated one on every joint
+  and seed); with a stated coarse encoder the search is off, and an unstated delay then costs up to 35×: state it.
 * With a 20-bit encoder and the iiwa friction preset (``IiwaTrackingConfig(sensing=SensingConfig(encoder_bits=20),
   friction=True)``; ``benchmarks/bench_iiwa_lcm.py``, 10 s, seeds 0–2): every received position is a multiple of
-  ``2π/2**20`` rad within half a count of the true one at the same tick; nominal/learned is 1.5–2.9 on joints 1–6,
-  below the issue's 5 on every joint and seed. The plain simulation at the same 5 ms period gives 5.8–13.4 without
-  a loop delay and 1.6–3.3 with a one-period one; the preset's viscous part alone gives 2.8–182 through LCM: the
+  ``2π/2**20`` rad within half a count of the true one at the same tick; nominal/learned is 1.5–2.7 on joints 1–6,
+  below the issue's 5 on every joint and seed. The plain simulation at the same 5 ms period gives 5.6–11.9 without
+  a loop delay and 1.5–2.9 with a one-period one; the preset's viscous part alone gives 5.0–358 through LCM: the
   Coulomb part under the one-period round trip is what is not learned.
 """
 
