@@ -14,24 +14,26 @@ state at 10 s within (0.35, 0.35, 1, 1) of the goal). Prints one line per trial 
     python benchmarks/bench_external.py [--seeds 10] [--first-seed 0] [--mismatch 0.3] [--max-iterations 5]
         [--damping 0.001] [--no-own]
 
-Measured (seeds 0–9, 30 % mismatch, 5 trials at most, 2 ms; 2026-12-21, snapshot c818568):
+Measured (seeds 0–9, 30 % mismatch, 5 trials at most, 2 ms; 2026-12-21, ``cd benchmarks && python
+bench_external.py --out ../docs/results/bench_external.json``):
 
 =================================  ======================  ======================
                                    foreign 2-ms RK4 loop   fl_drake's simulation
 =================================  ======================  ======================
-loop success (within 5 trials)     2/10 (trials 3, 5)      2/10 (trials 2, 2)
+loop success (within 5 trials)     10/10, median trial 2   10/10, median trial 2
+                                   (max 3)                 (max 3)
+v2 of the successful trial         median 0.667, min 0.635 median 0.671, min 0.631
+                                   (≥ 0.65 on 9/10)        (≥ 0.65 on 9/10)
 benchmark success                  10/10, median trial 2   10/10, median trial 2
-v2 of the first benchmark success  median 0.55, min 0.36   median 0.67, min 0.47
-best v2 of the 5 trials per seed   ≥ 0.665 on 8/10 seeds   ≥ 0.67 on 9/10 seeds
-|q − q_goal| at the plan's end T   median 0.078 rad        median 0.076 rad
+|q − q_goal| at T, successful      median 0.010 rad        median 0.007 rad
 =================================  ======================  ======================
 
-At 2 ms the loop's criterion (0.05 rad at T) fails although the robot swings up and balances from trial 2 on every
-seed (benchmark success: the state at 10 s within (0.35, 0.35, 1, 1) of the goal): both loops arrive at T about
-0.076 rad off the goal on both joints, nearly the same on every seed, and converge afterwards (fl_drake's simulation,
-seed 0, trial 2: 0.04 rad 0.5 s after T, 2e-4 rad 2 s after T). The arrival error grows with the control period
-(seed 1, trial 2 of fl_drake's simulation: 0.029 rad at 1 ms, a success; 0.081 rad at 2 ms): the TVLQR and the
-feed-forward are designed in continuous time and applied with a zero-order hold and a backward-difference velocity.
+Two fixes made the 2-ms loop work (before them: loop success 2/10, the swing-up arriving ~0.076 rad off the goal at
+T on every seed): the TVLQR compared the backward-difference velocity -- the velocity of t_k − Tc/2 -- with the
+plan's velocity at t_k (:class:`~fl_drake.controller.TrajectoryStabilizer`'s ``velocity_lag_s``; with the exact
+model the arrival error fell from 0.074 to 0.005 rad at 2 ms), and on a continuous plant ε_a paired each central
+q̈ with one step's torque where it averages two (:class:`~fl_drake.residual.ActuatedPairingConfig`'s
+``discrete_plant``; the foreign loop went from median trial 3, v2 min 0.44, to median 2, v2 min 0.63).
 """
 
 from __future__ import annotations
