@@ -7,6 +7,8 @@ that time would, and learns nothing from what it refuses.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from pathlib import Path
 
 import numpy as np
@@ -109,6 +111,10 @@ def test_a_gap_restarts_from_the_measured_state_and_learns_nothing_across_it(pol
 
 
 def test_reset_keeps_what_was_learned_and_init_starts_from_the_policy(policy):
+    # the made-up measurements do not answer the torques, so the delay search would trust no lag and learn nothing
+    settings = policy.settings
+    policy = replace(policy, settings=replace(settings, actuated=replace(settings.actuated,
+                                                                         max_unannounced_delay_s=0.0)))
     controller = DfkiPendubotController(policy, dt=DT)
     initial = _samples(controller)
     for k in range(200):
