@@ -175,8 +175,11 @@ class PendubotSwingUpConfig(TrialSettings):
         cost ∫τ² dt + w·T with no seed cost and no shorter horizon first. Without the refit the rule of
         ``planning.trust_region_weight`` keeps each re-plan where ε_u has data (:data:`~fl_drake.experiments.
         pendubot_stages.GP_ONLY_TRUST_REGION_WEIGHT`). Everything else (sensor-aware defaults, 10-s trial records,
-        leaderboard scores per trial) as the default. Measured at 30 % mismatch
-        (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``, ``docs/results/bench_swingup_paper_*.json``).
+        leaderboard scores per trial) as the default. Measured at 30 % mismatch, seeds 0–9
+        (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``, ``docs/results/bench_swingup_paper_*.json``):
+        default robot 10/10 within 5 trials (median 3, 6/10 within 3), DFKI C.0 9/10 within 5 (median 5, 1/10 within
+        3) -- short of the paper's 3 trials: ε_u fitted on a trial generalises to the next plan only within a few
+        rad/s² (the loop's refit, exact for a simulated robot, is what makes the default loop learn in 2).
 
         Parameters
         ----------
