@@ -130,7 +130,10 @@ def test_every_training_target_is_the_true_missing_torque():
     the true minus the nominal inverse dynamics at (q_j, v_j, q̈_j). Y contains the learned ε that acted over
     step j, so any misalignment of u, ε or the sample by one period fails this test.
     """
-    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", log_training=True))
+    # the stated lag's pairs from the first tick (the delay search's warm-up and its own pairs: test_delay_search)
+    stated_lag = ResidualLearningConfig(max_unannounced_delay_s=0.0)
+    tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", log_training=True,
+                                                            learning=stated_lag))
     assert tracking.config.estimator == EstimatorConfig()  # ideal sensing: central differences
     logs = _simulate(tracking, 0.6)
     state, X, Y = logs["state"], logs["training_input"], logs["training_target"]
@@ -180,10 +183,12 @@ def test_a_measurement_delay_delays_the_estimate_by_exactly_its_periods(stated, 
     """A delay of d periods (stated in the sensing config and/or an unstated disturbance): the estimate the
     controller applied at tick j (X of the pair of step j = k − lag) is the plant's own (q, v) of step j − d, and
     Y = M̂(q_X)(u_j − q̈_s) + ε_j with the plant's acceleration of step s = j − (unstated delay), to 1e-8: the lag
-    counts the stated delay only (the controller is not told about the other, so its pairs are misaligned)."""
+    counts the stated delay only: the delay search is off here (with it the unstated delay is found,
+    ``tests/test_delay_search.py``)."""
     config = TrackingDiagramConfig(controller="learned", log_training=True,
                                    sensing=SensingConfig(delay_s=stated * TC),
-                                   disturbances=Disturbances(delay_s=unstated * TC, pulses=()))
+                                   disturbances=Disturbances(delay_s=unstated * TC, pulses=()),
+                                   learning=ResidualLearningConfig(max_unannounced_delay_s=0.0))
     tracking = build_tracking_diagram(config)
     logs = _simulate(tracking, 0.3)
     state, X, Y = logs["state"], logs["training_input"], logs["training_target"]
