@@ -163,6 +163,8 @@ class ActuatedResidualTarget(LeafSystem):
         if config.max_extra_lag:  # [step of the last switch (−1: none), the search]
             self._search = LagSearch(m, config.max_extra_lag, config.period_s, config.lag_memory_s, config.lag_margin)
             self._search_index = self.DeclareDiscreteState(np.concatenate([[-1.0], self._search.initial()]))
+            self._steps_back = config.lag + np.arange(config.max_extra_lag + 1 + self._span)
+            self._actuation_cols = self._records.columns("actuation")
         self._sample_port = self.DeclareVectorInputPort("sample", 3 * n)
         self._valid_port = self.DeclareVectorInputPort("sample_valid", 1)
         self._applied_state_port = self.DeclareVectorInputPort("applied_state", 2 * n)
@@ -284,14 +286,13 @@ class ActuatedResidualTarget(LeafSystem):
 
     def _search_step(self, context: Context, search: np.ndarray, records: np.ndarray, k: int) -> None:
         """Add this tick's sample to the delay search (``search`` = [switch step, search state], in place)."""
-        lag, span, d = self._config.lag, self._span, self._config.max_extra_lag
+        span, d = self._span, self._config.max_extra_lag
         if self._records.count(records) < self._records.depth or self._valid_port.Eval(context)[0] <= 0.5:
             self._search.restart(search[1:])  # (the statistics start once every candidate's records are held)
             return
-        actuation = np.array([self._records.field(records, s, "actuation")  # slot s: step k − s
-                              for s in range(self._records.depth)])
-        back = lag + np.arange(d + 2)  # steps back of the sample's step, extra lags 0 … D + 1
-        torque = actuation[back] if span == 1 else 0.5 * (actuation[back] + actuation[back + 1])
+        # row i: the actuation of step k − lag − i (the sample's step for the extra lag i), one fancy index
+        actuation = self._records.rows(records)[(k - self._steps_back) % self._records.depth, self._actuation_cols]
+        torque = actuation[:d + 2] if span == 1 else 0.5 * (actuation[:d + 2] + actuation[1:])
         qdd_a = self._sample_port.Eval(context)[2 * self._n:][self._model.actuated]
         if self._search.update(search[1:], qdd_a, torque[:-1] - torque[1:]):
             search[0] = k
