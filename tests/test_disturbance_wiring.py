@@ -107,7 +107,7 @@ def _loop(robot: str, disturbances: Disturbances, command, *, extra_friction: Fr
 @pytest.mark.parametrize("robot", ["pendubot", "iiwa"])
 def test_no_disturbance_adds_nothing(robot):
     command = [0.3] if robot == "pendubot" else np.zeros(7)
-    loop = _loop(robot, Disturbances(gear_ratio=6.0, coulomb_profile="tanh", seed=3), command)
+    loop = _loop(robot, Disturbances(gear_ratio=6.0, coulomb_smoothing_velocity=0.05, seed=3), command)
     assert loop.systems_added == 0
     assert loop.plant.get_actuation_input_port().size() == len(command)
     np.testing.assert_array_equal(loop.data("measured"), loop.data("encoder"))
@@ -220,10 +220,13 @@ def test_generalized_force_stage_friction_pulses_and_extra():
     assert loop.systems_added == 3
     state, k = loop.data("state"), loop.steps()
     velocity, t = state[:, 2:], k * TC
-    friction = -(np.array(b) * velocity + np.array(f_c) * np.arctan(velocity / 0.01))
+    def s(x):  # the one law's smooth sign, for both the disturbance and the stated friction
+        return (2.0 / np.pi) * np.arctan(x)
+
+    friction = -(np.array(b) * velocity + np.array(f_c) * s(velocity / 0.01))
     bumps = np.column_stack([3.0 * np.exp(-((t - 0.01) ** 2) / (2 * 0.005**2)),
                              -2.0 * np.exp(-((t - 0.02) ** 2) / (2 * 0.004**2))])
-    extra = -(np.array(stated.viscous) * velocity + np.array(stated.coulomb) * np.tanh(velocity / 0.01))
+    extra = -(np.array(stated.viscous) * velocity + np.array(stated.coulomb) * s(velocity / 0.01))
     np.testing.assert_allclose(loop.data("force"), friction + bumps + extra, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(loop.data("extra"), extra, rtol=1e-12, atol=1e-15)
     assert np.max(np.abs(bumps[:, 1])) > 1.5  # the elbow pulse is in the record
@@ -231,8 +234,8 @@ def test_generalized_force_stage_friction_pulses_and_extra():
     force_now = loop.plant.get_applied_generalized_force_input_port().Eval(plant_context)
     v_now = loop.plant.GetVelocities(plant_context)
     t_now = loop.simulator.get_context().get_time()
-    expected_now = (-(np.array(b) * v_now + np.array(f_c) * np.arctan(v_now / 0.01))
-                    - (np.array(stated.viscous) * v_now + np.array(stated.coulomb) * np.tanh(v_now / 0.01))
+    expected_now = (-(np.array(b) * v_now + np.array(f_c) * s(v_now / 0.01))
+                    - (np.array(stated.viscous) * v_now + np.array(stated.coulomb) * s(v_now / 0.01))
                     + [3.0 * math.exp(-((t_now - 0.01) ** 2) / (2 * 0.005**2)),
                        -2.0 * math.exp(-((t_now - 0.02) ** 2) / (2 * 0.004**2))])
     np.testing.assert_allclose(force_now, expected_now, rtol=1e-12, atol=1e-14)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from fl_drake.config.disturbances import (
-    CoulombProfile,
     Disturbances,
     ParameterScaling,
     TorquePulse,
@@ -24,15 +23,17 @@ def test_default_is_no_disturbance_and_cheap():
     assert d.torque_response == 1.0 and d.delay_s == 0.0 and d.pulses == () and len(d.plant_scaling) == 0
     blob = pickle.dumps(d)
     assert len(blob) < 1000 and pickle.loads(blob) == d
-    assert json.loads(json.dumps(d.as_dict()))["coulomb_profile"] == "arctan"
+    assert json.loads(json.dumps(d.as_dict()))["coulomb_smoothing_velocity"] is None  # the law's 0.01 rad/s
+    assert "coulomb_profile" not in d.as_dict()  # one friction law (docs/friction.md)
 
 
 def test_round_trip_pickle_json_hash_and_immutability():
     d = Disturbances(position_noise_std=(1e-3, 2e-3), velocity_noise_std=0.3, delay_s=0.004, torque_noise_std=0.5,
-                     torque_response=1.5, damping=(-0.1, 0.05), coulomb_friction=(0.2, -0.2), coulomb_profile="tanh",
-                     rotor_inertia=1e-4, gear_ratio=6, pulses=(TorquePulse(1, 2.0, 0.05, -3.0),),
+                     torque_response=1.5, damping=(-0.1, 0.05), coulomb_friction=(0.2, -0.2),
+                     coulomb_smoothing_velocity=0.02, rotor_inertia=1e-4, gear_ratio=6,
+                     pulses=(TorquePulse(1, 2.0, 0.05, -3.0),),
                      plant_scaling={"m2": 1.25, "iiwa_link_7.mass": 1.3}, seed=7)
-    assert d.coulomb_profile is CoulombProfile.TANH and d.gear_ratio == 6.0 and isinstance(d.gear_ratio, float)
+    assert d.coulomb_smoothing_velocity == 0.02 and d.gear_ratio == 6.0 and isinstance(d.gear_ratio, float)
     assert isinstance(d.plant_scaling, ParameterScaling) and d.plant_scaling["m2"] == 1.25
     assert pickle.loads(pickle.dumps(d)) == d and hash(pickle.loads(pickle.dumps(d))) == hash(d)
     assert Disturbances.from_dict(json.loads(json.dumps(d.as_dict()))) == d
@@ -113,7 +114,6 @@ def test_random_pulses_follow_the_benchmark_draw():
     ({"torque_response": (1.0, 2.1)}, "torque_response"),
     ({"damping": float("inf")}, "damping"),
     ({"coulomb_friction": None}, "coulomb_friction"),
-    ({"coulomb_profile": "sign"}, "coulomb_profile"),
     ({"coulomb_smoothing_velocity": 0.0}, "coulomb_smoothing_velocity"),
     ({"rotor_inertia": -1e-5}, "rotor_inertia"),
     ({"gear_ratio": 0.0}, "gear_ratio"),
@@ -150,5 +150,8 @@ def test_bad_pulses_and_generator_arguments():
 
 def test_dfki_c0_unmodeled_preset():
     d = Disturbances.dfki_c0_unmodeled()
-    assert d.coulomb_friction == (0.093, 0.078) and d.rotor_inertia == 9.937e-5 and d.gear_ratio == 6.0
-    assert d.coulomb_profile == "arctan" and d.coulomb_smoothing_velocity == 0.01
+    # DFKI's cf = (0.093, 0.078) of cf·arctan(100 q̇) is the level (π/2)·cf in the one law.
+    assert d.coulomb_friction == pytest.approx((0.093 * math.pi / 2, 0.078 * math.pi / 2), rel=1e-15)
+    assert d.rotor_inertia == 9.937e-5 and d.gear_ratio == 6.0 and d.coulomb_smoothing_velocity is None
+    with pytest.raises(TypeError):
+        Disturbances(coulomb_profile="arctan")  # one law: no profile any more

@@ -11,7 +11,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from fl_drake.choices import CoulombProfile
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.world.joint_friction import FrictionParameters, JointFriction
 
@@ -29,27 +28,29 @@ def test_friction_law_one_system():
         friction.get_plant_state_input_port().FixValue(context, np.concatenate([q, v]))
         force = friction.get_generalized_force_output_port().Eval(context)
         expected = [
-            -(b * vi + fc * math.tanh(vi / 0.05)) for b, fc, vi in zip((0.2, 0.0, 1.5), (0.3, 0.7, 0.0), v, strict=True)
+            -(b * vi + fc * (2.0 / math.pi) * math.atan(vi / 0.05))
+            for b, fc, vi in zip((0.2, 0.0, 1.5), (0.3, 0.7, 0.0), v, strict=True)
         ]
         np.testing.assert_allclose(force, expected, rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(params.generalized_force(v), expected, rtol=1e-14, atol=1e-15)
-    # Dissipative: never pushes in the direction of motion; saturates at ±f_c away from zero velocity.
-    friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), [1.0, -1.0, 0.0]]))
-    np.testing.assert_allclose(friction.get_generalized_force_output_port().Eval(context), [-0.5, 0.7, 0.0], atol=1e-12)
+    # Dissipative: never pushes in the direction of motion; tends to ±f_c away from zero velocity.
+    friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), [1e9, -1e9, 0.0]]))
+    np.testing.assert_allclose(friction.get_generalized_force_output_port().Eval(context), [-0.2e9 - 0.3, 0.7, 0.0],
+                               rtol=1e-9)  # the tail 1 − s(x) ≈ 2/(π x) = 3e-11 here
 
 
-@pytest.mark.parametrize("profile", ["tanh", "arctan"])
-def test_signed_coefficients_zero_at_rest_and_odd(profile):
-    """Negative b and signed f_c: 0 at q̇ = 0; at ±q̇ the force is ∓(b q̇ + f_c s(q̇/v_s)) (s = tanh or arctan)."""
+def test_signed_coefficients_zero_at_rest_and_odd():
+    """Negative b and signed f_c (allow_negative): 0 at q̇ = 0; at ±q̇ the force is ∓(b q̇ + f_c s(q̇/v_s))."""
     b, f_c, v_s = (-0.1, 0.05, 0.0), (0.2, -0.2, -0.15), 0.01
-    params = FrictionParameters(viscous=b, coulomb=f_c, smoothing_velocity=v_s, profile=profile)
-    assert params.profile is CoulombProfile(profile)
+    params = FrictionParameters(viscous=b, coulomb=f_c, smoothing_velocity=v_s, allow_negative=True)
     friction = JointFriction(3, params)
     context = friction.CreateDefaultContext()
     port = friction.get_generalized_force_output_port()
     friction.get_plant_state_input_port().FixValue(context, np.concatenate([[0.3, -1.0, 2.0], np.zeros(3)]))
     np.testing.assert_array_equal(port.Eval(context), np.zeros(3))
-    smooth = math.tanh if profile == "tanh" else math.atan
+    def smooth(x):
+        return (2.0 / math.pi) * math.atan(x)
+
     for qdot in (0.004, 0.5, 3.0):
         for sign in (1.0, -1.0):
             v = sign * qdot * np.ones(3)
@@ -61,9 +62,9 @@ def test_signed_coefficients_zero_at_rest_and_odd(profile):
     assert port.Eval(context)[0] < 0.0
     friction.get_plant_state_input_port().FixValue(context, np.concatenate([np.zeros(3), [5.0, 0.0, 0.0]]))
     assert port.Eval(context)[0] > 0.0
-    # arctan tends to (π/2) f_c (DFKI's cf·arctan(100 q̇)); tanh to f_c.
+    # The Coulomb term tends to f_c at speed (the level), as 1 − 2/(π x).
     level = params.generalized_force(np.array([0.0, 1e6, 0.0]))[1] + 0.05 * 1e6
-    assert level == pytest.approx(0.2 * (1.0 if profile == "tanh" else math.pi / 2), rel=1e-6)
+    assert level == pytest.approx(0.2, rel=1e-6)
 
 
 def test_iiwa_default_values():
@@ -72,6 +73,9 @@ def test_iiwa_default_values():
     assert params.viscous[1] == pytest.approx(0.37328) and params.coulomb[0] == pytest.approx(0.31909)
     assert all(0.0 < b < 1.0 for b in params.viscous) and all(0.0 < f < 1.0 for f in params.coulomb)
     assert JointFriction(7, params).get_plant_state_input_port().size() == 14
+    assert params.smoothing_velocity == 0.01 and not params.allow_negative
+    pendubot = FrictionParameters.of_pendubot(PendubotParameters(b1=0.01, b2=0.02))
+    assert pendubot.viscous == (0.01, 0.02) and pendubot.coulomb == (0.0, 0.0)
 
 
 def test_friction_acts_on_a_discrete_plant_as_an_applied_force():
@@ -114,8 +118,10 @@ def test_bad_friction_parameters():
         FrictionParameters(viscous=(float("inf"), 0.2), coulomb=(0.1, 0.1))
     with pytest.raises(ValueError, match=r"FrictionParameters\.coulomb"):
         FrictionParameters(viscous=(0.1, 0.2), coulomb=(0.1, None))
-    with pytest.raises(ValueError, match=r"FrictionParameters\.profile"):
-        FrictionParameters(viscous=(0.1,), coulomb=(0.1,), profile="sign")
+    with pytest.raises(ValueError, match=r"FrictionParameters\.viscous: expected .* >= 0"):
+        FrictionParameters(viscous=(-0.1,), coulomb=(0.1,))
+    with pytest.raises(TypeError):
+        FrictionParameters(viscous=(0.1,), coulomb=(0.1,), profile="tanh")  # one law: no profile any more
     with pytest.raises(ValueError, match="coulomb"):
         FrictionParameters(viscous=(0.1, 0.2), coulomb=(0.1,))
     with pytest.raises(ValueError, match="viscous"):

@@ -143,3 +143,38 @@ def test_bad_trial_config_is_rejected():
         _config(disturbances=Disturbances(delay_s=0.0015))
     with pytest.raises(ValueError, match="config"):
         build_swingup_diagram("trial")
+
+
+def _policy(actuated_gp, passive_gp):
+    from fl_drake.experiments.pendubot_policy import SwingUpPolicy
+    from fl_drake.planning.plan import SwingUpPlan
+
+    times = np.linspace(0.0, 0.5, 11)
+    plan = SwingUpPlan(times=times, states=np.zeros((4, 11)), inputs=np.zeros((1, 11)), cost=0.0, solve_time=0.0,
+                       solver="none", attempts=(), torques=np.zeros((1, 11)))
+    return SwingUpPolicy(plan=plan, schedule=_schedule(), actuated_gp=actuated_gp, passive_gp=passive_gp,
+                         nominal_parameters=PendubotParameters())
+
+
+def test_a_trial_states_what_it_relearns_and_a_policy_replay_relearns_eps_a_only():
+    """ε_a online (with learn_online and a GP), never ε_u or the plan: the statement, the built learner, the policy."""
+    assert _config().relearns == {"eps_a": True, "eps_u": False, "plan": False}
+    assert _config(learn_online=False).relearns == {"eps_a": False, "eps_u": False, "plan": False}
+    assert _config(actuated_gp=None).relearns["eps_a"] is False
+    assert build_swingup_diagram(_config()).learner.learns
+    assert not build_swingup_diagram(_config(learn_online=False)).learner.learns
+    assert not any("passive" in name or "eps_u" in name for name in SwingUpTrialConfig.__dataclass_fields__)
+    # A replay of a saved policy (run_policy_trial builds this config): its ε_u GP does not enter the trial.
+    X = np.random.default_rng(1).normal(size=(8, 5))
+    actuated = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0,) * 5))
+    passive = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0,) * 5))
+    passive.add_batch(X, np.cos(X[:, :1]))
+    policy = _policy(actuated, passive)
+    online, frozen = policy.trial_config(), policy.trial_config(learn_online=False)
+    assert online.relearns == {"eps_a": True, "eps_u": False, "plan": False} and not frozen.relearns["eps_a"]
+    assert online.schedule is policy.schedule and online.actuated_gp is policy.actuated_gp
+    from fl_drake.experiments.pendubot_policy import run_policy_trial
+
+    with pytest.warns(UserWarning):
+        run_policy_trial(policy, duration_s=0.05)
+    assert passive.n_samples == 8 and np.array_equal(passive.X, X)  # ε_u untouched by the replay

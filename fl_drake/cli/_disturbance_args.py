@@ -22,7 +22,9 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--torque-noise", type=float, default=0.0, help="σ of motor torque noise [N·m]")
     group.add_argument("--torque-response", type=float, default=1.0, help="torque response factor k in (0, 2]")
     group.add_argument("--damping", type=float, default=0.0, help="extra viscous damping of every joint [N·m·s/rad]")
-    group.add_argument("--coulomb", type=float, default=0.0, help="Coulomb friction of every joint [N·m]")
+    group.add_argument("--coulomb", type=float, default=0.0,
+                       help="Coulomb friction level f_c of every joint [N·m], the force at speed of the law "
+                            "-(b q̇ + f_c (2/π) arctan(q̇/0.01)) (docs/friction.md); DFKI's cf is (2/π)·f_c")
 
 
 def disturbances_from_args(args: argparse.Namespace):

@@ -21,11 +21,14 @@ Definitions, and where they differ from DFKI's simulator (``double_pendulum.simu
   *motor* torque (noise and clipping included, as DFKI's previous applied torque). DFKI's previous torque also
   contains the previous step's pulse; ours does not (pulses are generalized forces on the plant, not motor
   torque). The benchmark varies one condition at a time, where both agree.
-* Viscous / Coulomb friction: the generalized force ``−(b q̇ + f_c s(q̇ / v_s))``; DFKI subtracts
-  ``b q̇ + cf·arctan(100 q̇)``, i.e. ``s = arctan`` with ``v_s = 0.01 rad/s`` (the default profile here, so
-  ``coulomb_friction`` is DFKI's ``cf``; note that arctan tends to π/2, so the force at speed is ``1.571 cf``).
-  Positive values dissipate, negative ones inject energy (the benchmark sweeps ``b ∈ [−0.1, 0.1]``,
-  ``cf ∈ [−0.2, 0.2]``).
+* Viscous / Coulomb friction: the project's one law (``docs/friction.md``, :mod:`fl_drake.world._friction_law`),
+  the generalized force ``−(b q̇ + f_c s(q̇ / v_s))`` with ``s(x) = (2/π) arctan(x)`` and ``v_s = 0.01 rad/s``, the
+  same law as the iiwa's stated ``friction=`` (:class:`~fl_drake.world.FrictionParameters`): the same numbers give
+  the same torque. ``coulomb_friction`` is the level f_c the force tends to at speed [N·m]. DFKI subtracts
+  ``b q̇ + cf·arctan(100 q̇)``, which is this law with ``f_c = (π/2)·cf``: state DFKI's cf as
+  ``coulomb_friction=dfki_coulomb_friction(cf)``. Positive values dissipate, negative ones inject energy (the
+  benchmark sweeps ``b ∈ [−0.1, 0.1]``, ``cf ∈ [−0.2, 0.2]``); they are allowed here, not in ``FrictionParameters``
+  unless it says ``allow_negative=True``.
 * Rotor inertia: Drake's reflected inertia ``gr² Ir`` added to the diagonal of M on every joint (a passive joint
   gets an actuator whose input stays 0). DFKI's plant adds ``Ir [[1 + gr², −gr], [−gr, gr²]]`` (the elbow motor
   riding on link 1); the difference ``Ir [[1, −gr], [−gr, 0]]`` is 1e-4 and −6e-4 kg·m² at their largest
@@ -51,17 +54,16 @@ from enum import StrEnum
 import numpy as np
 
 from fl_drake import _validation as v
-from fl_drake.choices import CoulombProfile
 from fl_drake.config._periods import whole_periods
 from fl_drake.config._pulses import TorquePulse, random_torque_pulses
 
 __all__ = [
     "PENDUBOT_SCALING_NAMES",
     "BODY_SCALING_ATTRIBUTES",
-    "CoulombProfile",
     "Disturbances",
     "ParameterScaling",
     "TorquePulse",
+    "dfki_coulomb_friction",
     "random_torque_pulses",
 ]
 
@@ -184,12 +186,10 @@ class Disturbances:
     damping : float or tuple of float
         Extra viscous friction b of the true plant [N·m·s/rad], any sign, per joint (swept −0.1 → 0.1).
     coulomb_friction : float or tuple of float
-        Extra Coulomb friction f_c of the true plant [N·m], any sign, per joint (swept −0.2 → 0.2).
-    coulomb_profile : CoulombProfile
-        Smooth sign function of the Coulomb term: ``"arctan"`` (DFKI's ``cf·arctan(100 q̇)`` with the default
-        smoothing velocity) or ``"tanh"``.
-    coulomb_smoothing_velocity : float
-        v_s of ``f_c s(q̇ / v_s)`` [rad/s], > 0 (DFKI: 0.01).
+        Extra Coulomb friction level f_c of the true plant [N·m] (the force at speed), any sign, per joint; DFKI's
+        cf (swept −0.2 → 0.2) is ``dfki_coulomb_friction(cf)`` = ``(π/2)·cf``.
+    coulomb_smoothing_velocity : float or None
+        v_s of ``f_c s(q̇ / v_s)`` [rad/s], > 0; None = the law's default, 0.01 rad/s (DFKI's).
     rotor_inertia : float or tuple of float
         Motor rotor inertia Ir [kg·m²], >= 0, per joint (swept 0 → 1e-4).
     gear_ratio : float or tuple of float
@@ -210,8 +210,7 @@ class Disturbances:
     torque_response: float | tuple[float, ...] = 1.0
     damping: float | tuple[float, ...] = 0.0
     coulomb_friction: float | tuple[float, ...] = 0.0
-    coulomb_profile: CoulombProfile = CoulombProfile.ARCTAN
-    coulomb_smoothing_velocity: float = 0.01
+    coulomb_smoothing_velocity: float | None = None
     rotor_inertia: float | tuple[float, ...] = 0.0
     gear_ratio: float | tuple[float, ...] = 1.0
     pulses: tuple[TorquePulse, ...] = ()
@@ -226,10 +225,9 @@ class Disturbances:
         if any(k > 2.0 for k in (response if isinstance(response, tuple) else (response,))):
             raise v.fail(owner, "torque_response", "values in (0, 2]", response)
         object.__setattr__(self, "delay_s", v.positive(owner, "delay_s", self.delay_s, allow_zero=True, unit="s"))
-        object.__setattr__(self, "coulomb_profile", v.choice(owner, "coulomb_profile", self.coulomb_profile,
-                                                             CoulombProfile))
-        object.__setattr__(self, "coulomb_smoothing_velocity", v.positive(
-            owner, "coulomb_smoothing_velocity", self.coulomb_smoothing_velocity, unit="rad/s"))
+        if self.coulomb_smoothing_velocity is not None:
+            object.__setattr__(self, "coulomb_smoothing_velocity", v.positive(
+                owner, "coulomb_smoothing_velocity", self.coulomb_smoothing_velocity, unit="rad/s"))
         pulses = self.pulses
         if isinstance(pulses, str | bytes) or not isinstance(pulses, tuple | list):
             raise v.fail(owner, "pulses", "a tuple of TorquePulse", pulses)
@@ -299,6 +297,10 @@ class Disturbances:
     def from_dict(cls, data: Mapping[str, object]) -> Disturbances:
         """The inverse of :meth:`as_dict` (unknown keys are a ``ValueError``).
 
+        A dict saved before the one friction law may carry ``"coulomb_profile"``: ``"arctan"`` (the old default,
+        ``cf·arctan(q̇ / v_s)``) is converted exactly, ``coulomb_friction`` × π/2; ``"tanh"`` has no equivalent in
+        the law and is a ``ValueError``.
+
         Parameters
         ----------
         data : Mapping[str, object]
@@ -306,6 +308,7 @@ class Disturbances:
         """
         if not isinstance(data, Mapping):
             raise ValueError(f"Disturbances.from_dict: data: expected a mapping, received {data!r}")
+        data = _without_legacy_profile(data)
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
@@ -322,7 +325,46 @@ class Disturbances:
     def dfki_c0_unmodeled(cls) -> Disturbances:
         """What the DFKI C.0 / 3.0 identification has beyond :meth:`fl_drake.models.PendubotParameters.dfki_c0`.
 
-        Viscous b = 0.001 N·m·s/rad and Coulomb cf = (0.093, 0.078) N·m (DFKI's arctan law) on (shoulder, elbow),
-        motor inertia Ir = 9.937e-5 kg·m² with gear ratio 6 on both joints (``benchmarks.md`` section 2).
+        Viscous b = 0.001 N·m·s/rad and Coulomb cf = (0.093, 0.078) N·m of DFKI's ``cf·arctan(100 q̇)`` on
+        (shoulder, elbow), i.e. ``coulomb_friction = (π/2)·cf`` = (0.146, 0.123) N·m in the one law, motor inertia
+        Ir = 9.937e-5 kg·m² with gear ratio 6 on both joints (``benchmarks.md`` section 2).
         """
-        return cls(damping=0.001, coulomb_friction=(0.093, 0.078), rotor_inertia=9.937e-5, gear_ratio=6.0)
+        return cls(damping=0.001, coulomb_friction=dfki_coulomb_friction((0.093, 0.078)), rotor_inertia=9.937e-5,
+                   gear_ratio=6.0)
+
+
+def dfki_coulomb_friction(cf: float | tuple[float, ...]) -> float | tuple[float, ...]:
+    """The Coulomb level f_c of the one law that reproduces DFKI's ``cf·arctan(100 q̇)`` exactly: ``(π/2)·cf``.
+
+    With the default smoothing velocity (0.01 rad/s), ``f_c (2/π) arctan(q̇ / 0.01) = cf·arctan(100 q̇)``.
+
+    Parameters
+    ----------
+    cf : float or tuple of float
+        DFKI's Coulomb coefficient [N·m], any sign, a scalar or one per joint.
+
+    Returns
+    -------
+    float or tuple of float
+        ``coulomb_friction`` for :class:`Disturbances` [N·m], the shape of ``cf``.
+    """
+    from fl_drake.world._friction_law import DFKI_COULOMB_SCALE
+
+    checked = v.per_joint("dfki_coulomb_friction", "cf", cf, unit="N·m")
+    if isinstance(checked, tuple):
+        return tuple(DFKI_COULOMB_SCALE * c for c in checked)
+    return DFKI_COULOMB_SCALE * checked
+
+
+def _without_legacy_profile(data: Mapping[str, object]) -> Mapping[str, object]:
+    """``data`` without a pre-law ``coulomb_profile`` (see :meth:`Disturbances.from_dict`)."""
+    if "coulomb_profile" not in data:
+        return data
+    data = dict(data)
+    profile = data.pop("coulomb_profile")
+    if profile != "arctan":
+        raise v.fail("Disturbances.from_dict", "coulomb_profile",
+                     "'arctan' (the only pre-law profile the one friction law reproduces), or no such key", profile)
+    cf = data.get("coulomb_friction", 0.0)
+    data["coulomb_friction"] = dfki_coulomb_friction(tuple(cf) if isinstance(cf, list) else cf)
+    return data

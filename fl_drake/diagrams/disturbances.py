@@ -41,6 +41,7 @@ from pydrake.systems.primitives import Adder, MatrixGain
 from fl_drake import _validation as v
 from fl_drake.config.disturbances import Disturbances
 from fl_drake.config.sensing import SensingConfig
+from fl_drake.world._friction_law import DEFAULT_SMOOTHING_VELOCITY
 from fl_drake.world.joint_encoder import JointEncoder
 from fl_drake.world.joint_friction import FrictionParameters, JointFriction
 from fl_drake.world.noise_source import GaussianNoiseSource
@@ -56,6 +57,7 @@ __all__ = [
     "add_generalized_force_disturbances",
     "add_measurement_disturbances",
     "add_velocity_noise",
+    "friction_parameters",
 ]
 
 POSITION_NOISE_STREAM = 1
@@ -236,11 +238,48 @@ def add_actuation_disturbances(builder: DiagramBuilder, commanded_torque: Output
     return port
 
 
+def friction_parameters(disturbances: Disturbances, num_velocities: int) -> FrictionParameters | None:
+    """The friction of ``disturbances`` as :class:`~fl_drake.world.FrictionParameters` (the same law), or None.
+
+    ``viscous = damping``, ``coulomb = coulomb_friction`` (scalars broadcast to ``num_velocities``),
+    ``smoothing_velocity = coulomb_smoothing_velocity`` (None = 0.01 rad/s), ``allow_negative=True`` (the benchmark
+    sweeps energy-injecting values).
+
+    Parameters
+    ----------
+    disturbances : Disturbances
+        ``damping`` [N·m·s/rad], ``coulomb_friction`` [N·m], ``coulomb_smoothing_velocity`` [rad/s].
+    num_velocities : int
+        nv of the true plant, >= 1.
+
+    Returns
+    -------
+    FrictionParameters or None
+        None when both damping and Coulomb friction are 0 on every joint.
+
+    Raises
+    ------
+    ValueError
+        ``Disturbances.damping`` or ``Disturbances.coulomb_friction`` a tuple of another length than nv.
+    """
+    if not isinstance(disturbances, Disturbances):
+        raise ValueError(f"disturbances: expected a Disturbances, received {disturbances!r}")
+    nv = v.integer("friction_parameters", "num_velocities", num_velocities, 1)
+    b = disturbances.per_joint("damping", nv)
+    f_c = disturbances.per_joint("coulomb_friction", nv)
+    if not (np.any(b != 0.0) or np.any(f_c != 0.0)):
+        return None
+    v_s = disturbances.coulomb_smoothing_velocity
+    return FrictionParameters(tuple(b), tuple(f_c), DEFAULT_SMOOTHING_VELOCITY if v_s is None else v_s,
+                              allow_negative=True)
+
+
 def add_generalized_force_disturbances(builder: DiagramBuilder, plant: MultibodyPlant, disturbances: Disturbances,
                                        extra: OutputPort | None = None) -> OutputPort | None:
     """Viscous + Coulomb friction from the plant state and torque pulses, summed with ``extra``.
 
-    During step k the returned port gives ``−(b ⊙ v_k + f_c ⊙ s(v_k / v_s)) + Σ pulses(t_k) + extra_k``.
+    During step k the returned port gives ``−(b ⊙ v_k + f_c ⊙ s(v_k / v_s)) + Σ pulses(t_k) + extra_k``, the
+    friction by the one law (``s = (2/π) arctan``, :func:`friction_parameters`, ``docs/friction.md``).
 
     Parameters
     ----------
@@ -249,8 +288,7 @@ def add_generalized_force_disturbances(builder: DiagramBuilder, plant: Multibody
     plant : MultibodyPlant
         The true plant (finalized, already added to ``builder``); its state feeds the friction.
     disturbances : Disturbances
-        ``damping`` (nv), ``coulomb_friction`` (nv), ``coulomb_profile``, ``coulomb_smoothing_velocity``,
-        ``pulses``.
+        ``damping`` (nv), ``coulomb_friction`` (nv), ``coulomb_smoothing_velocity``, ``pulses``.
     extra : OutputPort, optional
         A generalized force (nv) the builder already applies (e.g. the iiwa's stated friction).
 
@@ -269,12 +307,9 @@ def add_generalized_force_disturbances(builder: DiagramBuilder, plant: Multibody
     nq, nv = plant.num_positions(), plant.num_velocities()
     if extra is not None and (not isinstance(extra, OutputPort) or extra.size() != nv):
         raise ValueError(f"extra: expected None or an OutputPort of size {nv} (nv), received {extra!r}")
-    b = disturbances.per_joint("damping", nv)
-    f_c = disturbances.per_joint("coulomb_friction", nv)
+    params = friction_parameters(disturbances, nv)
     ports = [] if extra is None else [extra]
-    if np.any(b != 0.0) or np.any(f_c != 0.0):
-        params = FrictionParameters(tuple(b), tuple(f_c), disturbances.coulomb_smoothing_velocity,
-                                    disturbances.coulomb_profile)
+    if params is not None:
         friction = builder.AddSystem(JointFriction(nq, params, nv))
         friction.set_name("disturbance_friction")
         builder.Connect(plant.get_state_output_port(), friction.get_plant_state_input_port())

@@ -20,6 +20,16 @@ told about; velocity noise perturbs what the controller believes and enters at i
 The controller's nominal plant is built from ``nominal_parameters`` (a continuous plant outside the Diagram); the true
 plant from ``true_parameters`` scaled by ``Disturbances.plant_scaling``, with the reflected rotor inertia of
 ``Disturbances.rotor_inertia``, stepping at ``plant_time_step_s``.
+
+Friction (``docs/friction.md``): the true plant's joint damping ``true_parameters.b1, b2`` (Drake joint damping),
+plus ``Disturbances.damping`` / ``coulomb_friction`` by the one law; the controller knows ``nominal_parameters.b1,
+b2`` and nothing of the disturbances.
+
+What a trial re-learns (:attr:`SwingUpTrialConfig.relearns`): only ε_a, online, and only with ``learn_online`` and an
+``actuated_gp``. ε_u and the plan are not in the trial: ``schedule`` was planned with the ε_u of the loop that made
+it and stays as it is. So a replay of a saved policy on another plant (:func:`~fl_drake.experiments.run_policy_trial`,
+the robustness variants ``"online"`` / ``"frozen"``) never re-learns ε_u or re-plans; only the ``"relearn"`` variant,
+the whole learning loop on the perturbed plant, does.
 """
 
 from __future__ import annotations
@@ -118,6 +128,18 @@ class SwingUpTrialConfig:
     sensing = property(lambda self: self.settings.sensing, doc="The stated sensor (``settings``).")
     estimator = property(lambda self: self.settings.estimator, doc="The resolved estimator (``settings``).")
     actuated = property(lambda self: self.settings.actuated, doc="ε_a training-pair settings (``settings``).")
+
+    @property
+    def relearns(self) -> Mapping[str, bool]:
+        """What this trial learns while it runs: ``{"eps_a": learn_online and actuated_gp is not None, "eps_u":
+        False, "plan": False}``.
+
+        ε_a (the actuated residual [N·m]) is learned online from the trial's own samples when ``learn_online`` and
+        an ``actuated_gp`` are given (frozen, prediction only, when ``learn_online`` is False). ε_u (the passive
+        residual) and the plan are never re-learned in a trial: the ``schedule`` is fixed. A replay of a saved
+        policy (:meth:`~fl_drake.experiments.SwingUpPolicy.trial_config`) therefore re-learns ε_a at most.
+        """
+        return {"eps_a": bool(self.learn_online and self.actuated_gp is not None), "eps_u": False, "plan": False}
 
     @property
     def plant_time_step(self) -> float:

@@ -4,6 +4,10 @@
 :func:`write_replay_html` poses it at the logged positions frame by frame, records the animation and writes Meshcat's
 self-contained HTML (``Meshcat.StaticHtml``, ~2 MB, works offline). :func:`write_swingup_html` does that for the last
 executed trial of a swing-up result.
+
+This replay re-learns nothing and simulates nothing: it draws a log. To run a saved policy again on a (perturbed)
+simulated robot use :func:`~fl_drake.experiments.run_policy_trial`; that re-learns ε_a online (if ``learn_online``)
+and never ε_u or the plan (:attr:`fl_drake.diagrams.swingup.SwingUpTrialConfig.relearns`, ``docs/friction.md``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The true robot's side: encoder, noise, torque response, pulses, friction, plant disturbances."""
+"""The true robot's side: encoder, noise, torque response, pulses, friction (docs/friction.md), plant disturbances."""
 
 from fl_drake.world.joint_encoder import JointEncoder
 from fl_drake.world.joint_friction import FrictionParameters, JointFriction

@@ -1,20 +1,23 @@
-"""Unmodeled joint friction of the *true* plant: viscous damping plus smooth Coulomb friction.
+"""Unmodeled joint friction of the *true* plant: viscous damping plus smooth Coulomb friction, per joint.
 
-:class:`JointFriction` outputs the generalized force ``tau_f = -(b ⊙ q̇ + f_c ⊙ s(q̇ / v_s))`` per velocity, with
-``s = tanh`` (default) or ``s = arctan`` (the DFKI ``double_pendulum`` plant's ``cf·arctan(100 q̇)``, i.e.
-``v_s = 0.01 rad/s``), to be connected to ``plant.get_applied_generalized_force_input_port()`` of the simulated
-(true) plant only. The nominal model a controller believes in does not contain it, so it acts as unmodeled dynamics.
+:class:`JointFriction` outputs the generalized force of the project's one friction law
+(:mod:`fl_drake.world._friction_law`, the page ``docs/friction.md``)::
 
-Sign convention: positive ``b`` and ``f_c`` dissipate (the force opposes q̇); negative values are allowed and inject
-energy (the DFKI robustness benchmark sweeps ``b ∈ [−0.1, 0.1]`` and ``cf ∈ [−0.2, 0.2]``). The force is 0 at
-``q̇ = 0`` and odd in q̇.
+    τ_f = −(b ⊙ q̇ + f_c ⊙ s(q̇ / v_s)),    s(x) = (2/π) arctan(x),    v_s = 0.01 rad/s by default,
 
-The smoothing replaces the discontinuous ``f_c·sign(q̇)``: tanh reaches 76 % of ``f_c`` at ``|q̇| = v_s`` and 99.5 %
-at ``3 v_s``; arctan reaches ``(π/4) f_c`` at ``v_s`` and tends to ``(π/2) f_c``. It keeps the simulation free of
-chattering with a fixed-step discrete plant. The friction force is a direct-feedthrough function of the plant state;
-for a discrete plant the state output does not depend on the applied force, so this closes no algebraic loop.
-Friction is evaluated explicitly at the step's state ``(q_k, v_k)`` by the discrete plant (unlike a joint's own
-damping, which Drake's discrete solver treats implicitly and requires to be >= 0).
+to be connected to ``plant.get_applied_generalized_force_input_port()`` of the simulated (true) plant only. The
+nominal model a controller believes in does not contain it, so it acts as unmodeled dynamics. f_c is the level the
+force tends to at speed [N·m]; DFKI's ``cf·arctan(100 q̇)`` is ``f_c = (π/2)·cf`` with the default v_s.
+
+Sign convention: positive ``b`` and ``f_c`` dissipate (the force opposes q̇). :class:`FrictionParameters` refuses
+negative values unless ``allow_negative=True`` (energy-injecting friction, which the DFKI robustness benchmark sweeps,
+``b ∈ [−0.1, 0.1]``; :class:`~fl_drake.Disturbances` sets it). The force is 0 at ``q̇ = 0`` and odd in q̇.
+
+The friction force is a direct-feedthrough function of the plant state; for a discrete plant the state output does
+not depend on the applied force, so this closes no algebraic loop. Friction is evaluated explicitly at the step's
+state ``(q_k, v_k)`` by the discrete plant (unlike a joint's own damping, e.g. the Pendubot's ``b1, b2``, which
+Drake's discrete solver treats implicitly and requires to be >= 0; :meth:`FrictionParameters.of_pendubot` states
+that damping in this law's terms).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from fl_drake import _validation as v
-from fl_drake.choices import CoulombProfile
+from fl_drake.world._friction_law import DEFAULT_SMOOTHING_VELOCITY, _torque, coefficients
 
 __all__ = ["FrictionParameters", "JointFriction"]
 
@@ -37,37 +40,46 @@ _STURZ_2017_COULOMB = (0.31909, 0.18130, 0.07302, 0.17671, 0.03463, 0.13391, 0.0
 
 @dataclass(frozen=True)
 class FrictionParameters:
-    """Viscous and smooth Coulomb friction per joint velocity.
+    """Viscous and smooth Coulomb friction per joint velocity, in the one law of ``docs/friction.md``.
 
-    ``tau_f = -(viscous ⊙ q̇ + coulomb ⊙ s(q̇ / smoothing_velocity))`` with ``s`` = tanh or arctan (``profile``).
-    Positive coefficients dissipate; negative ones inject energy (see the module docstring).
+    ``tau_f = -(viscous ⊙ q̇ + coulomb ⊙ s(q̇ / smoothing_velocity))`` with ``s(x) = (2/π) arctan(x)``.
 
     Parameters
     ----------
-    viscous : tuple of float
-        Viscous coefficients b [N·m·s/rad], one per velocity, each finite (either sign).
-    coulomb : tuple of float
-        Coulomb friction levels f_c [N·m], one per velocity, each finite (either sign).
+    viscous : float or tuple of float
+        Viscous coefficients b [N·m·s/rad], one per velocity, each finite and >= 0 (any sign with
+        ``allow_negative``); a scalar is broadcast to the length of ``coulomb``.
+    coulomb : float or tuple of float
+        Coulomb levels f_c [N·m] (the force at speed), one per velocity, each finite and >= 0 (any sign with
+        ``allow_negative``); a scalar is broadcast to the length of ``viscous``.
     smoothing_velocity : float
-        v_s [rad/s], finite and > 0: the velocity scale of the function that smooths sign(q̇).
-    profile : CoulombProfile
-        ``"tanh"`` (default: the force tends to ``f_c``) or ``"arctan"`` (DFKI's law: tends to ``(π/2) f_c``).
+        v_s [rad/s], finite and > 0: the velocity scale of the smooth sign (default 0.01, DFKI's).
+    allow_negative : bool
+        Accept negative coefficients (they inject energy; the DFKI benchmark sweeps them).
     """
 
     viscous: tuple[float, ...]
     coulomb: tuple[float, ...]
-    smoothing_velocity: float = 0.01
-    profile: CoulombProfile = CoulombProfile.TANH
+    smoothing_velocity: float = DEFAULT_SMOOTHING_VELOCITY
+    allow_negative: bool = False
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        for name in ("viscous", "coulomb"):
-            object.__setattr__(self, name, v.real_tuple(owner, name, getattr(self, name)))
-        if len(self.viscous) != len(self.coulomb):
-            raise v.fail(owner, "coulomb", f"{len(self.viscous)} values (as many as viscous)", self.coulomb)
+        signed = v.boolean(owner, "allow_negative", self.allow_negative)
+        object.__setattr__(self, "allow_negative", signed)
+        b = coefficients(owner, "viscous", self.viscous, unit="N·m·s/rad", allow_negative=signed)
+        f_c = coefficients(owner, "coulomb", self.coulomb, unit="N·m", allow_negative=signed)
+        if isinstance(b, float) and isinstance(f_c, float):
+            raise v.fail(owner, "viscous", "a sequence (one value per joint) for viscous or coulomb, or both",
+                         self.viscous)
+        b = (b,) * len(f_c) if isinstance(b, float) else b
+        f_c = (f_c,) * len(b) if isinstance(f_c, float) else f_c
+        if len(b) != len(f_c):
+            raise v.fail(owner, "coulomb", f"{len(b)} values (as many as viscous)", self.coulomb)
+        object.__setattr__(self, "viscous", b)
+        object.__setattr__(self, "coulomb", f_c)
         object.__setattr__(self, "smoothing_velocity",
                            v.positive(owner, "smoothing_velocity", self.smoothing_velocity, unit="rad/s"))
-        object.__setattr__(self, "profile", v.choice(owner, "profile", self.profile, CoulombProfile))
 
     @property
     def num_velocities(self) -> int:
@@ -84,26 +96,45 @@ class FrictionParameters:
         no copy of the paper was available to check them). They were identified on an **iiwa 14 R820**, not the
         iiwa 7; the drives and gears of the two are of the same family, so they serve as an order of magnitude for
         the iiwa 7, not as its identified friction: viscous 0.10-0.37 N·m·s/rad and Coulomb 0.03-0.32 N·m.
-        Smoothing velocity 0.01 rad/s (about 0.6 deg/s).
+        Smoothing velocity 0.01 rad/s (about 0.6 deg/s), the law's default.
         """
-        return cls(viscous=_STURZ_2017_VISCOUS, coulomb=_STURZ_2017_COULOMB, smoothing_velocity=0.01)
+        return cls(viscous=_STURZ_2017_VISCOUS, coulomb=_STURZ_2017_COULOMB)
+
+    @classmethod
+    def of_pendubot(cls, params: object) -> FrictionParameters:
+        """The Pendubot's own joint damping ``b1, b2`` in this law's terms: viscous ``(b1, b2)``, Coulomb 0.
+
+        The true plant applies ``b1, b2`` as Drake joint damping (from the model file, treated implicitly by the
+        discrete solver), not through :class:`JointFriction`; the force is the same, ``−(b1 q̇1, b2 q̇2)``.
+
+        Parameters
+        ----------
+        params : PendubotParameters
+            The Pendubot (its ``b1, b2`` [N·m·s/rad], >= 0).
+        """
+        from fl_drake.models import PendubotParameters
+
+        v.instance(cls.__name__ + ".of_pendubot", "params", params, PendubotParameters)
+        return cls(viscous=(params.b1, params.b2), coulomb=(0.0, 0.0))
 
     def generalized_force(self, qdot: np.ndarray) -> np.ndarray:
         """The friction generalized force ``-(b ⊙ q̇ + f_c ⊙ s(q̇ / v_s))``.
 
         Parameters
         ----------
-        qdot : (nv,) array
+        qdot : (nv,) or (N, nv) array
             Joint velocities [rad/s].
 
         Returns
         -------
-        (nv,) array
-            Generalized friction force [N·m].
+        numpy.ndarray
+            Generalized friction force [N·m], the shape of ``qdot``.
         """
         qdot = np.asarray(qdot, dtype=float)
-        smooth = np.tanh if self.profile == CoulombProfile.TANH else np.arctan
-        return -(np.asarray(self.viscous) * qdot + np.asarray(self.coulomb) * smooth(qdot / self.smoothing_velocity))
+        if qdot.shape[-1:] != (self.num_velocities,):
+            raise v.fail(type(self).__name__ + ".generalized_force", "qdot",
+                         f"an array of {self.num_velocities} velocities (last axis) [rad/s]", qdot)
+        return _torque(qdot, np.asarray(self.viscous), np.asarray(self.coulomb), self.smoothing_velocity)
 
 
 class JointFriction(LeafSystem):
@@ -114,7 +145,8 @@ class JointFriction(LeafSystem):
     input ``plant_state`` : (nq + nv,)
         The plant's state ``(q, v)``; only ``v`` is used.
     output ``generalized_force`` : (nv,)
-        ``-(b ⊙ v + f_c ⊙ s(v / v_s))`` [N·m]; connect to ``plant.get_applied_generalized_force_input_port()``.
+        ``-(b ⊙ v + f_c ⊙ s(v / v_s))`` [N·m], ``s = (2/π) arctan``; connect to
+        ``plant.get_applied_generalized_force_input_port()``.
 
     Parameters
     ----------
@@ -152,6 +184,7 @@ class JointFriction(LeafSystem):
         self._nq = int(num_positions)
         self._nv = int(num_velocities)
         self._params = params
+        self._law = (np.asarray(params.viscous), np.asarray(params.coulomb), params.smoothing_velocity)
         self._plant_state_port = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
         self._generalized_force_port = self.DeclareVectorOutputPort(
             "generalized_force",
@@ -175,4 +208,4 @@ class JointFriction(LeafSystem):
 
     def _calc_generalized_force(self, context: Context, output: BasicVector) -> None:
         velocity = self._plant_state_port.Eval(context)[self._nq :]
-        output.SetFromVector(self._params.generalized_force(velocity))
+        output.SetFromVector(_torque(velocity, *self._law))
