@@ -1,4 +1,5 @@
-"""The planner's analytic Jacobians against AutoDiff and central differences, with and without GP residuals."""
+"""The planner's analytic Jacobians against AutoDiff and central differences, with and without GP residuals, for the
+Pendubot and the acrobot layout."""
 
 from __future__ import annotations
 
@@ -31,6 +32,10 @@ CASES = {
     "default": PendubotDynamics(PendubotParameters()),
     "default+gp": PendubotDynamics(PendubotParameters(), _random_gp(0, 2.0), _random_gp(1, 0.5)),
     "dfki_c0+gp": PendubotDynamics(PendubotParameters.dfki_c0(), _random_gp(2, 3.0), _random_gp(3, 1.0)),
+    # the acrobot: the same robot with the elbow actuated (its passive-row inertia M11(q2) has its own partials)
+    "acrobot_dfki_c0": PendubotDynamics(PendubotParameters.dfki_c0(), actuated_joint=1),
+    "acrobot_default+gp": PendubotDynamics(PendubotParameters(b1=0.02, b2=0.03), _random_gp(4, 2.0), _random_gp(5, 0.5),
+                                           actuated_joint=1),
 }
 
 

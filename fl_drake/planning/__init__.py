@@ -1,5 +1,5 @@
-"""Swing-up planning: closed-form Pendubot dynamics with learned residuals, Hermite–Simpson collocation (fast, or
-Drake's ``DirectCollocation`` as a cross-check), Drake's TVLQR."""
+"""Swing-up planning: closed-form Pendubot / acrobot dynamics with learned residuals, Hermite–Simpson collocation
+(fast, or Drake's ``DirectCollocation`` as a cross-check), Drake's TVLQR."""
 
 from fl_drake.planning.collocation_base import CollocationProgram
 from fl_drake.planning.config import SwingUpConfig
@@ -7,8 +7,11 @@ from fl_drake.planning.drake_transcription import DrakeCollocationTranscription
 from fl_drake.planning.gradient_check import GradientCheck, check_planner_gradients
 from fl_drake.planning.plan import PlanningAttempt, SwingUpPlan
 from fl_drake.planning.residual_dynamics import (
+    ACROBOT,
+    PENDUBOT,
     PendubotDynamics,
     PendubotResidualDynamics_,
+    actuated_joint_of_plant,
     pendubot_parameters_from_plant,
 )
 from fl_drake.planning.stabilization import (
@@ -24,12 +27,14 @@ from fl_drake.planning.swing_up import (
 from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 __all__ = [
+    "ACROBOT",
     "CollocationProgram",
     "DrakeCollocationTranscription",
     "FeedbackConfig",
     "FeedbackSchedule",
     "GradientCheck",
     "HermiteSimpsonTranscription",
+    "PENDUBOT",
     "PendubotDynamics",
     "PendubotResidualDynamics_",
     "PlanningAttempt",
@@ -37,6 +42,7 @@ __all__ = [
     "SwingUpConfig",
     "SwingUpPlan",
     "SwingUpPlanner",
+    "actuated_joint_of_plant",
     "check_planner_gradients",
     "pendubot_parameters_from_plant",
     "sampled_plan_torque",

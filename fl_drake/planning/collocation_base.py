@@ -5,7 +5,8 @@ shared by the N − 1 intervals (T = (N − 1) h), knot states x_k = (q1, q2, q�
 [N·m] or q̈_a [rad/s²], ``SwingUpConfig.input_kind``). :class:`CollocationProgram` holds what only depends on the
 problem -- the variable bounds and scales, the interior torque-bound points, the cached evaluation of the knot
 dynamics and torques, the cost of :func:`~fl_drake.planning.costs.plan_cost` and the torque along the cubic-Hermite /
-first-order-hold interpolation -- so that the fast transcription
+first-order-hold interpolation; the power of the ``energy`` and ``leaderboard`` costs is that of the model's
+actuated joint, q̇_a τ -- so that the fast transcription
 (:class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription`) and Drake's
 (:class:`~fl_drake.planning.drake_transcription.DrakeCollocationTranscription`) pose the same problem and differ
 only in how the dynamics are transcribed and differentiated.
@@ -33,6 +34,8 @@ __all__ = ["ACCELERATION_SCALE", "CollocationProgram"]
 
 ACCELERATION_SCALE = 20.0
 """Scale of q̈_a decision values [rad/s²] (SNOPT sees every variable divided by its scale)."""
+_ACTUATED_FIRST = np.array([0, 1, 3, 2, 4])
+"""Column order of (x_k, u_k) with the elbow velocity where the costs read the actuated one (an involution)."""
 
 
 class CollocationProgram(ABC):
@@ -247,8 +250,14 @@ class CollocationProgram(ABC):
         """
         e = self.evaluate(z)
         cfg = self._config
-        value, dh, dW = plan_cost(cfg.cost, e.h, e.X, e.tau, e.tau_jacobian, cfg.time_weight,
-                                  cfg.effort_regularization, cfg.power_smoothing)
+        if self._dynamics.actuated_joint == 0:
+            value, dh, dW = plan_cost(cfg.cost, e.h, e.X, e.tau, e.tau_jacobian, cfg.time_weight,
+                                      cfg.effort_regularization, cfg.power_smoothing)
+        else:  # the costs read the actuated velocity (power q̇_a τ) in column 2: swap q̇1, q̇2 in and out
+            swap = _ACTUATED_FIRST
+            value, dh, dW = plan_cost(cfg.cost, e.h, e.X[:, swap[:4]], e.tau, e.tau_jacobian[:, swap],
+                                      cfg.time_weight, cfg.effort_regularization, cfg.power_smoothing)
+            dW = dW[:, swap]
         gp = self._dynamics.residual
         if cfg.residual_variance_weight > 0.0 and self._acceleration and gp is not None and gp.n_samples:
             ratio, dratio = gp.variance_ratio_with_gradient(np.column_stack([e.X, e.U]))

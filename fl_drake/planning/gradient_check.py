@@ -8,6 +8,7 @@ Two levels, at seeded random points:
 2. the program's vectorised constraint Jacobian and cost gradient (:class:`HermiteSimpsonTranscription`) against
    central finite differences of their own values, for both input kinds and every cost.
 
+Either robot layout is checked, the model's ``actuated_joint`` (the Pendubot's shoulder or the acrobot's elbow).
 Errors are mixed absolute/relative: |a − b| / max(1, |b|) elementwise.
 """
 
@@ -97,7 +98,7 @@ def check_planner_gradients(
     Parameters
     ----------
     dynamics : PendubotDynamics
-        The model (with or without the residual GPs ε_u, ε_a).
+        The model (with or without the residual GPs ε_u, ε_a; Pendubot or acrobot).
     config : SwingUpConfig, optional
         Knots, torque sub-points and cost parameters of the transcription to check (its ``input_kind`` and
         ``cost`` are overridden: every combination is checked); defaults to ``SwingUpConfig(num_knots=7)``.

@@ -1,10 +1,12 @@
-"""Vectorised closed-form Pendubot dynamics with analytic Jacobians, for many points at once (float arrays only).
+"""Vectorised closed-form Pendubot / acrobot dynamics with analytic Jacobians, for many points at once (floats only).
 
 The model is the one of :class:`~fl_drake.planning.residual_dynamics.PendubotDynamics` (same equations, see its
 module docstring), evaluated on ``m`` points in one call: every function takes states ``X`` of shape ``(m, 4)``
 = (q1, q2, q̇1, q̇2) [rad, rad/s] and inputs ``U`` of shape ``(m,)`` and returns values and Jacobians with the
 leading point axis. The learned residuals enter with their posterior mean and its analytic gradient
-(``OnlineGaussianProcess.mean_gradient``).
+(``OnlineGaussianProcess.mean_gradient``). The actuated joint is the model's ``actuated_joint`` (0 = shoulder, the
+Pendubot; 1 = elbow, the acrobot, whose passive-row inertia M_uu = M11(q2) contributes its own q2 partials); inputs U
+(torque or q̈_a) and the residuals' last input refer to that joint.
 
 Used by the collocation transcription (:mod:`fl_drake.planning.transcription`), which needs f, ∂f/∂x, ∂f/∂u and
 τ, ∂τ/∂x, ∂τ/∂u at every knot, collocation midpoint and torque sub-point per solver iteration.
@@ -72,7 +74,8 @@ def gp_mean_and_jacobian(gp: OnlineGaussianProcess, Z: np.ndarray) -> tuple[np.n
 
 
 class _Terms:
-    """M̄, n̄, M_au, n_u and their partial derivatives at m states, from the parameters of a PendubotDynamics."""
+    """M̄, n̄, M_au, M_uu, n_u and their partial derivatives at m states, from a PendubotDynamics (a = its actuated
+    joint, u the passive one; every mass term depends on q2 only, so its partials are the column ∂/∂q2)."""
 
     def __init__(self, dynamics: PendubotDynamics, X: np.ndarray) -> None:
         p = dynamics.params
@@ -85,24 +88,38 @@ class _Terms:
         s1, c1, s2, c2 = np.sin(q1), np.cos(q1), np.sin(q2), np.cos(q2)
         s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)
         m = X.shape[0]
-        self.j2 = j2
-        self.m_aa = j1 + j2 + p.m2 * p.l1**2 + 2.0 * h * c2
+        m_11 = j1 + j2 + p.m2 * p.l1**2 + 2.0 * h * c2
         self.m_au = j2 + h * c2
         dm_au = np.zeros((m, 4))
         dm_au[:, 1] = -h * s2
         w = 2.0 * v1 * v2 + v2 * v2
-        self.n_a = -h * s2 * w + g1 * s1 + g2 * s12 + p.b1 * v1
-        self.n_u = h * s2 * v1 * v1 + g2 * s12 + p.b2 * v2
-        dn_a = np.column_stack([g1 * c1 + g2 * c12, -h * c2 * w + g2 * c12, -2.0 * h * s2 * v2 + p.b1,
+        n_1 = -h * s2 * w + g1 * s1 + g2 * s12 + p.b1 * v1
+        n_2 = h * s2 * v1 * v1 + g2 * s12 + p.b2 * v2
+        dn_1 = np.column_stack([g1 * c1 + g2 * c12, -h * c2 * w + g2 * c12, -2.0 * h * s2 * v2 + p.b1,
                                 -2.0 * h * s2 * (v1 + v2)])
-        dn_u = np.column_stack([g2 * c12, h * c2 * v1 * v1 + g2 * c12, 2.0 * h * s2 * v1, np.full(m, p.b2)])
-        self.dm_au, self.dn_u = dm_au, dn_u
-        self.m_bar = self.m_aa - self.m_au**2 / j2
-        self.n_bar = self.n_a - self.m_au * self.n_u / j2
-        dm_bar = np.zeros((m, 4))
-        dm_bar[:, 1] = -2.0 * h * s2 * (1.0 - self.m_au / j2)
-        self.dm_bar = dm_bar
-        self.dn_bar = dn_a - (dm_au * self.n_u[:, None] + self.m_au[:, None] * dn_u) / j2
+        dn_2 = np.column_stack([g2 * c12, h * c2 * v1 * v1 + g2 * c12, 2.0 * h * s2 * v1, np.full(m, p.b2)])
+        self.dm_au = dm_au
+        if dynamics.actuated_joint == 0:  # Pendubot: M_uu = J2 is constant
+            self.m_uu, self.dm_uu = j2, None
+            self.n_u, dn_a, self.dn_u = n_2, dn_1, dn_2
+            self.m_bar = m_11 - self.m_au**2 / j2
+            self.n_bar = n_1 - self.m_au * self.n_u / j2
+            dm_bar = np.zeros((m, 4))
+            dm_bar[:, 1] = -2.0 * h * s2 * (1.0 - self.m_au / j2)
+            self.dm_bar = dm_bar
+            self.dn_bar = dn_a - (dm_au * self.n_u[:, None] + self.m_au[:, None] * self.dn_u) / j2
+            return
+        # acrobot: M_aa = J2 constant, M_uu = M11(q2)
+        self.m_uu = m_11
+        self.dm_uu = np.zeros((m, 4))
+        self.dm_uu[:, 1] = -2.0 * h * s2
+        self.n_u, dn_a, self.dn_u = n_1, dn_2, dn_1
+        ratio = self.m_au / m_11
+        self.m_bar = j2 - self.m_au * ratio
+        self.n_bar = n_2 - ratio * self.n_u
+        dratio = (dm_au - ratio[:, None] * self.dm_uu) / m_11[:, None]  # ∂(M_au / M_uu)
+        self.dm_bar = -(dm_au * ratio[:, None] + self.m_au[:, None] * dratio)
+        self.dn_bar = dn_a - (dratio * self.n_u[:, None] + ratio[:, None] * self.dn_u)
 
 
 def _plus_residual(gp: OnlineGaussianProcess | None, X: np.ndarray, A: np.ndarray, value: np.ndarray,
@@ -116,32 +133,37 @@ def _plus_residual(gp: OnlineGaussianProcess | None, X: np.ndarray, A: np.ndarra
 
 def _passive(dynamics: PendubotDynamics, terms: _Terms, X: np.ndarray, A: np.ndarray):
     """q̈_u = −(n_u + M_au a)/M_uu + ε_u(x, a) and its partials (m,), (m, 4), (m,) for actuated accelerations a."""
-    j2 = terms.j2
-    qdd_u = -(terms.n_u + terms.m_au * A) / j2
-    d_x = -(terms.dn_u + terms.dm_au * A[:, None]) / j2
-    d_a = -terms.m_au / j2
+    m_uu = terms.m_uu
+    qdd_u = -(terms.n_u + terms.m_au * A) / m_uu
+    if terms.dm_uu is None:
+        d_x = -(terms.dn_u + terms.dm_au * A[:, None]) / m_uu
+    else:
+        d_x = -(terms.dn_u + terms.dm_au * A[:, None] + qdd_u[:, None] * terms.dm_uu) / m_uu[:, None]
+    d_a = -terms.m_au / m_uu
     return _plus_residual(dynamics.residual, X, A, qdd_u, d_x, d_a)
 
 
 def _state_derivative(
     X: np.ndarray, qdd_a: np.ndarray, qdd_u: np.ndarray, da_x: np.ndarray | None, du_x: np.ndarray,
-    da_u: np.ndarray | float, du_u: np.ndarray
+    da_u: np.ndarray | float, du_u: np.ndarray, actuated: int = 0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ẋ = (q̇1, q̇2, q̈_a, q̈_u) (m, 4) and its Jacobians (m, 4, 4), (m, 4) from the accelerations' partials.
+    """ẋ = (q̇1, q̇2, q̈1, q̈2) (m, 4) and its Jacobians (m, 4, 4), (m, 4) from the actuated and passive accelerations'
+    partials (rows 2 + ``actuated`` and 3 − ``actuated``).
 
     ``da_x`` None: q̈_a does not depend on x; ``da_u`` may be a scalar.
     """
     m = X.shape[0]
-    F = np.column_stack([X[:, 2], X[:, 3], qdd_a, qdd_u])
+    ra, ru = 2 + actuated, 3 - actuated
+    F = np.column_stack([X[:, 2], X[:, 3], qdd_a, qdd_u] if actuated == 0 else [X[:, 2], X[:, 3], qdd_u, qdd_a])
     Fx = np.zeros((m, 4, 4))
     Fx[:, 0, 2] = 1.0
     Fx[:, 1, 3] = 1.0
     if da_x is not None:
-        Fx[:, 2, :] = da_x
-    Fx[:, 3, :] = du_x
+        Fx[:, ra, :] = da_x
+    Fx[:, ru, :] = du_x
     Fu = np.zeros((m, 4))
-    Fu[:, 2] = da_u
-    Fu[:, 3] = du_u
+    Fu[:, ra] = da_u
+    Fu[:, ru] = du_u
     return F, Fx, Fu
 
 
@@ -175,7 +197,7 @@ def pfl_dynamics_and_jacobians(
     X, U = _as_points(X, U)
     terms = _Terms(dynamics, X)
     qdd_u, d_x, d_u = _passive(dynamics, terms, X, U)
-    return _state_derivative(X, U, qdd_u, None, d_x, 1.0, d_u)
+    return _state_derivative(X, U, qdd_u, None, d_x, 1.0, d_u, dynamics.actuated_joint)
 
 
 def torque_dynamics_and_jacobians(
@@ -190,7 +212,7 @@ def torque_dynamics_and_jacobians(
     X : numpy.ndarray
         ``(m, 4)`` states.
     U : numpy.ndarray
-        ``(m,)`` shoulder torques [N·m].
+        ``(m,)`` torques on the actuated joint [N·m].
 
     Returns
     -------
@@ -203,7 +225,8 @@ def torque_dynamics_and_jacobians(
     da_x = -(terms.dn_bar + terms.dm_bar * qdd_a[:, None]) / terms.m_bar[:, None]
     da_u = 1.0 / terms.m_bar
     qdd_u, du_x, du_a = _passive(dynamics, terms, X, qdd_a)
-    return _state_derivative(X, qdd_a, qdd_u, da_x, du_x + du_a[:, None] * da_x, da_u, du_a * da_u)
+    return _state_derivative(X, qdd_a, qdd_u, da_x, du_x + du_a[:, None] * da_x, da_u, du_a * da_u,
+                             dynamics.actuated_joint)
 
 
 def pfl_torque_and_jacobians(

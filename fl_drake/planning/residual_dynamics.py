@@ -1,93 +1,49 @@
-"""Closed-form Pendubot dynamics (nominal model + learned passive residual ε_u), for float and AutoDiffXd.
+"""Closed-form Pendubot / acrobot dynamics (nominal model + learned passive residual ε_u), for float and AutoDiffXd.
 
-The Pendubot of :func:`fl_drake.models.add_pendubot`: q = (q_a, q_u) = (shoulder, elbow), q = 0 hanging down, q_u
-relative to link 1, both joints about the world y axis, viscous damping b in each joint. With joint-referred link
-inertias J1 = I1 + m1 lc1², J2 = I2 + m2 lc2² and c2 = cos q2, s2 = sin q2 ::
+The double pendulum of :func:`fl_drake.models.add_pendubot`: q = (q1, q2) = (shoulder, elbow), q = 0 hanging down,
+q2 relative to link 1, both joints about the world y axis, viscous damping b in each joint. With joint-referred link
+inertias J1 = I1 + m1 lc1², J2 = I2 + m2 lc2², h = m2 l1 lc2 and c2 = cos q2, s2 = sin q2 ::
 
-    M(q) = [[J1 + J2 + m2 l1² + 2 m2 l1 lc2 c2,  J2 + m2 l1 lc2 c2],
-            [J2 + m2 l1 lc2 c2,                 J2               ]]
+    M(q) = [[J1 + J2 + m2 l1² + 2 h c2,  J2 + h c2],
+            [J2 + h c2,                 J2       ]]
     n(q, v) = C(q, v) v + g(q) + b ∘ v,  with
-    C(q, v) v = [-m2 l1 lc2 s2 (2 v1 v2 + v2²),  m2 l1 lc2 s2 v1²]
+    C(q, v) v = [-h s2 (2 v1 v2 + v2²),  h s2 v1²]
     g(q) = [(m1 lc1 + m2 l1) g sin q1 + m2 lc2 g sin(q1 + q2),  m2 lc2 g sin(q1 + q2)]
 
-so that M q̈ + n = (τ, 0). The planner's model eliminates q̈_u from the passive row (the collocated form):
-q̈_a = M̄⁻¹(τ − n̄) with M̄ = M_aa − M_au M_uu⁻¹ M_ua, n̄ = n_a − M_au M_uu⁻¹ n_u, and
-q̈_u = −M_uu⁻¹(n_u + M_ua q̈_a) + ε_u(q, q̇, q̈_a), where ε_u is the mean of a GP on X_u = (q, q̇, q̈_a) (5 inputs,
-1 output), entering AutoDiff evaluations with its analytic gradient (``gp.mean_gradient``).
+One joint is actuated (``actuated_joint`` a: 0 = shoulder, the Pendubot; 1 = elbow, the acrobot), the other,
+u = 1 − a, is passive: M q̈ + n = τ e_a. The planner's model eliminates q̈_u from the passive row (the collocated
+form): q̈_a = M̄⁻¹(τ − n̄) with M̄ = M_aa − M_au M_uu⁻¹ M_ua, n̄ = n_a − M_au M_uu⁻¹ n_u, and
+q̈_u = −M_uu⁻¹(n_u + M_ua q̈_a) + ε_u(q, q̇, q̈_a), where ε_u is the mean of a GP on X_u = (q1, q2, q̇1, q̇2, q̈_a)
+(5 inputs, 1 output; q̈_a the *actuated* joint's acceleration), entering AutoDiff evaluations with its analytic
+gradient (``gp.mean_gradient``). For the Pendubot M_uu = M22 = J2 is constant; for the acrobot
+M_uu = M11 = J1 + J2 + m2 l1² + 2 h c2 depends on q2.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, LeafSystem_
+from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from fl_drake.learning.gaussian_process import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters
+from fl_drake.planning._plant_parameters import actuated_joint_of_plant, pendubot_parameters_from_plant
 
 __all__ = [
+    "ACROBOT",
+    "PENDUBOT",
     "PendubotDynamics",
     "PendubotResidualDynamics",
     "PendubotResidualDynamics_",
+    "actuated_joint_of_plant",
     "pendubot_parameters_from_plant",
 ]
 
-
-def pendubot_parameters_from_plant(
-    plant: MultibodyPlant, context: Context, template: PendubotParameters | None = None
-) -> PendubotParameters:
-    """Read the planar Pendubot parameters that a (possibly perturbed) plant context holds.
-
-    Mass, COM distance (``-p_com_z``) and central inertia about the joint axis (``I_yy``) of ``link1``/``link2``,
-    joint damping, link length l1 (elbow frame on link 1), gravity and the shoulder effort limit come from the
-    plant and ``context``; l2 (kinematic only) comes from ``template``.
-
-    Parameters
-    ----------
-    plant : MultibodyPlant
-        Finalized plant holding exactly one Pendubot of :func:`fl_drake.models.add_pendubot`.
-    context : Context
-        A context of ``plant`` (e.g. one changed by :func:`fl_drake.perturbation.perturb_inertial_parameters`).
-    template : PendubotParameters, optional
-        Supplies ``l2``; defaults to ``PendubotParameters()``.
-
-    Returns
-    -------
-    PendubotParameters
-        The parameters the closed-form model needs.
-
-    Raises
-    ------
-    ValueError
-        If the plant is not a Pendubot (no bodies ``link1``/``link2`` or joints ``shoulder``/``elbow``).
-    """
-    for name in ("link1", "link2"):
-        if not plant.HasBodyNamed(name):
-            raise ValueError(f"plant: expected a Pendubot with a body {name!r}, received a plant without it")
-    for name in ("shoulder", "elbow"):
-        if not plant.HasJointNamed(name):
-            raise ValueError(f"plant: expected a Pendubot with a joint {name!r}, received a plant without it")
-    base = PendubotParameters() if template is None else template
-    values = {}
-    for i, name in ((1, "link1"), (2, "link2")):
-        inertia = plant.GetBodyByName(name).CalcSpatialInertiaInBodyFrame(context)
-        mass = float(inertia.get_mass())
-        com = np.asarray(inertia.get_com())
-        about_origin = inertia.CalcRotationalInertia().CopyToFullMatrix3()
-        central = about_origin - mass * (np.dot(com, com) * np.eye(3) - np.outer(com, com))
-        values[f"m{i}"] = mass
-        values[f"lc{i}"] = float(-com[2])
-        values[f"I{i}"] = float(central[1, 1])
-    shoulder, elbow = plant.GetJointByName("shoulder"), plant.GetJointByName("elbow")
-    values["b1"] = float(shoulder.GetDampingVector(context)[0])
-    values["b2"] = float(elbow.GetDampingVector(context)[0])
-    values["l1"] = float(-elbow.frame_on_parent().GetFixedPoseInBodyFrame().translation()[2])
-    values["gravity"] = float(-plant.gravity_field().gravity_vector()[2])
-    actuator = plant.get_joint_actuator(plant.GetJointActuatorIndices()[0])
-    values["torque_limit"] = float(actuator.effort_limit())
-    return PendubotParameters(l2=base.l2, **values)
+PENDUBOT = 0
+"""``actuated_joint`` of the Pendubot: the shoulder (q1) is actuated, the elbow passive."""
+ACROBOT = 1
+"""``actuated_joint`` of the acrobot: the elbow (q2) is actuated, the shoulder passive."""
 
 
 def _as_autodiff(value) -> AutoDiffXd:
@@ -112,7 +68,7 @@ def _gp_mean(gp: OnlineGaussianProcess, z: np.ndarray):
 
 
 class PendubotDynamics:
-    """Nominal closed-form Pendubot dynamics plus an optional learned passive-acceleration residual ε_u.
+    """Nominal closed-form Pendubot / acrobot dynamics plus an optional learned passive-acceleration residual ε_u.
 
     Every method accepts scalars/arrays of ``float`` or ``AutoDiffXd`` (the arrays are ``(2,)`` per argument;
     the float methods also broadcast over leading sample axes when ``residual`` is None, see
@@ -121,13 +77,22 @@ class PendubotDynamics:
     Parameters
     ----------
     params : PendubotParameters
-        The model's parameters (e.g. the nominal ones from :func:`pendubot_parameters_from_plant`).
+        The model's parameters (e.g. the nominal ones from :func:`pendubot_parameters_from_plant`);
+        ``torque_limit`` is the actuated joint's.
     residual : OnlineGaussianProcess, optional
         ε_u: GP with input (q1, q2, q̇1, q̇2, q̈_a) [rad, rad/s, rad/s²] and output the passive-acceleration
         residual [rad/s²]. None = nominal model only.
     actuated_residual : OnlineGaussianProcess, optional
         ε_a: GP with the same input and output the actuated-row torque the nominal collocated model misses
         [N·m] (τ = M̄ q̈_a + n̄ + ε_a); it enters :meth:`pfl_torque` only. None = no actuated residual.
+    actuated_joint : int
+        Which joint carries the torque: 0 = the shoulder (the Pendubot, default), 1 = the elbow (the acrobot).
+        q̈_a, τ, ε_a refer to this joint, q̈_u and ε_u to the other one.
+
+    Raises
+    ------
+    ValueError
+        On a wrong type of ``params`` or of a GP, a GP of the wrong dimensions, or ``actuated_joint`` not 0 or 1.
     """
 
     def __init__(
@@ -135,9 +100,14 @@ class PendubotDynamics:
         params: PendubotParameters,
         residual: OnlineGaussianProcess | None = None,
         actuated_residual: OnlineGaussianProcess | None = None,
+        actuated_joint: int = PENDUBOT,
     ) -> None:
         if not isinstance(params, PendubotParameters):
             raise ValueError(f"params: expected PendubotParameters, received {type(params).__name__}")
+        if (isinstance(actuated_joint, bool) or not isinstance(actuated_joint, int | np.integer)
+                or actuated_joint not in (0, 1)):
+            raise ValueError(f"PendubotDynamics.actuated_joint: expected 0 (shoulder actuated, the Pendubot) or 1 "
+                             f"(elbow actuated, the acrobot), received {actuated_joint!r}")
         for name, gp in (("residual", residual), ("actuated_residual", actuated_residual)):
             if gp is None:
                 continue
@@ -151,6 +121,7 @@ class PendubotDynamics:
         self.params = params
         self.residual = residual
         self.actuated_residual = actuated_residual
+        self._actuated = int(actuated_joint)
         p = params
         self._j1 = p.I1 + p.m1 * p.lc1**2
         self._j2 = p.I2 + p.m2 * p.lc2**2
@@ -158,8 +129,29 @@ class PendubotDynamics:
         self._g1 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.gravity
         self._g2 = p.m2 * p.lc2 * p.gravity
 
+    @property
+    def actuated_joint(self) -> int:
+        """Index of the actuated joint: 0 = shoulder (Pendubot), 1 = elbow (acrobot)."""
+        return self._actuated
+
+    @property
+    def passive_joint(self) -> int:
+        """Index of the passive joint, 1 − :attr:`actuated_joint`."""
+        return 1 - self._actuated
+
+    def with_residuals(self, residual: OnlineGaussianProcess | None = None,
+                       actuated_residual: OnlineGaussianProcess | None = None) -> PendubotDynamics:
+        """The same robot (parameters, actuated joint) with other residual GPs.
+
+        Parameters
+        ----------
+        residual, actuated_residual : OnlineGaussianProcess, optional
+            ε_u and ε_a of the new model (None = none).
+        """
+        return PendubotDynamics(self.params, residual, actuated_residual, self._actuated)
+
     def mass_matrix_entries(self, q2):
-        """(M_aa, M_au, M_uu) at elbow angle ``q2`` [rad] (M_ua = M_au) [kg·m²].
+        """(M_aa, M_au, M_uu) at elbow angle ``q2`` [rad] (M_ua = M_au) [kg·m²], a = the actuated joint.
 
         Parameters
         ----------
@@ -167,11 +159,14 @@ class PendubotDynamics:
             Elbow angle(s) [rad].
         """
         c2 = np.cos(q2)
-        m_au = self._j2 + self._h * c2
-        return self._j1 + self._j2 + self.params.m2 * self.params.l1**2 + 2.0 * self._h * c2, m_au, self._j2
+        m_12 = self._j2 + self._h * c2
+        m_11 = self._j1 + self._j2 + self.params.m2 * self.params.l1**2 + 2.0 * self._h * c2
+        if self._actuated == ACROBOT:
+            return self._j2, m_12, m_11
+        return m_11, m_12, self._j2
 
     def bias(self, q1, q2, v1, v2):
-        """(n_a, n_u) = C(q, v) v + g(q) + b ∘ v [N·m].
+        """(n_a, n_u) = C(q, v) v + g(q) + b ∘ v of the actuated and the passive joint [N·m].
 
         Parameters
         ----------
@@ -182,9 +177,19 @@ class PendubotDynamics:
         """
         s2 = np.sin(q2)
         s12 = np.sin(q1 + q2)
-        n_a = -self._h * s2 * (2.0 * v1 * v2 + v2 * v2) + self._g1 * np.sin(q1) + self._g2 * s12 + self.params.b1 * v1
-        n_u = self._h * s2 * v1 * v1 + self._g2 * s12 + self.params.b2 * v2
-        return n_a, n_u
+        n_1 = -self._h * s2 * (2.0 * v1 * v2 + v2 * v2) + self._g1 * np.sin(q1) + self._g2 * s12 + self.params.b1 * v1
+        n_2 = self._h * s2 * v1 * v1 + self._g2 * s12 + self.params.b2 * v2
+        return (n_2, n_1) if self._actuated == ACROBOT else (n_1, n_2)
+
+    def joint_accelerations(self, qdd_a, qdd_u) -> tuple:
+        """(q̈1, q̈2) from the actuated and the passive acceleration (swapped for the acrobot) [rad/s²].
+
+        Parameters
+        ----------
+        qdd_a, qdd_u : float, AutoDiffXd or numpy.ndarray
+            Actuated and passive joint accelerations [rad/s²].
+        """
+        return (qdd_u, qdd_a) if self._actuated == ACROBOT else (qdd_a, qdd_u)
 
     def actuated_acceleration(self, x, tau):
         """q̈_a = M̄⁻¹(τ − n̄) of the nominal model [rad/s²].
@@ -194,12 +199,9 @@ class PendubotDynamics:
         x : array-like
             State (q1, q2, q̇1, q̇2), (4,) or (4, N).
         tau : float, AutoDiffXd or numpy.ndarray
-            Shoulder torque [N·m].
+            Torque on the actuated joint [N·m].
         """
-        m_aa, m_au, m_uu = self.mass_matrix_entries(x[1])
-        n_a, n_u = self.bias(x[0], x[1], x[2], x[3])
-        m_bar = m_aa - m_au * m_au / m_uu
-        n_bar = n_a - m_au * n_u / m_uu
+        m_bar, n_bar = self.reduced_actuated_terms(x)
         return (tau - n_bar) / m_bar
 
     def reduced_actuated_terms(self, x):
@@ -245,21 +247,22 @@ class PendubotDynamics:
         return pred + _gp_mean(self.residual, z)
 
     def state_derivative(self, x, tau):
-        """ẋ = (q̇, q̈_a, q̈_u) under torque ``tau`` (the planner's model), ``(4,)``.
+        """ẋ = (q̇1, q̇2, q̈1, q̈2) under torque ``tau`` on the actuated joint (the planner's model), ``(4,)``.
 
         Parameters
         ----------
         x : array-like
             State (4,).
         tau : float or AutoDiffXd
-            Shoulder torque [N·m].
+            Torque on the actuated joint [N·m].
         """
         qdd_a = self.actuated_acceleration(x, tau)
         qdd_u = self.passive_acceleration(x, qdd_a)
-        return np.array([x[2], x[3], qdd_a, qdd_u], dtype=object if isinstance(x[0], AutoDiffXd) else float)
+        return np.array([x[2], x[3], *self.joint_accelerations(qdd_a, qdd_u)],
+                        dtype=object if isinstance(x[0], AutoDiffXd) else float)
 
     def pfl_state_derivative(self, x, u):
-        """ẋ under an exact collocated PFL: q̈_a = u [rad/s²], q̈_u = q̈_u^pred(u) + ε_u, ``(4,)``.
+        """ẋ under an exact collocated PFL: q̈_a = u [rad/s²], q̈_u = q̈_u^pred(u) + ε_u; (q̇1, q̇2, q̈1, q̈2), ``(4,)``.
 
         Parameters
         ----------
@@ -270,10 +273,11 @@ class PendubotDynamics:
         """
         qdd_u = self.passive_acceleration(x, u)
         dtype = object if isinstance(qdd_u, AutoDiffXd) or isinstance(u, AutoDiffXd) else float
-        return np.array([x[2], x[3], u, qdd_u], dtype=dtype)
+        return np.array([x[2], x[3], *self.joint_accelerations(u, qdd_u)], dtype=dtype)
 
     def pfl_torque(self, x, u):
-        """Collocated PFL torque M̄ u + n̄ + ε_a(q, q̇, u) of this model [N·m] (ε_a = 0 without ``actuated_residual``).
+        """Collocated PFL torque M̄ u + n̄ + ε_a(q, q̇, u) on the actuated joint [N·m] (ε_a = 0 without
+        ``actuated_residual``).
 
         Parameters
         ----------
@@ -318,9 +322,10 @@ def PendubotResidualDynamics_(T):
     class Impl(LeafSystem_[T]):
         """Continuous Pendubot model for DirectCollocation.
 
-        Ports: input ``torque`` (1,) [N·m] (or ``acceleration`` (1,) [rad/s²] with ``input_kind="acceleration"``:
-        the exact-PFL model q̈_a = u); output ``state`` (4,) = (q1, q2, q̇1, q̇2). Construct with
-        ``PendubotResidualDynamics(dynamics, input_kind="torque")``, ``dynamics`` a :class:`PendubotDynamics`.
+        Ports: input ``torque`` (1,) on the actuated joint [N·m] (or ``acceleration`` (1,) [rad/s²] with
+        ``input_kind="acceleration"``: the exact-PFL model q̈_a = u); output ``state`` (4,) = (q1, q2, q̇1, q̇2).
+        Construct with ``PendubotResidualDynamics(dynamics, input_kind="torque")``, ``dynamics`` a
+        :class:`PendubotDynamics` (Pendubot or acrobot: its ``actuated_joint``).
         """
 
         def _construct(self, dynamics: PendubotDynamics, input_kind: str = "torque", converter=None) -> None:

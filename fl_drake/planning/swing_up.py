@@ -1,4 +1,4 @@
-"""Rest-to-rest Pendubot swing-up by direct collocation (SQP) on the nominal model plus the learned residuals.
+"""Rest-to-rest Pendubot / acrobot swing-up by direct collocation (SQP) on the nominal model plus learned residuals.
 
 The planner is a pure function of (model, config, previous plan): :meth:`SwingUpPlanner.plan` solves the
 Hermite–Simpson program of :class:`~fl_drake.planning.transcription.HermiteSimpsonTranscription` (the transcription
@@ -7,7 +7,8 @@ the same program with Drake's ``DirectCollocation`` itself, the cross-check) wit
 x(T) = x_goal, T within the duration bounds and the cost of ``SwingUpConfig.cost``. Two input parametrisations
 (``SwingUpConfig.input_kind``):
 
-* ``"torque"``: the decision input is the shoulder torque τ, q̈_a = M̄⁻¹(τ − n̄) (nominal actuated row), and
+* ``"torque"``: the decision input is the torque τ on the model's actuated joint (the shoulder of the Pendubot,
+  the elbow of the acrobot: ``PendubotDynamics.actuated_joint``), q̈_a = M̄⁻¹(τ − n̄) (nominal actuated row), and
   |τ| ≤ (1 − torque_margin)·limit at the knots bounds the first-order-hold torque everywhere;
 * ``"acceleration"``: the decision input is u = q̈_a (what the collocated PFL imposes once ε_a is learned), the
   passive row is nominal + ε_u, and the torque the PFL will need, τ = M̄(q)u + n̄(q, q̇) + ε_a(q, q̇, u), is bounded
@@ -122,6 +123,9 @@ def sampled_plan_torque(dynamics: PendubotDynamics, plan: SwingUpPlan, step: flo
 class SwingUpPlanner:
     """Direct-collocation swing-up on a :class:`PendubotDynamics` model (nominal + learned ε_u, ε_a).
 
+    The robot -- which joint carries the torque (the Pendubot's shoulder or the acrobot's elbow) -- is the model's
+    (``dynamics.actuated_joint``); the config's boundary states and bounds are the same for both.
+
     Parameters
     ----------
     dynamics : PendubotDynamics
@@ -187,7 +191,7 @@ class SwingUpPlanner:
         if cfg.input_kind == InputKind.TORQUE:
             inputs = rng.uniform(-0.5, 0.5, size=cfg.num_knots) * self._limit
         else:
-            inputs = np.gradient(qd[0], times)
+            inputs = np.gradient(qd[self._dynamics.actuated_joint], times)
         tr = self.transcription
         return tr.clip_to_bounds(tr.join(duration / (cfg.num_knots - 1), np.vstack([q, qd]).T, inputs))
 
