@@ -99,3 +99,42 @@ def test_fully_actuated_plant_is_rejected():
 def test_bad_torque_limit_is_rejected():
     with pytest.raises(ValueError, match="torque_limit"):
         CollocatedPFLController(_pendubot(), torque_limit=[-1.0])
+
+
+def _acrobot(params: PendubotParameters) -> MultibodyPlant:
+    plant = MultibodyPlant(0.0)
+    add_pendubot(plant, params, actuated_joint=1)
+    plant.Finalize()
+    return plant
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_acrobot_pfl_gives_the_commanded_elbow_acceleration(seed):
+    # the same controller on the plant with the elbow actuated: the layout comes from the actuation matrix
+    params = PendubotParameters.dfki_c0()
+    plant = _acrobot(params)
+    controller = CollocatedPFLController(plant, torque_limit=[100.0])
+    assert controller.actuated_indices.tolist() == [1] and controller.passive_indices.tolist() == [0]
+    rng = np.random.default_rng(seed)
+    x = np.r_[rng.uniform(-np.pi, np.pi, 2), rng.uniform(-2, 2, 2)]
+    u = rng.uniform(-3, 3)
+    actuation, saturated = _evaluate(controller, x, u, 0.0)
+    assert saturated == 0.0
+    closed_form = PendubotDynamics(params, actuated_joint=1)
+    assert actuation[0] == pytest.approx(closed_form.pfl_torque(x, u), rel=1e-10, abs=1e-12)
+    qdd = _plant_acceleration(plant, x, actuation)
+    assert abs(qdd[1] - u) < 1e-9
+    assert qdd[0] == pytest.approx(closed_form.passive_acceleration_prediction(x, u), abs=1e-9)
+
+
+def test_acrobot_reduced_terms_match_the_closed_form_of_a_perturbed_model():
+    plant = _acrobot(PendubotParameters(b1=0.02, b2=0.03))
+    context = plant.CreateDefaultContext()
+    perturb_inertial_parameters(plant, context, 0.3, 4, distribution="signs")
+    model = ReducedActuatedModel(plant, context)
+    closed_form = PendubotDynamics(pendubot_parameters_from_plant(plant, context), actuated_joint=1)
+    for x in ([0.1, 0.2, 0.3, -0.4], [2.5, -1.0, 3.0, 1.0]):
+        M_bar, n_bar = model.terms(np.array(x))
+        m_ref, n_ref = closed_form.reduced_actuated_terms(np.array(x))
+        assert M_bar[0, 0] == pytest.approx(m_ref, rel=1e-12)
+        assert n_bar[0] == pytest.approx(n_ref, rel=1e-10, abs=1e-12)

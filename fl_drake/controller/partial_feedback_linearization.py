@@ -8,8 +8,10 @@ partition q = (q_a, q_u) and the nominal M̂, n̂ accordingly. The collocated PF
 which makes q̈_a = u when the model is exact and ε_a = 0. The actuator command is B_a⁻¹ τ_a (B_a = the actuated
 rows of B), clipped to the actuators' effort limits. n̂ = C(q, v) v − τ_g(q) + joint damping (all force elements).
 M̄ and n̄ come from :func:`fl_drake.residual.formulas.collocated_terms` on the plant's M and inverse-dynamics bias; the
-closed-form Pendubot model (:meth:`fl_drake.planning.PendubotDynamics.reduced_actuated_terms`) computes the same terms
-symbolically, and the tests check that the two agree.
+closed-form model (:meth:`fl_drake.planning.PendubotDynamics.reduced_actuated_terms`) computes the same terms
+symbolically, and the tests check that the two agree. Which joints are actuated is read from the plant's actuation
+matrix, so one law serves the Pendubot (shoulder actuated, ``add_pendubot(plant, params)``) and the acrobot (elbow
+actuated, ``add_pendubot(plant, params, actuated_joint=1)``, i.e. ``PendubotDynamics(..., actuated_joint=1)``) alike.
 """
 
 from __future__ import annotations
