@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fl_drake.config.disturbances import dfki_coulomb_friction
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_learning import nominal_parameters
 from fl_drake.experiments.pendubot_policy import SwingUpPolicy
@@ -49,7 +50,8 @@ def test_grid_has_the_benchmarks_conditions_and_values():
 def test_relearn_points_carry_the_learning_config_and_pickle():
     base = PendubotSwingUpConfig(true_parameters=PendubotParameters.dfki_c0(), mismatch=0.3)
     points = robustness_points("relearn", learning=base, conditions=("coulomb_friction",), num_values=2)
-    assert [p.learning.disturbances.coulomb_friction for p in points] == [-0.2, 0.2]
+    assert [p.learning.disturbances.coulomb_friction for p in points] == [dfki_coulomb_friction(-0.2),
+                                                                       dfki_coulomb_friction(0.2)]
     assert points[0].learning.true_parameters == base.true_parameters
     assert pickle.loads(pickle.dumps(points)) == points
 

@@ -19,6 +19,7 @@ from fl_drake.experiments.pendubot_learning import (
 )
 from fl_drake.experiments.pendubot_results import IterationResult, TrialRecord, evaluate_trial, failed_iteration
 from fl_drake.experiments.pendubot_samples import (
+    PASSIVE_BASIS,
     actuated_residual_samples,
     passive_residual_samples,
     smoothed_samples,
@@ -33,6 +34,7 @@ from fl_drake.experiments.pendubot_stages import (
     TrialLengthConfig,
 )
 from fl_drake.experiments.pendubot_trial import run_swingup_trial
+from fl_drake.learning.basis_gp import BasisGaussianProcess
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.reporting.pendubot import swingup_iterations_table
@@ -258,6 +260,12 @@ def test_the_papers_loop_keeps_its_nominal_model_and_learns_only_the_two_gps():
     assert policy.nominal_parameters == first and policy.passive_gp.n_samples > 0
     assert policy.actuated_gp is learned and learned.n_samples > 0
     assert session.config.planning.trust_region_weight == GP_ONLY_TRUST_REGION_WEIGHT
+    # ε_u carries the passive row's basis, so the second trial -- on the same wrong nominal model -- succeeds
+    # (the plain GP of the paper needed 5 trials or more on this seed)
+    assert isinstance(policy.passive_gp, BasisGaussianProcess) and policy.passive_gp.basis == PASSIVE_BASIS
+    record, learned = run_swingup_trial(session.trial_config(), session.trial_duration_s)
+    second = session.finish_record(record, learned, session.config.true_parameters)
+    assert second.success and second.nominal_parameters == first and session.done
 
 
 def test_the_trust_region_rule_follows_the_refit():

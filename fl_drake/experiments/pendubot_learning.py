@@ -58,6 +58,7 @@ from fl_drake.experiments.pendubot_results import (
     evaluate_trial,
 )
 from fl_drake.experiments.pendubot_samples import (
+    PASSIVE_BASIS,
     TrialSamples,
     evenly,
     fit_offline_gp,
@@ -281,7 +282,8 @@ def _fit_offline(config: PendubotSwingUpConfig, data: _Datasets, model: Pendubot
         return passive_gp, planner_actuated_gp
     X, Y_u, Y_a = residual_targets(PendubotDynamics(model), data.gp)
     passive = config.offline.passive
-    passive_gp = fit_offline_gp(passive, X, Y_u, config.seed)
+    basis = PASSIVE_BASIS if config.offline.passive_basis else None
+    passive_gp = fit_offline_gp(passive, X, Y_u, config.seed, basis)
     if config.offline.trial_data.plan_with_actuated_residual:
         planner_actuated_gp = fit_offline_gp(passive, X, Y_a, config.seed)
     return passive_gp, planner_actuated_gp

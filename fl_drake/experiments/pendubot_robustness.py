@@ -28,7 +28,12 @@ import numpy as np
 from fl_drake import _validation as v
 from fl_drake.analysis import BENCHMARK_T_FINAL
 from fl_drake.choices import RobustnessCondition, RobustnessVariant, values
-from fl_drake.config.disturbances import PENDUBOT_SCALING_NAMES, Disturbances, random_torque_pulses
+from fl_drake.config.disturbances import (
+    PENDUBOT_SCALING_NAMES,
+    Disturbances,
+    dfki_coulomb_friction,
+    random_torque_pulses,
+)
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup
 from fl_drake.experiments.pendubot_policy import PolicyTrialConfig, run_policy_trial_config
@@ -89,7 +94,8 @@ def condition_disturbances(condition: RobustnessCondition | str, value: float, p
     if condition in PENDUBOT_SCALING_NAMES:
         return Disturbances(plant_scaling={condition: value}, seed=seed)
     fields = {"rotor_inertia": {"rotor_inertia": value, "gear_ratio": _GEAR_RATIO}, "damping": {"damping": value},
-              "coulomb_friction": {"coulomb_friction": value}, "velocity_noise": {"velocity_noise_std": value},
+              "coulomb_friction": {"coulomb_friction": dfki_coulomb_friction(value)},
+              "velocity_noise": {"velocity_noise_std": value},
               "torque_noise": {"torque_noise_std": value}, "torque_response": {"torque_response": value},
               "delay": {"delay_s": round(value / period_s) * period_s}}
     if condition == "pulses":

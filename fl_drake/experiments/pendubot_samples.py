@@ -25,6 +25,7 @@ from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.controller.trajectory_stabilizer import wrap_angle
 from fl_drake.experiments.pendubot_results import TrialRecord
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
+from fl_drake.learning.basis_gp import BasisGaussianProcess, basis_features, basis_weights
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.residual.finite_difference import savgol_derivatives
 from fl_drake.residual.formulas import actuated_residual, passive_residual
@@ -33,6 +34,7 @@ __all__ = [
     "TrialSamples",
     "actuated_residual_samples",
     "evenly",
+    "PASSIVE_BASIS",
     "fit_offline_gp",
     "online_actuated_gp",
     "passive_residual_samples",
@@ -42,6 +44,9 @@ __all__ = [
 ]
 
 _NUM_INPUTS = 5
+
+PASSIVE_BASIS = "pendubot_passive"
+"""The basis of ε_u when ``OfflineLearningConfig.passive_basis`` is on (:mod:`fl_drake.learning._bases`)."""
 
 
 @dataclass(frozen=True)
@@ -287,7 +292,8 @@ def online_actuated_gp(learning: ResidualLearningConfig) -> OnlineGaussianProces
     return OnlineGaussianProcess(_NUM_INPUTS, 1, kernel, gp, input_scale=in_scale, output_scale=out_scale)
 
 
-def fit_offline_gp(learning: ResidualLearningConfig, X: np.ndarray, Y: np.ndarray, seed: int) -> OnlineGaussianProcess:
+def fit_offline_gp(learning: ResidualLearningConfig, X: np.ndarray, Y: np.ndarray, seed: int,
+                   basis: str | None = None) -> OnlineGaussianProcess:
     """A GP of one offline dataset (ε_u or the planner's ε_a), with the bounded hyperparameter fit of ``learning``.
 
     Parameters
@@ -300,11 +306,24 @@ def fit_offline_gp(learning: ResidualLearningConfig, X: np.ndarray, Y: np.ndarra
         (M, 1) targets.
     seed : int
         Seed of the fit's restarts.
+    basis : str, optional
+        Explicit basis functions of a :class:`~fl_drake.learning.basis_gp.BasisGaussianProcess` (e.g.
+        ``"pendubot_passive"`` for ε_u): their weights are fitted first and the GP takes what they leave, its
+        output scale (when ``learning.output_scale`` is None) that remainder's. None = a plain GP.
     """
+    if basis is not None:
+        beta = basis_weights(basis, X, Y)
+        Y_rest = Y - basis_features(basis, X)[0] @ beta
+    else:
+        Y_rest = Y
     out = learning.output_scale
-    out = max(float(np.std(Y)), 1e-3) if out is None else float(out if not isinstance(out, tuple) else out[0])
+    out = max(float(np.std(Y_rest)), 1e-3) if out is None else float(out if not isinstance(out, tuple) else out[0])
     kernel, in_scale, out_scale, config = _kernel_and_scales(learning, out)
-    gp = OnlineGaussianProcess(_NUM_INPUTS, 1, kernel, config, input_scale=in_scale, output_scale=out_scale)
+    if basis is None:
+        gp = OnlineGaussianProcess(_NUM_INPUTS, 1, kernel, config, input_scale=in_scale, output_scale=out_scale)
+    else:
+        gp = BasisGaussianProcess(_NUM_INPUTS, 1, kernel, config, input_scale=in_scale, output_scale=out_scale,
+                                  basis=basis, weights=beta)
     if learning.fit_hyperparameters and X.shape[0] >= 10:
         gp.fit_hyperparameters(X, Y, lengthscale_bounds=learning.lengthscale_bounds,
                                signal_variance_bounds=learning.signal_variance_bounds,

@@ -144,10 +144,18 @@ class OfflineLearningConfig:
         the offline smoothing (capacity 300). Its ``input_scale`` has 5 entries (q1, q2, q̇1, q̇2, q̈_a).
     trial_data : TrialDataConfig
         What is taken from each trial (samples, smoothing, the nominal model's refit).
+    passive_basis : bool
+        ε_u as a GP with explicit basis functions (:class:`~fl_drake.learning.basis_gp.BasisGaussianProcess`): a
+        linear part in the passive row's rigid-body features (``"pendubot_passive"``, in which the passive
+        acceleration error of any parameter error is exactly linear), fitted by least squares on every trial's
+        samples, plus the squared-exponential GP of what it leaves. The nominal model stays as it is; ε_u then
+        carries over to states the trials have not visited. False = the plain GP of the paper, which reverts to
+        zero away from its data.
     """
 
     passive: ResidualLearningConfig = field(default_factory=default_passive_learning)
     trial_data: TrialDataConfig = field(default_factory=TrialDataConfig)
+    passive_basis: bool = True
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -156,6 +164,7 @@ class OfflineLearningConfig:
             raise v.fail(o, "passive.input_scale", "None or 5 scales (q1, q2, q̇1, q̇2, q̈_a)",
                          self.passive.input_scale)
         v.instance(o, "trial_data", self.trial_data, TrialDataConfig)
+        v.boolean(o, "passive_basis", self.passive_basis)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -295,6 +295,9 @@ class OnlineGaussianProcess(GPGradientMixin, GPHyperparameterMixin, GPFileMixin)
     def from_state(cls, state: dict) -> OnlineGaussianProcess:
         """Rebuild a GP from :meth:`to_state` output (validated: ``ValueError`` naming the wrong entry).
 
+        A state with a basis (``meta["basis"]``, written by :class:`~fl_drake.learning.basis_gp.BasisGaussianProcess`)
+        comes back as that subclass, so :meth:`load` restores either kind.
+
         Parameters
         ----------
         state : dict
@@ -305,6 +308,10 @@ class OnlineGaussianProcess(GPGradientMixin, GPHyperparameterMixin, GPFileMixin)
         OnlineGaussianProcess
             A GP whose predictions and future updates are bit-identical to those of the exported one.
         """
+        if cls is OnlineGaussianProcess and isinstance(state, dict) and "basis" in (state.get("meta") or ()):
+            from fl_drake.learning.basis_gp import BasisGaussianProcess  # a subclass: imported here, not above
+
+            return BasisGaussianProcess.from_state(state)
         s = parse_state(state, "OnlineGaussianProcess.from_state")
         gp = cls(s.input_dim, s.output_dim, s.kernel, s.config, s.input_scale, s.output_scale)
         gp._offered = s.offered

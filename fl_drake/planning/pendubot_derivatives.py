@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fl_drake.learning.basis_gp import BasisGaussianProcess
 from fl_drake.learning.gaussian_process import OnlineGaussianProcess
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 
@@ -58,7 +59,7 @@ def gp_mean_and_jacobian(gp: OnlineGaussianProcess, Z: np.ndarray) -> tuple[np.n
     ``predict`` and the batched ``mean_gradient`` of shape ``(m, p, d)``, or ``mean_gradient`` point by point.
     """
     Z = np.ascontiguousarray(Z, dtype=float)
-    if gp.n_samples == 0:
+    if gp.n_samples == 0 and not isinstance(gp, BasisGaussianProcess):  # a basis predicts without samples
         return np.zeros(Z.shape[0]), np.zeros(Z.shape)
     combined = getattr(gp, "predict_with_gradient", None)
     if combined is not None and Z.shape[0] > 1:
