@@ -172,14 +172,19 @@ class PendubotSwingUpConfig(TrialSettings):
         first one's); the only learned parts are the two GP residuals -- ε_a online in every trial, with the
         paper's input X = (q, q̇, q̈_a) of the measured q̈_a, and ε_u offline between trials, on
         X_u = (q, q̇, q̈_a) of every trial's positions, planned through; the planner minimises the paper's effort
-        cost ∫τ² dt + w·T with no seed cost and no shorter horizon first. Without the refit the rule of
-        ``planning.trust_region_weight`` keeps each re-plan where ε_u has data (:data:`~fl_drake.experiments.
-        pendubot_stages.GP_ONLY_TRUST_REGION_WEIGHT`). Everything else (sensor-aware defaults, 10-s trial records,
-        leaderboard scores per trial) as the default. Measured at 30 % mismatch, seeds 0–9
-        (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``, ``docs/results/bench_swingup_paper_*.json``):
-        default robot 10/10 within 5 trials (median 3, 6/10 within 3), DFKI C.0 9/10 within 5 (median 5, 1/10 within
-        3) -- short of the paper's 3 trials: ε_u fitted on a trial generalises to the next plan only within a few
-        rad/s² (the loop's refit, exact for a simulated robot, is what makes the default loop learn in 2).
+        cost ∫τ² dt + w·T with no seed cost and no shorter horizon first. ε_u is a GP with explicit basis functions
+        (``offline.passive_basis``, the default): a linear part in the passive row's rigid-body features, in which
+        the passive-acceleration error of any parameter error is exactly linear, plus the squared-exponential GP of
+        what it leaves -- a GP residual still (Rasmussen & Williams §2.7), the nominal model untouched; with
+        ``passive_basis=False`` it is the paper's plain GP. Without the refit the rule of
+        ``planning.trust_region_weight`` keeps each re-plan near where ε_u's GP part has data
+        (:data:`~fl_drake.experiments.pendubot_stages.GP_ONLY_TRUST_REGION_WEIGHT`). Everything else (sensor-aware
+        defaults, 10-s trial records, leaderboard scores per trial) as the default. Measured at 30 % mismatch, seeds
+        0–9 (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``,
+        ``docs/results/bench_swingup_paper_*.json``): default robot 10/10 within 3 trials (2, 1, 2, 2, 3, 2, 2, 2,
+        2, 1), DFKI C.0 10/10 in 2. With the plain GP: 10/10 within 5 (median 3, 6/10 within 3) and 9/10 within 5
+        (median 5): fitted on one trial it is right on its data (RMS 0.01–0.03 rad/s²) and wrong by 1–4 rad/s²
+        along the next plan, which leaves the data (``benchmarks/bench_passive_residual.py``).
 
         Parameters
         ----------
