@@ -19,6 +19,7 @@ scenario (mismatch, seed, true robot, disturbances) and one group per stage of a
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 from fl_drake import _validation as v
 from fl_drake.choices import AccelerationInput, Distribution, PendubotModel, PlannerCost
@@ -122,8 +123,18 @@ class PendubotSwingUpConfig(TrialSettings):
         How long each trial runs (at least the benchmark's 10-s window by default).
     offline : OfflineLearningConfig
         What is learned between trials: ε_u (:func:`default_passive_learning`) and the trial data
-        (:class:`TrialDataConfig`).
+        (:class:`TrialDataConfig`). ``offline.passive_basis`` (the basis ``"pendubot_passive"``) is for the
+        Pendubot only: a config whose ``actuated_joint`` is the elbow refuses it.
+
+    The robot's actuated joint is the class's (:attr:`ACTUATED_JOINT`, read as :attr:`actuated_joint`): 0 here,
+    the shoulder; 1 in :class:`~fl_drake.experiments.AcrobotSwingUpConfig`. The loop hands it to every policy and
+    trial it makes (``SwingUpPolicy.actuated_joint``).
     """
+
+    ACTUATED_JOINT: ClassVar[int] = 0
+    """The actuated joint of this robot (0 = the shoulder: the Pendubot)."""
+    ROBOT: ClassVar[str] = "pendubot"
+    """The robot's name (progress lines, CLI)."""
 
     mismatch: float = 0.3
     seed: int = 0
@@ -161,7 +172,22 @@ class PendubotSwingUpConfig(TrialSettings):
         for name, cls in (("planning", ReplanningConfig), ("trial_length", TrialLengthConfig),
                           ("offline", OfflineLearningConfig)):
             v.instance(o, name, getattr(self, name), cls)
+        if self.offline.passive_basis and self.actuated_joint != 0:
+            raise v.fail(o, "offline.passive_basis", "False with the elbow actuated (the basis 'pendubot_passive' "
+                         "assumes the elbow passive: it is the Pendubot's only)", True)
         self.disturbances.delay_steps(self.period_s)
+
+    @property
+    def actuated_joint(self) -> int:
+        """The robot's actuated joint, :attr:`ACTUATED_JOINT` (0 = the shoulder: the Pendubot; 1 = the elbow: the
+        acrobot)."""
+        return self.ACTUATED_JOINT
+
+    @classmethod
+    def default_true_parameters(cls) -> PendubotParameters:
+        """The simulated robot when neither ``true_parameters`` nor ``nominal_parameters`` is stated:
+        ``PendubotParameters()`` (the acrobot's: DFKI C.0)."""
+        return PendubotParameters()
 
     @classmethod
     def paper(cls, **overrides: object) -> PendubotSwingUpConfig:
@@ -183,8 +209,9 @@ class PendubotSwingUpConfig(TrialSettings):
         0–9 (``python benchmarks/bench_swingup.py --paper [--robot dfki_c0]``,
         ``docs/results/bench_swingup_paper_*.json``): default robot 10/10 within 3 trials (2, 1, 2, 2, 3, 2, 2, 2,
         2, 1), DFKI C.0 10/10 in 2. With the plain GP: 10/10 within 5 (median 3, 6/10 within 3) and 9/10 within 5
-        (median 5): fitted on one trial it is right on its data (RMS 0.01–0.03 rad/s²) and wrong by 1–4 rad/s²
-        along the next plan, which leaves the data (``benchmarks/bench_passive_residual.py``).
+        (median 5): fitted on one trial it is right on its data (RMS 0.004–0.05 rad/s²) and wrong by 0.8–9.9 rad/s²
+        RMS along the next plan, which leaves the data; with the basis 0.002–0.013
+        (``benchmarks/bench_passive_residual.py``, ``docs/results/bench_passive_residual_*.json``).
 
         Parameters
         ----------
@@ -205,7 +232,7 @@ class PendubotSwingUpConfig(TrialSettings):
     def resolved(self) -> PendubotSwingUpConfig:
         """A copy with every "None = the rule" setting made explicit; idempotent.
 
-        ``true_parameters`` None → ``PendubotParameters()`` (or ``nominal_parameters`` when stated);
+        ``true_parameters`` None → :meth:`default_true_parameters` (or ``nominal_parameters`` when stated);
         ``estimator`` and ``actuated.gp`` as
         :meth:`TrialSettings.resolved`; ``offline.trial_data.smoothing`` None → :meth:`TrialDataConfig.resolved`;
         ``offline.passive.gp`` None → the noise rule for that offline smoothing (capacity 300);
@@ -223,7 +250,7 @@ class PendubotSwingUpConfig(TrialSettings):
                                                                         GPConfig(capacity=300)))
         if data is not offline.trial_data or passive is not offline.passive:
             offline = replace(offline, passive=passive, trial_data=data)
-        true = config.true_parameters or config.nominal_parameters or PendubotParameters()
+        true = config.true_parameters or config.nominal_parameters or self.default_true_parameters()
         planning = config.planning
         if planning.trust_region_weight is None:
             weight = 0.0 if data.refit_nominal else GP_ONLY_TRUST_REGION_WEIGHT
