@@ -15,7 +15,7 @@ was read in ``dfki-ric-underactuated-lab/double_pendulum`` (never copied):
   ``Σ_joints Σ_k |ΔQ_j[k] U_j[k]|`` (absolute value per joint and step, ``ΔQ = diff(q)``, torque at the step's start);
   ``tau_smoothness`` is ``Σ_joints std(diff(U_j))`` (population std); ``velocity_cost`` uses both joint velocities at
   each interval's start; ``max_tau`` is over every sample. Both joints enter every sum; the pendubot's elbow torque
-  is 0, so only the shoulder torque contributes.
+  is 0, so only the shoulder torque contributes (the acrobot's shoulder torque is 0: only the elbow's, with ΔQ_2).
 - Swing-up time (same file, ``get_swingup_time``, method ``"height"``, ``has_to_stay=True``, height 0.9, newer
   revision with ``t_final``): infinite when ``T[-1] < 0.99 t_final``; otherwise the loop walks back from index
   ``N − 2`` to 1 while the tip is strictly above ``0.9 (l1 + l2)`` and returns ``T`` of the first index of that run, or
@@ -273,11 +273,13 @@ def leaderboard_score(*, swingup_time: float, max_tau: float, energy: float, int
 
 
 def leaderboard_scores(times: object, states: object, torques: object, l1: float, l2: float,
-                       version: ScoreVersion | str = ScoreVersion.V2) -> LeaderboardScores:
-    """Leaderboard criteria and score of a pendubot run, on the record resampled to the benchmark's 2-ms grid.
+                       version: ScoreVersion | str = ScoreVersion.V2, *, actuated_joint: int = 0) -> LeaderboardScores:
+    """Leaderboard criteria and score of a pendubot (or acrobot) run, on the record resampled to the 2-ms grid.
 
     The record is resampled by :func:`resample_record` (``dt`` 0.002 s, ``t_final`` 10 s); criteria, swing-up time and
-    success follow the DFKI definitions listed in the module docstring.
+    success follow the DFKI definitions listed in the module docstring. The acrobot board
+    (``leaderboard/acrobot/simulation_v2``) scores the same criteria with the same weights; its torque is the
+    elbow's, so its energy is Σ |ΔQ_2 U| (``actuated_joint=1``).
 
     Parameters
     ----------
@@ -287,13 +289,16 @@ def leaderboard_scores(times: object, states: object, torques: object, l1: float
         ``(N, 4)`` states ``(q1, q2, q̇1, q̇2)``, ``q2`` relative to link 1, ``q = 0`` hanging
         [rad, rad, rad/s, rad/s].
     torques : array_like
-        ``(N,)`` shoulder torque applied over ``[times[j], times[j+1])`` [N·m] (the elbow torque is 0).
+        ``(N,)`` torque of the actuated joint applied over ``[times[j], times[j+1])`` [N·m] (the shoulder's for the
+        pendubot, the elbow's for the acrobot; the other joint's is 0).
     l1 : float
         Length of link 1 (shoulder to elbow) [m], > 0.
     l2 : float
         Length of link 2 (elbow to tip) [m], > 0.
     version : ScoreVersion or str
         Score version, ``"v1"`` or ``"v2"``.
+    actuated_joint : int
+        The joint ``torques`` act on: 0 = the shoulder (pendubot board, default), 1 = the elbow (acrobot board).
 
     Returns
     -------
@@ -302,6 +307,9 @@ def leaderboard_scores(times: object, states: object, torques: object, l1: float
     """
     owner = "leaderboard_scores"
     which = choice(owner, "version", version, ScoreVersion)
+    if isinstance(actuated_joint, bool) or actuated_joint not in (0, 1):
+        raise ValueError(f"{owner}.actuated_joint: expected 0 (shoulder torque, the pendubot) or 1 (elbow torque, "
+                         f"the acrobot), received {actuated_joint!r}")
     link1 = positive(owner, "l1", l1, unit="m")
     link2 = positive(owner, "l2", l2, unit="m")
     _check_record(owner, times, states, torques)
@@ -311,7 +319,7 @@ def leaderboard_scores(times: object, states: object, torques: object, l1: float
     criteria = {
         "swingup_time": _swingup_time(T, X, link1, link2, BENCHMARK_T_FINAL),
         "max_tau": float(np.max(np.abs(U))),
-        "energy": float(np.sum(np.abs(np.diff(X[:, 0]) * held))),
+        "energy": float(np.sum(np.abs(np.diff(X[:, int(actuated_joint)]) * held))),
         "integ_tau": float(np.sum(np.abs(held) * step)),
         "tau_cost": float(np.sum(held**2 * step)),
         "tau_smoothness": float(np.std(np.diff(U))) if U.shape[0] > 1 else 0.0,

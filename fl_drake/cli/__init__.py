@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 __all__ = ["build_parser", "main"]
 
-_SUBCOMMAND_MODULES = ("models", "iiwa", "iiwa_lcm", "pendubot", "reproduce", "robustness", "track")
+_SUBCOMMAND_MODULES = ("models", "iiwa", "iiwa_lcm", "pendubot", "acrobot", "reproduce", "robustness", "track")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,4 +1,8 @@
-"""``fl-drake pendubot``: the learned Pendubot swing-up (Fig. 4–5 analogues, leaderboard table, metrics, policy)."""
+"""``fl-drake pendubot``: the learned Pendubot swing-up (Fig. 4–5 analogues, leaderboard table, metrics, policy).
+
+``fl-drake acrobot`` (:mod:`fl_drake.cli.acrobot`) is the same command on the acrobot: one parser, config builder and
+runner here, told which robot (``_ROBOTS``).
+"""
 
 from __future__ import annotations
 
@@ -13,38 +17,55 @@ from fl_drake.cli._disturbance_args import add_disturbance_arguments, disturbanc
 
 __all__ = ["add_parser", "config_from_args", "run"]
 
+_ROBOTS = {
+    "pendubot": ("PendubotSwingUpConfig", "default",
+                 "Pendubot swing-up with learned PFL and re-planning, scored by the RealAIGym leaderboard",
+                 "true Pendubot: PILCO-sized default (3.5 N*m) or the DFKI C.0 hardware model (6 N*m)"),
+    "acrobot": ("AcrobotSwingUpConfig", "dfki_c0",
+                "Acrobot (elbow actuated, shoulder passive) swing-up with learned PFL and re-planning, scored by the "
+                "RealAIGym acrobot leaderboard",
+                "true acrobot: the DFKI C.0 hardware model with 6 N*m on the elbow, or the PILCO-sized default "
+                "(3.5 N*m on the elbow)"),
+}
+"""Per robot: the config class (in :mod:`fl_drake.experiments`), the default ``--robot``, the help texts."""
 
-def _default(name: str) -> object:
-    from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 
-    return {f.name: f.default for f in dataclasses.fields(PendubotSwingUpConfig)}[name]
+def _config_class(robot: str) -> type:
+    import fl_drake.experiments as experiments
+
+    return getattr(experiments, _ROBOTS[robot][0])
 
 
-def add_parser(subparsers) -> None:
-    """Register the ``pendubot`` subcommand.
+def _default(name: str, robot: str = "pendubot") -> object:
+    return {f.name: f.default for f in dataclasses.fields(_config_class(robot))}[name]
+
+
+def add_parser(subparsers, robot: str = "pendubot") -> None:
+    """Register the ``pendubot`` subcommand (or, with ``robot="acrobot"``, ``acrobot``).
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
         The ``fl-drake`` subparsers object.
+    robot : str
+        ``"pendubot"`` or ``"acrobot"``: the subcommand's name and robot.
     """
+    _, default_robot, help_text, robot_help = _ROBOTS[robot]
     parser = subparsers.add_parser(
-        "pendubot",
-        help="Pendubot swing-up with learned PFL and re-planning, scored by the RealAIGym leaderboard",
+        robot, help=help_text,
         description="Plan -> execute with PFL + online eps_a -> learn eps_u -> re-plan, until the swing-up succeeds. "
                     "Prints each iteration as it ends, then the per-iteration table (leaderboard v2 criteria).",
     )
     from fl_drake.choices import PendubotModel
 
-    parser.add_argument("--robot", choices=values(PendubotModel), default=str(PendubotModel.DEFAULT),
-                        help="true Pendubot: PILCO-sized default (3.5 N*m) or the DFKI C.0 hardware model (6 N*m)")
-    parser.add_argument("--mismatch", type=float, default=_default("mismatch"),
+    parser.add_argument("--robot", choices=values(PendubotModel), default=default_robot, help=robot_help)
+    parser.add_argument("--mismatch", type=float, default=_default("mismatch", robot),
                         help="relative inertial-parameter error in [0, 1)")
-    parser.add_argument("--seed", type=int, default=_default("seed"), help="perturbation / planner / noise seed")
-    parser.add_argument("--max-iterations", type=int, default=_default("max_iterations"), help="trials at most")
+    parser.add_argument("--seed", type=int, default=_default("seed", robot), help="perturbation / planner / noise seed")
+    parser.add_argument("--max-iterations", type=int, default=_default("max_iterations", robot), help="trials at most")
     parser.add_argument("--encoder-bits", type=int, default=None, help="encoder resolution 2**bits (default ideal)")
     parser.add_argument("--distribution", "--perturbation", dest="distribution", choices=values(Distribution),
-                        default=str(_default("distribution")),
+                        default=str(_default("distribution", robot)),
                         help="how the nominal parameters are drawn (signs: every one off by exactly the mismatch)")
     parser.add_argument("--cost", choices=values(PlannerCost), default=None,
                         help="planner cost (default: the library's)")
@@ -52,23 +73,24 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--paper", action="store_true",
                         help="the paper's loop: GPs only (no model refit), measured q̈_a in ε_a, effort plans")
     add_disturbance_arguments(parser)
-    parser.add_argument("--out", type=Path, default=Path("results/pendubot"), help="output directory")
+    parser.add_argument("--out", type=Path, default=Path(f"results/{robot}"), help="output directory")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat animation")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, robot_kind=robot)
 
 
 def config_from_args(args: argparse.Namespace):
-    """The :class:`~fl_drake.experiments.PendubotSwingUpConfig` of parsed ``pendubot`` arguments.
+    """The :class:`~fl_drake.experiments.PendubotSwingUpConfig` of parsed ``pendubot`` arguments (the
+    :class:`~fl_drake.experiments.AcrobotSwingUpConfig` of ``acrobot`` arguments).
 
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed arguments of the ``pendubot`` subcommand.
+        Parsed arguments of the ``pendubot`` (or ``acrobot``) subcommand.
     """
-    from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
     from fl_drake.models import PendubotParameters
 
-    base = PendubotSwingUpConfig.paper() if args.paper else PendubotSwingUpConfig()
+    kind = _config_class(getattr(args, "robot_kind", "pendubot"))
+    base = kind.paper() if args.paper else kind()
     planning = base.planning
     if args.cost is not None:
         planning = dataclasses.replace(planning, planner=dataclasses.replace(planning.planner, cost=args.cost))
@@ -86,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed arguments of the ``pendubot`` subcommand.
+        Parsed arguments of the ``pendubot`` (or ``acrobot``) subcommand.
 
     Returns
     -------
@@ -94,14 +116,16 @@ def run(args: argparse.Namespace) -> int:
         0 (the outcome is in the table and metrics.json).
     """
     from fl_drake.diagrams.swingup_replay import write_swingup_html
-    from fl_drake.experiments.pendubot_learning import run_pendubot_swingup
+    from fl_drake.experiments import pendubot_learning
     from fl_drake.plotting.pendubot import plot_swingup_frames, plot_swingup_iterations, plot_swingup_scores
     from fl_drake.reporting.pendubot import swingup_iterations_table
 
     config = config_from_args(args)
-    print(f"[pendubot] {args.robot} robot, mismatch {config.mismatch:g}, seed {config.seed}, up to "
+    kind = getattr(args, "robot_kind", "pendubot")
+    print(f"[{kind}] {args.robot} robot, mismatch {config.mismatch:g}, seed {config.seed}, up to "
           f"{config.max_iterations} trials; each trial reports as it ends", file=sys.stderr, flush=True)
-    result = run_pendubot_swingup(config, progress=lambda p: print(p.line(), file=sys.stderr, flush=True))
+    loop = getattr(pendubot_learning, f"run_{kind}_swingup")
+    result = loop(config, progress=lambda p: print(p.line(), file=sys.stderr, flush=True))
     summary = result.summary()
     print(swingup_iterations_table(summary))
     print(f"success={result.success} iterations_to_success={result.iterations_to_success} "

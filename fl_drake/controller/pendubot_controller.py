@@ -1,4 +1,4 @@
-"""The Pendubot's plant-free swing-up controller: :func:`build_pendubot_controller`.
+"""The Pendubot's (or acrobot's) plant-free swing-up controller: :func:`build_pendubot_controller`.
 
 One Diagram, ``measured_position`` (2) → ``torque`` (2, the passive entry 0), under the contract of
 :mod:`fl_drake.controller.controller_diagram`::
@@ -43,16 +43,19 @@ from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 __all__ = ["build_pendubot_controller", "nominal_pendubot_plant"]
 
 
-def nominal_pendubot_plant(parameters: PendubotParameters) -> tuple[MultibodyPlant, Context]:
-    """The controller's continuous Pendubot plant of ``parameters`` and its default context.
+def nominal_pendubot_plant(parameters: PendubotParameters, actuated_joint: int = 0
+                           ) -> tuple[MultibodyPlant, Context]:
+    """The controller's continuous Pendubot (or acrobot) plant of ``parameters`` and its default context.
 
     Parameters
     ----------
     parameters : PendubotParameters
-        The nominal model.
+        The nominal model (``torque_limit`` the actuated joint's).
+    actuated_joint : int
+        0 = the shoulder carries the actuator (the Pendubot), 1 = the elbow (the acrobot).
     """
     plant = MultibodyPlant(0.0)
-    add_pendubot(plant, parameters)
+    add_pendubot(plant, parameters, actuated_joint=actuated_joint)
     plant.Finalize()
     return plant, plant.CreateDefaultContext()
 
@@ -66,6 +69,7 @@ class _Parts:
     sensing: SensingConfig
     estimator: EstimatorConfig
     actuated: ResidualLearningConfig
+    actuated_joint: int
 
 
 def _parts(policy: object) -> _Parts:
@@ -86,7 +90,8 @@ def _parts(policy: object) -> _Parts:
                   period_s=v.positive(o, "policy.settings.period_s", settings.period_s, unit="s"),
                   sensing=v.instance(o, "policy.settings.sensing", settings.sensing, SensingConfig),
                   estimator=estimator,
-                  actuated=v.instance(o, "policy.settings.actuated", settings.actuated, ResidualLearningConfig))
+                  actuated=v.instance(o, "policy.settings.actuated", settings.actuated, ResidualLearningConfig),
+                  actuated_joint=v.integer(o, "policy.actuated_joint", getattr(policy, "actuated_joint", 0), 0, 1))
 
 
 def build_pendubot_controller(policy: object, learn_online: bool = True, *,
@@ -97,8 +102,10 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
     ----------
     policy : SwingUpPolicy or SwingUpTrialConfig
         The plan and its gains (``schedule``), the nominal model (``nominal_parameters``), the ε_a GP
-        (``actuated_gp``) and the settings of its trials (``settings``: period, stated sensor, resolved estimator,
-        ε_a training pairs).
+        (``actuated_gp``), the settings of its trials (``settings``: period, stated sensor, resolved estimator,
+        ε_a training pairs) and the robot (``actuated_joint``, 0 when absent: the nominal plant's actuator on the
+        shoulder, the Pendubot; 1: on the elbow, the acrobot; the PFL and the ε_a pairs follow its actuation
+        matrix).
     learn_online : bool
         Whether ε_a adds samples during the run (False: prediction from the policy's GP only).
     estimate_perturbation : bool
@@ -118,7 +125,7 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
     parts.sensing.delay_steps(parts.period_s)
     learn_online = v.boolean("build_pendubot_controller", "learn_online", learn_online)
     tc = parts.period_s
-    nominal, context = nominal_pendubot_plant(parts.nominal_parameters)
+    nominal, context = nominal_pendubot_plant(parts.nominal_parameters, parts.actuated_joint)
     builder = DiagramBuilder()
     systems = {}
     estimator = systems["estimator"] = builder.AddNamedSystem(

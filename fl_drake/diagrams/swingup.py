@@ -1,4 +1,4 @@
-"""One Pendubot swing-up trial: the true plant and its world, joined to the plant-free controller by two ports.
+"""One Pendubot (or acrobot) swing-up trial: the true plant and its world, joined to the plant-free controller.
 
 :func:`build_swingup_diagram` takes one picklable :class:`SwingUpTrialConfig` (as
 :func:`~fl_drake.diagrams.build_tracking_diagram` takes its config) and composes, and only composes::
@@ -74,13 +74,14 @@ class SwingUpTrialConfig:
     Parameters
     ----------
     true_parameters : PendubotParameters
-        The simulated Pendubot (before ``disturbances.plant_scaling``).
+        The simulated Pendubot or acrobot (before ``disturbances.plant_scaling``; its actuator on the joint
+        ``actuated_joint``, ``torque_limit`` that joint's).
     nominal_parameters : PendubotParameters
         The controller's model (e.g. perturbed by the mismatch).
     schedule : FeedbackSchedule
         The plan and its gains as arrays (:func:`fl_drake.planning.swing_up_feedback`).
     settings : TrialSettings
-        Period, stated sensor, estimator and ε_a training-pair choices (``acceleration_input``, ``state_source``,
+        Period, stated sensor, estimator, ε_a training-pair choices (``acceleration_input``, ``state_source``,
         ``skip_saturated``); stored resolved (:meth:`~fl_drake.experiments.pendubot_settings.TrialSettings.resolved`:
         the estimator None → the sensor-aware rule).
     actuated_gp : OnlineGaussianProcess or None
@@ -94,6 +95,9 @@ class SwingUpTrialConfig:
         Conditions the controller is not told about.
     seed : int
         Seed of the encoder's noise (>= 0); the disturbances carry their own.
+    actuated_joint : int
+        The robot of both plants (the true one and the controller's): 0 = the shoulder carries the torque (the
+        Pendubot, default), 1 = the elbow (the acrobot).
     """
 
     true_parameters: PendubotParameters
@@ -105,9 +109,11 @@ class SwingUpTrialConfig:
     plant_time_step_s: float | None = None
     disturbances: Disturbances = field(default_factory=Disturbances)
     seed: int = 0
+    actuated_joint: int = 0
 
     def __post_init__(self) -> None:
         o = type(self).__name__
+        object.__setattr__(self, "actuated_joint", v.integer(o, "actuated_joint", self.actuated_joint, 0, 1))
         v.instance(o, "true_parameters", self.true_parameters, PendubotParameters)
         v.instance(o, "nominal_parameters", self.nominal_parameters, PendubotParameters)
         v.instance(o, "schedule", self.schedule, FeedbackSchedule)
@@ -223,7 +229,8 @@ def _true_plant(builder: DiagramBuilder, config: SwingUpTrialConfig, scene_graph
     plant.set_name("plant")
     if scene_graph is not None:
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-    add_pendubot(plant, scaled_pendubot_parameters(config.true_parameters, d.plant_scaling.pendubot))
+    add_pendubot(plant, scaled_pendubot_parameters(config.true_parameters, d.plant_scaling.pendubot),
+                 actuated_joint=config.actuated_joint)
     add_rotor_actuators(plant, d)
     plant.Finalize()
     apply_rotor_inertia(plant, d)

@@ -1,4 +1,4 @@
-"""Least-squares refit of the Pendubot's planar base parameters from trial data (positions and commanded torque).
+"""Least-squares refit of the Pendubot's (or acrobot's) planar base parameters from trial data (positions, torque).
 
 The planar Pendubot dynamics (:mod:`fl_drake.planning.residual_dynamics`) are linear in six base parameters ::
 
@@ -6,9 +6,10 @@ The planar Pendubot dynamics (:mod:`fl_drake.planning.residual_dynamics`) are li
 
 with l1 and g known (kinematics and gravity are not learned): M11 = θ1 + θ2 + 2 l1 θ3 c2, M12 = θ2 + l1 θ3 c2,
 M22 = θ2, and the gravity, Coriolis and damping terms are θ4 g s1, θ3 (g s12 ∓ l1 s2 ·), b_i q̇_i. Both rows of
-M q̈ + n = (τ, 0) give one regressor row each (:func:`pendubot_regressor`): the actuated row against the torque that
-was applied, the passive row against 0. The passive row alone fixes only ratios (q̈_u depends on θ3/θ2 and b2/θ2);
-the actuated row with the known torque fixes the scale.
+M q̈ + n = τ e_a give one regressor row each (:func:`pendubot_regressor`): the actuated row against the torque that
+was applied, the passive row against 0 -- for the Pendubot the shoulder row carries τ, for the acrobot the elbow row
+(``actuated_joint=1``; the regressor is the same). The passive row alone fixes only ratios; the actuated row with
+the known torque fixes the scale.
 
 Why: a GP residual is local -- it corrects the model where the trials went -- while a 30 % error of the nominal
 parameters changes the dynamics everywhere (for the DFKI C.0 robot the elbow's gravity term g·m2 lc2 / J2 alone is
@@ -99,32 +100,39 @@ def parameters_from_base(theta: np.ndarray, template: PendubotParameters) -> Pen
 
 
 def refit_parameters(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, torque: np.ndarray,
-                     template: PendubotParameters, ridge: float = 1e-6) -> PendubotParameters | None:
+                     template: PendubotParameters, ridge: float = 1e-6, *,
+                     actuated_joint: int = 0) -> PendubotParameters | None:
     """Least-squares θ from samples of the true robot, as a physical Pendubot (None when not identifiable).
 
-    Minimises ``‖Y θ − (τ, 0)‖² + λ ‖θ − θ_template‖²`` with ``λ = ridge · ‖Y‖_F² / 6`` (a small pull towards the
-    previous model where the data do not excite a parameter).
+    Minimises ``‖Y θ − b‖² + λ ‖θ − θ_template‖²`` (b = (τ, 0) for the Pendubot, (0, τ) for the acrobot) with
+    ``λ = ridge · ‖Y‖_F² / 6`` (a small pull towards the previous model where the data do not excite a parameter).
 
     Parameters
     ----------
     q, qd, qdd : numpy.ndarray
         (N, 2) smoothed positions, velocities, accelerations of the trials [rad, rad/s, rad/s²].
     torque : numpy.ndarray
-        (N,) shoulder torque applied at those samples [N·m].
+        (N,) torque of the actuated joint applied at those samples [N·m].
     template : PendubotParameters
         The previous model (prior and kinematics).
     ridge : float
         Relative weight λ of the pull, >= 0.
+    actuated_joint : int
+        The joint ``torque`` acts on: 0 = the shoulder (the Pendubot), 1 = the elbow (the acrobot).
 
     Returns
     -------
     PendubotParameters or None
         None with fewer than 50 samples or if the fitted θ is not that of any physical Pendubot.
     """
+    if isinstance(actuated_joint, bool) or actuated_joint not in (0, 1):
+        raise ValueError(f"refit_parameters.actuated_joint: expected 0 (shoulder, the Pendubot) or 1 (elbow, the "
+                         f"acrobot), received {actuated_joint!r}")
     if q.shape[0] < 50:
         return None
     Y = pendubot_regressor(q, qd, qdd, template.l1, template.gravity)
-    b = np.concatenate([np.asarray(torque, dtype=float).ravel(), np.zeros(q.shape[0])])
+    rows = [np.asarray(torque, dtype=float).ravel(), np.zeros(q.shape[0])]
+    b = np.concatenate(rows if actuated_joint == 0 else rows[::-1])
     prior = base_parameters(template)
     lam = ridge * float(np.sum(Y * Y)) / Y.shape[1]
     A = Y.T @ Y + lam * np.eye(Y.shape[1])

@@ -72,7 +72,8 @@ from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics, pendubot_parameters_from_plant
 from fl_drake.planning.swing_up import PlanningError, SwingUpPlan, SwingUpPlanner
 
-__all__ = ["IterationProgress", "initial_nominal_parameters", "nominal_parameters", "run_pendubot_swingup"]
+__all__ = ["IterationProgress", "initial_nominal_parameters", "nominal_parameters", "run_acrobot_swingup",
+           "run_pendubot_swingup"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -99,6 +100,8 @@ class IterationProgress:
         The planner's message when it failed.
     elapsed_s : float
         Wall time since the loop started [s].
+    robot : str
+        ``"pendubot"`` or ``"acrobot"`` (the config's ``ROBOT``; the prefix of :meth:`line`).
     """
 
     iteration: int
@@ -111,10 +114,11 @@ class IterationProgress:
     score: float | None
     planning_error: str | None
     elapsed_s: float
+    robot: str = "pendubot"
 
     def line(self) -> str:
         """One human-readable line, e.g. for stderr."""
-        head = f"[pendubot] iteration {self.iteration}/{self.max_iterations}: planner {self.planner_time:.1f} s, "
+        head = f"[{self.robot}] iteration {self.iteration}/{self.max_iterations}: planner {self.planner_time:.1f} s, "
         if self.planning_error is not None:
             return head + f"planning failed ({self.planning_error[:120]}) [{self.elapsed_s:.0f} s]"
         error = np.array2string(np.asarray(self.final_state_error), precision=3, suppress_small=True)
@@ -124,7 +128,7 @@ class IterationProgress:
 
 
 def nominal_parameters(true_parameters: PendubotParameters, mismatch: float, seed: int,
-                       distribution: str = "signs") -> PendubotParameters:
+                       distribution: str = "signs", actuated_joint: int = 0) -> PendubotParameters:
     """The controller's planar parameters: the true Pendubot's model with its inertial parameters perturbed.
 
     Parameters
@@ -137,9 +141,11 @@ def nominal_parameters(true_parameters: PendubotParameters, mismatch: float, see
         Seed of the perturbation.
     distribution : str
         ``"signs"`` or ``"uniform"`` (:func:`~fl_drake.perturbation.perturb_inertial_parameters`).
+    actuated_joint : int
+        0 = the Pendubot (shoulder actuated), 1 = the acrobot (elbow actuated; ``torque_limit`` is the elbow's).
     """
     plant = MultibodyPlant(0.0)
-    add_pendubot(plant, true_parameters)
+    add_pendubot(plant, true_parameters, actuated_joint=actuated_joint)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     perturb_inertial_parameters(plant, context, mismatch, seed, distribution=str(distribution))
@@ -202,7 +208,8 @@ def initial_nominal_parameters(config: PendubotSwingUpConfig) -> PendubotParamet
     """
     if config.nominal_parameters is not None:
         return config.nominal_parameters
-    return nominal_parameters(config.true_parameters, config.mismatch, config.seed, config.distribution)
+    return nominal_parameters(config.true_parameters, config.mismatch, config.seed, config.distribution,
+                              config.actuated_joint)
 
 
 @limit_for  # one BLAS thread for the trials, the planner's GP gradients and the fits (fl_drake._blas)
@@ -211,7 +218,9 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
     """Run the learning swing-up loop (see the module docstring).
 
     The loop is a :class:`~fl_drake.experiments.PendubotLearningSession` whose trials fl_drake simulates
-    (:meth:`~fl_drake.experiments.PendubotLearningSession.trial_config`, :func:`run_swingup_trial`).
+    (:meth:`~fl_drake.experiments.PendubotLearningSession.trial_config`, :func:`run_swingup_trial`). The robot is the
+    config's: an :class:`~fl_drake.experiments.AcrobotSwingUpConfig` runs the acrobot
+    (:func:`run_acrobot_swingup`, the same loop).
 
     Parameters
     ----------
@@ -226,12 +235,45 @@ def run_pendubot_swingup(config: PendubotSwingUpConfig | None = None,
     SwingUpResult
         Every iteration, the resolved config and the policy of the last executed trial.
     """
+    return _run_swingup("run_pendubot_swingup", PendubotSwingUpConfig, config, progress)
+
+
+@limit_for
+def run_acrobot_swingup(config: PendubotSwingUpConfig | None = None,
+                        progress: Callable[[IterationProgress], None] | None = None) -> SwingUpResult:
+    """Run the learning swing-up loop on the acrobot (elbow actuated, shoulder passive): :func:`run_pendubot_swingup`
+    with an :class:`~fl_drake.experiments.AcrobotSwingUpConfig`.
+
+    The same results (:class:`~fl_drake.experiments.SwingUpResult`: every trial's record and v2 leaderboard score,
+    the acrobot board's, with the elbow torque), the same :class:`~fl_drake.experiments.SwingUpPolicy` (its
+    ``actuated_joint`` is 1; it saves and loads as the Pendubot's).
+
+    Parameters
+    ----------
+    config : AcrobotSwingUpConfig, optional
+        Defaults to ``AcrobotSwingUpConfig()`` (DFKI C.0, 6 N·m on the elbow, 30 % mismatch).
+    progress : callable, optional
+        As for :func:`run_pendubot_swingup`.
+
+    Returns
+    -------
+    SwingUpResult
+        Every iteration, the resolved config and the policy of the last executed trial.
+    """
+    from fl_drake.experiments.acrobot_config import AcrobotSwingUpConfig
+
+    return _run_swingup("run_acrobot_swingup", AcrobotSwingUpConfig, config, progress)
+
+
+def _run_swingup(owner: str, kind: type, config: PendubotSwingUpConfig | None,
+                 progress: Callable[[IterationProgress], None] | None) -> SwingUpResult:
+    """The loop of :func:`run_pendubot_swingup` / :func:`run_acrobot_swingup` (``kind`` the config class)."""
     from fl_drake.experiments.pendubot_session import PendubotLearningSession  # it imports this module's stages
 
-    config = PendubotSwingUpConfig() if config is None else config
-    v.instance("run_pendubot_swingup", "config", config, PendubotSwingUpConfig)
+    config = kind() if config is None else config
+    v.instance(owner, "config", config, kind)
     if progress is not None and not callable(progress):
-        raise v.fail("run_pendubot_swingup", "progress", "a callable or None", progress)
+        raise v.fail(owner, "progress", "a callable or None", progress)
     session = PendubotLearningSession(config, progress)
     config = session.config
     without = None
@@ -254,7 +296,8 @@ def _iteration(config: PendubotSwingUpConfig, *, iteration: int, plan: SwingUpPl
     """The :class:`IterationResult` of an executed trial, scored with the config's criteria (the tip height of
     ``true_parameters``' link lengths)."""
     outcome = evaluate_trial(record, plan.duration, planned_end=duration, goal=config.planning.planner.x_goal,
-                             true_parameters=true_parameters, criteria=config.criteria)
+                             true_parameters=true_parameters, criteria=config.criteria,
+                             actuated_joint=config.actuated_joint)
     return IterationResult(iteration=iteration, plan=plan, planner_time=planner_time, record=record, outcome=outcome,
                            num_passive_points=num_points, planner_fallback=fallback, nominal_parameters=model)
 
@@ -271,7 +314,7 @@ def _learn_between_trials(config: PendubotSwingUpConfig, record: TrialRecord, da
     if not d.refit_nominal:
         return model
     f = data.fit
-    return refit_parameters(f.q, f.qd, f.qdd, f.torque, model) or model
+    return refit_parameters(f.q, f.qd, f.qdd, f.torque, model, actuated_joint=config.actuated_joint) or model
 
 
 def _fit_offline(config: PendubotSwingUpConfig, data: _Datasets, model: PendubotParameters,
@@ -280,9 +323,9 @@ def _fit_offline(config: PendubotSwingUpConfig, data: _Datasets, model: Pendubot
     """The offline ε_u (and planner ε_a) GPs of every trial's samples, for the current model."""
     if data.gp.size < 2:
         return passive_gp, planner_actuated_gp
-    X, Y_u, Y_a = residual_targets(PendubotDynamics(model), data.gp)
+    X, Y_u, Y_a = residual_targets(PendubotDynamics(model, actuated_joint=config.actuated_joint), data.gp)
     passive = config.offline.passive
-    basis = PASSIVE_BASIS if config.offline.passive_basis else None
+    basis = PASSIVE_BASIS if config.offline.passive_basis and config.actuated_joint == 0 else None
     passive_gp = fit_offline_gp(passive, X, Y_u, config.seed, basis)
     if config.offline.trial_data.plan_with_actuated_residual:
         planner_actuated_gp = fit_offline_gp(passive, X, Y_a, config.seed)

@@ -64,7 +64,7 @@ def _learning_from(data: dict) -> ResidualLearningConfig:
 
 @dataclass(frozen=True, eq=False)
 class SwingUpPolicy:
-    """A swing-up policy learned by :func:`~fl_drake.experiments.run_pendubot_swingup`.
+    """A swing-up policy learned by :func:`~fl_drake.experiments.run_pendubot_swingup` (or ``run_acrobot_swingup``).
 
     Attributes
     ----------
@@ -83,6 +83,9 @@ class SwingUpPolicy:
         success criteria (stored resolved, :meth:`~fl_drake.experiments.pendubot_settings.TrialSettings.resolved`).
     learned_on : PendubotParameters or None
         The true Pendubot it was learned on (the default true plant of :func:`run_policy_trial`).
+    actuated_joint : int
+        The robot: 0 = the shoulder carries the torque (the Pendubot, default), 1 = the elbow (the acrobot,
+        :func:`~fl_drake.experiments.run_acrobot_swingup`). Its trials, controller and scores follow it.
     """
 
     plan: SwingUpPlan
@@ -92,6 +95,7 @@ class SwingUpPolicy:
     nominal_parameters: PendubotParameters
     settings: TrialSettings = field(default_factory=TrialSettings)
     learned_on: PendubotParameters | None = None
+    actuated_joint: int = 0
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -103,6 +107,7 @@ class SwingUpPolicy:
         v.instance(o, "settings", self.settings, TrialSettings)
         object.__setattr__(self, "settings", self.settings.trial_settings.resolved())
         v.instance(o, "learned_on", self.learned_on, PendubotParameters, optional=True)
+        object.__setattr__(self, "actuated_joint", v.integer(o, "actuated_joint", self.actuated_joint, 0, 1))
 
     def trial_config(self, *, true_parameters: PendubotParameters | None = None,
                      disturbances: Disturbances | None = None, learn_online: bool = True,
@@ -126,7 +131,8 @@ class SwingUpPolicy:
         return SwingUpTrialConfig(true_parameters=true, nominal_parameters=self.nominal_parameters,
                                   schedule=self.schedule, settings=self.settings, actuated_gp=self.actuated_gp,
                                   learn_online=learn_online, plant_time_step_s=plant_time_step_s,
-                                  disturbances=Disturbances() if disturbances is None else disturbances, seed=seed)
+                                  disturbances=Disturbances() if disturbances is None else disturbances, seed=seed,
+                                  actuated_joint=self.actuated_joint)
 
     def save(self, path: str | Path) -> Path:
         """Write the policy to the directory ``path`` (created; files in it are replaced).
@@ -158,7 +164,8 @@ class SwingUpPolicy:
                 "nominal_parameters": self.nominal_parameters.as_dict(),
                 "learned_on": None if self.learned_on is None else self.learned_on.as_dict(),
                 "sensing": _plain(settings.sensing), "estimator": _plain(settings.estimator),
-                "actuated": _plain(settings.actuated), "criteria": _plain(settings.criteria), "gps": gps}
+                "actuated": _plain(settings.actuated), "criteria": _plain(settings.criteria),
+                "actuated_joint": self.actuated_joint, "gps": gps}
         (folder / "policy.json").write_text(json.dumps(meta, indent=2))
         return folder
 
@@ -198,7 +205,8 @@ class SwingUpPolicy:
                                  criteria=SuccessCriteria(**meta.get("criteria", {})))
         return cls(plan=plan, schedule=schedule, actuated_gp=gps.get("actuated_gp"), passive_gp=gps.get("passive_gp"),
                    nominal_parameters=PendubotParameters(**meta["nominal_parameters"]), settings=settings,
-                   learned_on=None if learned_on is None else PendubotParameters(**learned_on))
+                   learned_on=None if learned_on is None else PendubotParameters(**learned_on),
+                   actuated_joint=meta.get("actuated_joint", 0))  # a file written before the acrobot: a Pendubot
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -212,7 +220,7 @@ class PolicyTrialRecord:
     states : numpy.ndarray
         (N, 4) true state (q1, q2, q̇1, q̇2) [rad, rad/s].
     torques : numpy.ndarray
-        (N,) shoulder torque applied over [t_k, t_k+1) [N·m].
+        (N,) actuated-joint torque (the Pendubot's shoulder, the acrobot's elbow) applied over [t_k, t_k+1) [N·m].
     record : TrialRecord
         The full-rate logs.
     outcome : TrialOutcome
@@ -277,7 +285,7 @@ def run_policy_trial(policy: SwingUpPolicy, *, true_parameters: PendubotParamete
     record, _ = run_swingup_trial(trial, duration)
     outcome = evaluate_trial(record, policy.plan.duration, planned_end=duration,
                              goal=tuple(policy.schedule.goal_state), true_parameters=trial.true_parameters,
-                             criteria=policy.settings.criteria)
+                             criteria=policy.settings.criteria, actuated_joint=policy.actuated_joint)
     times, states, torques = resample_record(record.times, record.states, record.torque, t_final=duration) \
         if record.times.size > 1 else (np.zeros(0), np.zeros((0, 4)), np.zeros(0))
     return PolicyTrialRecord(times=times, states=states, torques=torques, record=record, outcome=outcome)

@@ -51,7 +51,8 @@ class TrialRecord:
     measured : numpy.ndarray
         (N, 2) positions the estimator received [rad].
     torque : numpy.ndarray
-        (N,) commanded (saturated) shoulder torque, applied over [t_k, t_k+1) [N·m].
+        (N,) commanded (saturated) torque of the actuated joint (the shoulder of the Pendubot, the elbow of the
+        acrobot), applied over [t_k, t_k+1) [N·m].
     residual : numpy.ndarray
         (N,) ε_a acting [N·m].
     reference : numpy.ndarray
@@ -127,7 +128,8 @@ class TrialOutcome:
 
 
 def evaluate_trial(record: TrialRecord, plan_duration: float, *, planned_end: float, goal: tuple[float, ...],
-                   true_parameters: PendubotParameters, criteria: SuccessCriteria | None = None) -> TrialOutcome:
+                   true_parameters: PendubotParameters, criteria: SuccessCriteria | None = None,
+                   actuated_joint: int = 0) -> TrialOutcome:
     """Tracking errors, the loop's success, the benchmark's success and the v2 leaderboard score of one trial.
 
     Warns (``UserWarning``) when the trial was run for less than the benchmark's 10-s window: its
@@ -147,6 +149,9 @@ def evaluate_trial(record: TrialRecord, plan_duration: float, *, planned_end: fl
         The true Pendubot (l1, l2 of the tip height).
     criteria : SuccessCriteria, optional
         The loop's success criterion; None = ``SuccessCriteria()``.
+    actuated_joint : int
+        The joint ``record.torque`` acts on (0 = shoulder, the Pendubot; 1 = elbow, the acrobot): the leaderboard's
+        energy pairs it with that joint's motion.
     """
     criteria = SuccessCriteria() if criteria is None else criteria
     times, actual = record.times, record.states
@@ -174,7 +179,7 @@ def evaluate_trial(record: TrialRecord, plan_duration: float, *, planned_end: fl
     window_ok = times[-1] >= BENCHMARK_T_FINAL - 1e-9
     bench = bool(window_ok and benchmark_final_state_success(
         [np.interp(BENCHMARK_T_FINAL, times, actual[:, i]) for i in range(4)]))
-    scores = leaderboard_scores(times, actual, record.torque, p.l1, p.l2, version="v2")
+    scores = leaderboard_scores(times, actual, record.torque, p.l1, p.l2, version="v2", actuated_joint=actuated_joint)
     return TrialOutcome(
         tracking_rms=np.sqrt(np.mean(error[in_plan] ** 2, axis=0)), tracking_max=np.max(np.abs(error[in_plan]), axis=0),
         final_state_error=final, min_tip_height=min_tip, reached_goal=reached, balanced=balanced,
@@ -225,7 +230,8 @@ class IterationResult:
 
     times = property(lambda self: self.record.times, doc="(N,) log times [s] (``record.times``).")
     actual = property(lambda self: self.record.states, doc="(N, 4) true plant state (``record.states``).")
-    torque = property(lambda self: self.record.torque, doc="(N,) applied shoulder torque [N·m] (``record.torque``).")
+    torque = property(lambda self: self.record.torque,
+                      doc="(N,) applied actuated-joint torque [N·m] (``record.torque``).")
     success = property(lambda self: self.outcome.success, doc=_SUCCESS_DOC)
     benchmark_success = property(lambda self: self.outcome.benchmark_success, doc=_BENCHMARK_DOC)
     leaderboard = property(lambda self: self.outcome.leaderboard, doc="v2 leaderboard record (or None).")
@@ -311,6 +317,7 @@ class SwingUpResult:
         c = self.config
         good = self.successful_iteration
         return {
+            "robot": getattr(c, "ROBOT", "pendubot"), "actuated_joint": getattr(c, "actuated_joint", 0),
             "mismatch": c.mismatch, "seed": c.seed, "learn": c.learn, "encoder_bits": c.sensing.encoder_bits,
             "distribution": str(c.distribution), "max_iterations": c.max_iterations,
             "planner_cost": str(c.planning.planner.cost), "disturbances": c.disturbances.active,

@@ -1,4 +1,4 @@
-"""Residual samples of whole Pendubot trials (offline, between trials) and the GPs of the loop.
+"""Residual samples of whole Pendubot (or acrobot) trials (offline, between trials) and the GPs of the loop.
 
 The formulas are those of :mod:`fl_drake.residual.formulas` -- the same the online
 :class:`~fl_drake.residual.ActuatedResidualTarget` uses -- evaluated with the closed-form nominal collocated terms
@@ -58,7 +58,7 @@ class TrialSamples:
     q, qd, qdd : numpy.ndarray
         (M, 2) positions [rad], velocities [rad/s], accelerations [rad/s²] (centred Savitzky–Golay).
     torque : numpy.ndarray
-        (M,) shoulder torque applied at those steps [N·m].
+        (M,) torque of the actuated joint applied at those steps [N·m].
     """
 
     q: np.ndarray
@@ -110,7 +110,7 @@ def smoothed_samples(measured: np.ndarray, torque: np.ndarray, period_s: float,
     measured : numpy.ndarray
         (N, 2) measured positions every ``period_s`` [rad].
     torque : numpy.ndarray
-        (N,) applied (saturated) shoulder torque at the same steps [N·m]. The torque logged at step k is the one a
+        (N,) applied (saturated) actuated-joint torque at the same steps [N·m]. The torque logged at step k is the one a
         discrete plant applies over [t_k, t_k+1], which is what the centred second difference at k measures, so
         the samples are index-aligned.
     period_s : float
@@ -137,10 +137,13 @@ def smoothed_samples(measured: np.ndarray, torque: np.ndarray, period_s: float,
 def residual_targets(dynamics: PendubotDynamics, samples: TrialSamples) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """X = (q, q̇, q̈_a), Y_u = q̈_u − q̈_u^pred and Y_a = τ − M̄ q̈_a − n̄ of ``samples`` for a nominal model.
 
+    a and u are the model's actuated and passive joints (:attr:`~fl_drake.planning.PendubotDynamics.actuated_joint`:
+    the Pendubot's shoulder and elbow, the acrobot's elbow and shoulder); ``samples.torque`` is the actuated joint's.
+
     Parameters
     ----------
     dynamics : PendubotDynamics
-        Nominal model (its residuals are ignored).
+        Nominal model (its residuals are ignored) and its actuated joint.
     samples : TrialSamples
         The samples.
 
@@ -149,13 +152,13 @@ def residual_targets(dynamics: PendubotDynamics, samples: TrialSamples) -> tuple
     tuple[numpy.ndarray, numpy.ndarray, numpy.ndarray]
         X (M, 5), Y_u (M, 1) [rad/s²], Y_a (M, 1) [N·m].
     """
-    nominal = PendubotDynamics(dynamics.params)
+    nominal = dynamics.with_residuals()
     states = np.vstack([samples.q.T, samples.qd.T])
-    a = samples.qdd[:, 0]
+    a = samples.qdd[:, nominal.actuated_joint]
     predicted = nominal.passive_acceleration_prediction(states, a)
     m_bar, n_bar = nominal.reduced_actuated_terms(states)
     X = np.column_stack([samples.q, samples.qd, a])
-    Y_u = passive_residual(samples.qdd[:, 1], predicted)[:, None]
+    Y_u = passive_residual(samples.qdd[:, nominal.passive_joint], predicted)[:, None]
     return X, Y_u, actuated_residual(samples.torque[:, None], m_bar, a[:, None], n_bar[:, None])
 
 
@@ -195,7 +198,7 @@ def actuated_residual_samples(dynamics: PendubotDynamics, measured: np.ndarray, 
     measured : numpy.ndarray
         (N, 2) measured positions every ``period_s`` [rad].
     torque : numpy.ndarray
-        (N,) applied (saturated) shoulder torque at the same steps [N·m] (see :func:`smoothed_samples`).
+        (N,) applied (saturated) actuated-joint torque at the same steps [N·m] (see :func:`smoothed_samples`).
     period_s : float
         [s].
     smoothing : EstimatorConfig

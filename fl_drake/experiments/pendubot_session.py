@@ -27,13 +27,13 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
 from fl_drake import _validation as v
 from fl_drake._blas import limit_for
 from fl_drake.diagrams.swingup import SwingUpTrialConfig
+from fl_drake.experiments._pendubot_records import loop_record, reference_states, save_trial_csv
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_learning import (
     IterationProgress,
@@ -50,13 +50,10 @@ from fl_drake.experiments.pendubot_samples import online_actuated_gp
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
-from fl_drake.planning.stabilization import FeedbackSchedule, swing_up_feedback
+from fl_drake.planning.stabilization import swing_up_feedback
 from fl_drake.planning.swing_up import PlanningError, SwingUpPlan
 
 __all__ = ["PendubotLearningSession", "loop_record", "save_trial_csv"]
-
-_GRID_TOLERANCE = 1e-6
-"""Seconds: how far a record's time step may be from the control period."""
 
 
 @dataclass(frozen=True)
@@ -69,98 +66,6 @@ class _Next:
     fallback: bool
     policy: SwingUpPolicy
     duration: float
-
-
-def loop_record(owner: str, times: object, positions: object, torques: object, period_s: float | None = None, *,
-                keep_final: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A robot loop's trial record as ``(times (N,), states (N, 4), torques (N,))``, checked (named errors).
-
-    Parameters
-    ----------
-    owner : str
-        Who asks (the prefix of the errors).
-    times : array_like
-        (N,) or (N + 1,) [s], strictly increasing; with ``period_s``, on its grid (within 1e-6 s per step).
-    positions : array_like
-        (N, 2) positions (q1, q2) [rad] or (N, 4) states (q1, q2, q̇1, q̇2) [rad, rad/s] (or N + 1 rows with
-        N + 1 times); velocities of a positions-only record are central differences.
-    torques : array_like
-        (N,) shoulder torques or (N, 2) joint torques [N·m], ``torques[k]`` held on ``[times[k], times[k+1])``.
-    period_s : float, optional
-        The control period the record must be sampled at [s].
-    keep_final : bool
-        With N + 1 times and states and N torques, keep the final state (its torque row repeats the last torque,
-        which no criterion integrates: the 10-s leaderboard grid stops one step before) instead of dropping it.
-    """
-    try:
-        t = np.asarray(times, dtype=float)
-        x = np.asarray(positions, dtype=float)
-        u = np.asarray(torques, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{owner}: expected numeric arrays times, positions, torques ({error})") from None
-    if t.ndim != 1 or t.size < 2:
-        raise v.fail(owner, "times", "a 1-D array of at least 2 times [s]", f"shape {t.shape}")
-    if x.ndim != 2 or x.shape[1] not in (2, 4) or x.shape[0] != t.size:
-        raise v.fail(owner, "positions", f"an array of shape ({t.size}, 2) or ({t.size}, 4) (one row per time)",
-                     f"shape {x.shape}")
-    if u.ndim == 2 and u.shape[1] == 2:
-        u = u[:, 0]
-    if u.ndim != 1 or u.size not in (t.size, t.size - 1):
-        raise v.fail(owner, "torques", f"an array of shape ({t.size},) or ({t.size}, 2), or {t.size - 1} rows "
-                     "(DFKI's Simulator.simulate: one torque fewer than times)", f"shape {np.shape(torques)}")
-    if u.size == t.size - 1 and keep_final:  # DFKI's layout: the final state (e.g. at 10 s) has no torque of its own
-        u = np.r_[u, u[-1:]]
-    elif u.size == t.size - 1:  # drop it, as DFKI's save_trajectory does
-        t, x = t[:-1], x[:-1]
-    for name, array in (("times", t), ("positions", x), ("torques", u)):
-        if not np.isfinite(array).all():
-            raise v.fail(owner, name, "finite values", f"{int(np.size(array) - np.isfinite(array).sum())} "
-                         "non-finite entries")
-    steps = np.diff(t)
-    if t.size < 2 or not np.all(steps > 0.0):
-        raise v.fail(owner, "times", "strictly increasing times with at least 2 rows", t[:5].tolist())
-    if period_s is not None and np.abs(steps - period_s).max() > _GRID_TOLERANCE:
-        k = int(np.argmax(np.abs(steps - period_s)))
-        raise v.fail(owner, "times", f"one sample every control period {period_s:g} s (a record without gaps)",
-                     f"a step of {steps[k]:.9g} s at times[{k}] = {t[k]:.9g} s")
-    if x.shape[1] == 2:
-        dt = float(np.mean(steps))
-        x = np.column_stack([x, np.gradient(x, dt, axis=0)])
-    return t, x, u
-
-
-def save_trial_csv(path: str | Path, times: object, positions: object, torques: object) -> Path:
-    """Write a trial in DFKI's ``trajectory.csv`` layout (header ``time,pos1,pos2,vel1,vel2,tau1,tau2``).
-
-    Their scoring scripts read it; rows are the N samples of the record (DFKI's ``save_trajectory`` truncates every
-    column to the torques'), the elbow torque ``tau2`` is 0 for the pendubot.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file to write (its directory must exist).
-    times, positions, torques
-        The record, in any layout :func:`loop_record` takes (no grid is imposed).
-
-    Returns
-    -------
-    Path
-        The file written.
-    """
-    t, x, u = loop_record("save_trial_csv", times, positions, torques)
-    data = np.column_stack([t, x, u, np.zeros_like(u)])
-    path = Path(path)
-    np.savetxt(path, data, delimiter=",", header="time,pos1,pos2,vel1,vel2,tau1,tau2", comments="")
-    return path
-
-
-def _reference(schedule: FeedbackSchedule, times: np.ndarray) -> np.ndarray:
-    """(N, 4) the stabilizer's reference at ``times``: the plan interpolated linearly, then the goal."""
-    ref = np.empty((times.size, 4))
-    for i in range(4):
-        ref[:, i] = np.interp(times, schedule.times, schedule.states[:, i])
-    ref[times >= schedule.times[-1]] = schedule.goal_state
-    return ref
 
 
 class PendubotLearningSession:
@@ -308,12 +213,13 @@ class PendubotLearningSession:
         """
         o = "PendubotLearningSession.finish_trial"
         self._need_next("finish_trial")
-        t, x, u = loop_record(o, times, positions, torques, self.period_s, keep_final=True)
+        t, x, u = loop_record(o, times, positions, torques, self.period_s, keep_final=True,
+                              actuated_joint=self._config.actuated_joint)
         t = t - t[0]
         schedule = self._next.policy.schedule
         limit = self._next.policy.nominal_parameters.torque_limit
         record = TrialRecord(times=t, states=x, measured=x[:, :2].copy(), torque=u, residual=np.zeros_like(u),
-                             reference=_reference(schedule, t),
+                             reference=reference_states(schedule, t),
                              saturated=(np.abs(u) >= limit - 1e-9).astype(float))
         learned = None
         iteration, controller = self._controller or (None, None)
@@ -326,14 +232,14 @@ class PendubotLearningSession:
     # ------------------------------------------------------------------ the loop
     def _progressed(self, iteration: int, planner_time: float, **fields: object) -> None:
         if self._report is not None:
-            self._report(IterationProgress(iteration=iteration, max_iterations=self._limit,
+            self._report(IterationProgress(iteration=iteration, max_iterations=self._limit, robot=self._config.ROBOT,
                                            planner_time=planner_time,
                                            elapsed_s=time.perf_counter() - self._start, **fields))
 
     def _prepare(self, iteration: int) -> None:
         """Plan trial ``iteration`` (or record the planning failure and end the session)."""
         c, planning = self._config, self._config.planning
-        dynamics = PendubotDynamics(self._model, self._passive_gp, self._planner_actuated_gp)
+        dynamics = PendubotDynamics(self._model, self._passive_gp, self._planner_actuated_gp, c.actuated_joint)
         t0 = time.perf_counter()
         message = None
         try:
@@ -355,7 +261,7 @@ class PendubotLearningSession:
             return
         policy = SwingUpPolicy(plan=plan, schedule=schedule, actuated_gp=self._actuated_gp,
                                passive_gp=self._passive_gp, nominal_parameters=self._model, settings=c.trial_settings,
-                               learned_on=c.true_parameters)
+                               learned_on=c.true_parameters, actuated_joint=c.actuated_joint)
         self._next = _Next(iteration=iteration, plan=plan, planner_time=planner_time, fallback=fallback,
                            policy=policy, duration=c.trial_length.duration(plan.duration))
 

@@ -11,13 +11,22 @@ The experiment lives in modules by concern:
   :class:`SwingUpResult` and the success metrics (:func:`evaluate_trial`);
 * :mod:`~fl_drake.experiments.pendubot_samples` -- the offline residual samples and the GPs of the loop;
 * :mod:`~fl_drake.experiments.pendubot_trial` -- one simulated trial;
-* :mod:`~fl_drake.experiments.pendubot_learning` -- the learning loop :func:`run_pendubot_swingup`;
+* :mod:`~fl_drake.experiments.pendubot_learning` -- the learning loop :func:`run_pendubot_swingup` (and
+  :func:`run_acrobot_swingup`, the same loop with the elbow actuated);
+* :mod:`~fl_drake.experiments.acrobot_config` -- :class:`AcrobotSwingUpConfig` (the acrobot's fixed actuated joint
+  and defaults);
 * :mod:`~fl_drake.experiments.pendubot_policy` -- :class:`SwingUpPolicy` and :func:`run_policy_trial`;
 * :mod:`~fl_drake.experiments.pendubot_robustness` -- the robustness grids of the DFKI benchmark.
 """
 
+from fl_drake.experiments.acrobot_config import AcrobotSwingUpConfig
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
-from fl_drake.experiments.pendubot_learning import IterationProgress, nominal_parameters, run_pendubot_swingup
+from fl_drake.experiments.pendubot_learning import (
+    IterationProgress,
+    nominal_parameters,
+    run_acrobot_swingup,
+    run_pendubot_swingup,
+)
 from fl_drake.experiments.pendubot_policy import (
     PolicyTrialConfig,
     PolicyTrialRecord,
@@ -42,6 +51,7 @@ from fl_drake.experiments.pendubot_stages import (
 )
 
 __all__ = [
+    "AcrobotSwingUpConfig",
     "IterationProgress",
     "IterationResult",
     "OfflineLearningConfig",
@@ -61,6 +71,7 @@ __all__ = [
     "evaluate_trial",
     "nominal_parameters",
     "passive_residual_samples",
+    "run_acrobot_swingup",
     "run_pendubot_swingup",
     "run_policy_trial",
     "run_policy_trial_config",

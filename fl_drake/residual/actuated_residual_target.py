@@ -7,20 +7,22 @@ nominal model misses. With the measured q̈_a of one step and the joint torque �
 
     Y_a = τ_a − M̄(q) q̈_a − n̄(q, q̇)  ( = M̄(u − q̈_a) + ε_a  when τ_a = M̄u + n̄ + ε_a was not clipped ),
 
-so the pair stays exact when the PFL saturates. X = (q, q̇, q̈_a) (``"measured"``, the paper) or (q, q̇, u)
-(``"commanded"``: no finite-difference noise in X; clipped steps are then dropped with ``skip_saturated``, since the
-realised q̈_a is not the u of the pair).
+so the pair stays exact when the PFL saturates. Which joints are actuated (a) and passive is read from the nominal
+plant's actuation matrix (:func:`~fl_drake.residual.reduced_model.actuated_and_passive_indices`): the Pendubot's
+shoulder, or the acrobot's elbow (``add_pendubot(..., actuated_joint=1)``: q̈_a = q̈_2, τ_a = τ_2).
+X = (q, q̇, q̈_a) (``"measured"``, the paper) or (q, q̇, u) (``"commanded"``: no finite-difference noise in X; clipped
+steps are then dropped with ``skip_saturated``, since the realised q̈_a is not the u of the pair).
 
 Record scheme (:class:`~fl_drake.residual.step_records.StepRecords`, the scheme of the iiwa's
 :class:`~fl_drake.residual.TorqueResidualTarget`): a periodic **unrestricted** update at every tick ``t_k = k Tc``
 stores the record of step k -- the controller's state estimate, the actuation it applied, its acceleration command
 and its saturation flag, read from the same context as the discrete plant's own update at ``t_k`` -- and keeps the
-last ``lag + 2`` records (``lag + 1`` with ``discrete_plant``), indexed by step. The outputs pair the estimator's a-posteriori ``sample`` of step
-``k − lag`` with the record *whose step index is* ``k − lag`` (``k = floor(t / Tc)``; and, unless ``discrete_plant``, the
-record before it, whose actuation acted over the first half of the sample's stencil): it is held both before and
-after this system's update at ``t_k``, so a learner updating at ``t_k`` (in the discrete phase, after the
-unrestricted one) adds the pair of step ``k − lag`` either way, and a missing record (the first ticks) is simply not
-found.
+last ``lag + 2`` records (``lag + 1`` with ``discrete_plant``), indexed by step. The outputs pair the estimator's
+a-posteriori ``sample`` of step ``k − lag`` with the record *whose step index is* ``k − lag`` (``k = floor(t / Tc)``;
+and, unless ``discrete_plant``, the record before it, whose actuation acted over the first half of the sample's
+stencil): it is held both before and after this system's update at ``t_k``, so a learner updating at ``t_k`` (in the
+discrete phase, after the unrestricted one) adds the pair of step ``k − lag`` either way, and a missing record (the
+first ticks) is simply not found.
 """
 
 from __future__ import annotations
@@ -38,9 +40,9 @@ from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.residual._lag_search import LagSearch
 from fl_drake.residual._pairing import check_pairing_fields, check_search_fields, pairing_for_estimator
-from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD
 from fl_drake.residual.formulas import actuated_residual
 from fl_drake.residual.reduced_model import ReducedActuatedModel
+from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD
 from fl_drake.residual.step_records import StepRecords, step_index
 
 __all__ = ["ActuatedResidualTarget", "ActuatedPairingConfig"]
@@ -136,7 +138,8 @@ class ActuatedResidualTarget(LeafSystem):
     * output ``estimated_delay`` (1,): the extra lag in use × Tc [s].
 
     The outputs depend on time, ``sample``, ``sample_valid`` and the records only (never on the ``applied_*``
-    inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 2`` (``discrete_plant``: ``lag + 1``) records of the fields
+    inputs, which only the update reads). Discrete state: :attr:`records`, ``lag + 2`` (``discrete_plant``:
+    ``lag + 1``) records of the fields
     ``state`` (2n), ``actuation`` (m), ``command`` (m), ``saturated`` (1). The cloned nominal context is a
     performance cache without memory.
     """

@@ -21,6 +21,9 @@ __all__ = ["ReducedActuatedModel", "actuated_and_passive_indices"]
 def actuated_and_passive_indices(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
     """Velocity indices of the actuated and passive joints, from the plant's actuation matrix.
 
+    The Pendubot (shoulder actuated) gives ``([0], [1])``, the acrobot (elbow actuated,
+    ``add_pendubot(..., actuated_joint=1)``) ``([1], [0])``: the PFL and the ε_a pairs follow whichever it is.
+
     Parameters
     ----------
     plant : MultibodyPlant
