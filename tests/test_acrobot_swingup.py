@@ -74,8 +74,11 @@ def test_the_defaults_are_the_dfki_c0_acrobot_with_6_nm_on_the_elbow():
     # every other default is the Pendubot's: one loop, told which joint is actuated
     pendubot = PendubotSwingUpConfig()
     differ = {f.name for f in fields(config) if getattr(config, f.name) != getattr(pendubot, f.name)}
-    assert differ == {"offline"}
+    assert differ == {"offline", "planning"}
     assert replace(config.offline, passive_basis=True) == pendubot.offline
+    # the acrobot's plans: joint speeds within 9 rad/s, a 2.5-s horizon first (the rest the Pendubot's)
+    assert config.planning == replace(pendubot.planning, horizons_s=(2.5,),
+                                      planner=replace(pendubot.planning.planner, velocity_bound=9.0))
     assert pendubot.actuated_joint == 0 and pendubot.resolved().true_parameters == PendubotParameters()
     # the paper's preset and the nominal model of the loop are the acrobot's
     paper = AcrobotSwingUpConfig.paper()
@@ -181,7 +184,7 @@ def test_a_loop_record_takes_the_actuated_column_and_the_csv_puts_it_on_tau2(tmp
 # ---------------------------------------------------------------------------------------------------- the loop
 @pytest.fixture(scope="module")
 def learned():
-    """Seed 0 at 30 % mismatch, two trials at most (about a minute)."""
+    """Seed 0 at 30 % mismatch, two trials at most (20–60 s)."""
     reports = []
     result = run_acrobot_swingup(AcrobotSwingUpConfig(seed=0, mismatch=0.3, max_iterations=2),
                                  progress=reports.append)
@@ -194,8 +197,8 @@ def test_the_loop_learns_the_acrobot_swing_up_in_two_trials(learned):
     first, second = result.iterations
     assert not first.success and second.success and result.iterations_to_success == 2
     assert second.benchmark_success and second.leaderboard.success
-    # above the best published acrobot v2 swing-up (TVLQR 0.504, with the exact model)
-    assert second.leaderboard.score > 0.504
+    # above the best published acrobot v2 swing-up (TVLQR 0.504, with the exact model) and the issue's 0.55
+    assert second.leaderboard.score > 0.55
     # the nominal refit on the first trial's elbow torques brought the model to the true robot
     true = base_parameters(result.true_parameters)[:4]
     assert np.abs(base_parameters(first.nominal_parameters)[:4] / true - 1.0).max() > 0.2

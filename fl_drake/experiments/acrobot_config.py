@@ -12,20 +12,43 @@ energy (ΔQ_2 τ_2) all follow it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
-from fl_drake.experiments.pendubot_stages import OfflineLearningConfig
+from fl_drake.experiments.pendubot_stages import OfflineLearningConfig, ReplanningConfig
 from fl_drake.models import PendubotParameters
 
-__all__ = ["AcrobotSwingUpConfig", "acrobot_offline_learning"]
+__all__ = ["ACROBOT_HORIZONS_S", "ACROBOT_VELOCITY_BOUND", "AcrobotSwingUpConfig", "acrobot_offline_learning",
+           "acrobot_planning"]
+
+ACROBOT_VELOCITY_BOUND = 9.0
+"""The acrobot plan's joint-speed bound [rad/s] (the Pendubot's planner: 12)."""
+ACROBOT_HORIZONS_S = (2.5,)
+"""The acrobot's shorter horizon tried first [s] (the Pendubot's: 4)."""
 
 
 def acrobot_offline_learning() -> OfflineLearningConfig:
     """The acrobot's offline stage: the Pendubot's (ε_u as a plain GP, the trial data and the nominal refit) with
     ``passive_basis=False`` (the basis ``"pendubot_passive"`` assumes the elbow passive)."""
     return OfflineLearningConfig(passive_basis=False)
+
+
+def acrobot_planning() -> ReplanningConfig:
+    """The acrobot's re-planning: the Pendubot's (:class:`~fl_drake.experiments.ReplanningConfig`: the leaderboard
+    cost seeded by the effort cost, T in [1, 8] s, 6 cold starts) with |q̇| <= :data:`ACROBOT_VELOCITY_BOUND` and the
+    horizons :data:`ACROBOT_HORIZONS_S`.
+
+    With the Pendubot's 12 rad/s and 4-s horizon the acrobot's plans are slow pumping swing-ups at the horizon
+    (T = 4.0 s, v2 0.544 on the exact DFKI C.0 model, velocity cost 138 and energy 9.7 the largest terms). Measured
+    on the exact model (one trial, seed 0; ``run_acrobot_swingup(AcrobotSwingUpConfig(mismatch=0, max_iterations=1,
+    planning=...))``): v2 0.544 with 12 rad/s, 0.642 with 8, 0.621 with 9, 0.655 with 10, 0.660 with 9 and a 2.5-s
+    horizon (T = 2.0 s); with a 3.5-s horizon and 12 rad/s 0.611. At 30 % mismatch (seeds 0, 1): 9 rad/s and 2.5 s
+    learned in 2 trials both (0.657, 0.621), 10 rad/s and 4 s in 3 and 2 (0.655, 0.617).
+    """
+    base = ReplanningConfig()
+    return replace(base, planner=replace(base.planner, velocity_bound=ACROBOT_VELOCITY_BOUND),
+                   horizons_s=ACROBOT_HORIZONS_S)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -43,7 +66,9 @@ class AcrobotSwingUpConfig(PendubotSwingUpConfig):
       RealAIGym acrobot board's robot. A :class:`~fl_drake.models.PendubotParameters` of either robot has the same
       fields; for the acrobot ``torque_limit`` is the elbow's;
     * ``offline`` = :func:`acrobot_offline_learning`: ``passive_basis=False``; ``passive_basis=True`` is refused
-      (ValueError), its features are the Pendubot's passive (elbow) row.
+      (ValueError), its features are the Pendubot's passive (elbow) row;
+    * ``planning`` = :func:`acrobot_planning`: joint speeds within 9 rad/s and a 2.5-s horizon first (the
+      Pendubot's 12 rad/s and 4 s give the acrobot slow pumping plans).
 
     Parameters
     ----------
@@ -61,9 +86,10 @@ class AcrobotSwingUpConfig(PendubotSwingUpConfig):
     disturbances, plant_time_step_s, distribution, learn, compare_without_residual, verbose
         As for :class:`~fl_drake.experiments.PendubotSwingUpConfig` (the rotor inertia, friction and torque
         disturbances act on the acrobot's joints the same way).
-    planning, trial_length
-        The plan of each trial on the acrobot's model (:class:`~fl_drake.experiments.ReplanningConfig`: the torque
-        bound on the elbow) and the trial's length (:class:`~fl_drake.experiments.TrialLengthConfig`).
+    planning : ReplanningConfig
+        The plan of each trial on the acrobot's model, the torque bound on the elbow (:func:`acrobot_planning`).
+    trial_length : TrialLengthConfig
+        How long each trial runs (at least the benchmark's 10-s window).
     offline : OfflineLearningConfig
         ε_u (the shoulder's acceleration error [rad/s²], a plain GP) and the trial data, with the nominal refit on
         the elbow row (:func:`acrobot_offline_learning`).
@@ -74,6 +100,7 @@ class AcrobotSwingUpConfig(PendubotSwingUpConfig):
     ROBOT: ClassVar[str] = "acrobot"
     """The robot's name (progress lines, CLI)."""
 
+    planning: ReplanningConfig = field(default_factory=acrobot_planning)
     offline: OfflineLearningConfig = field(default_factory=acrobot_offline_learning)
 
     @classmethod
