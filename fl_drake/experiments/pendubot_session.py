@@ -80,7 +80,9 @@ class PendubotLearningSession:
     ----------
     config : PendubotSwingUpConfig, optional
         The loop (resolved with :meth:`~fl_drake.experiments.PendubotSwingUpConfig.resolved`); its ``period_s`` is
-        the robot loop's period (2 ms for DFKI's benchmark). Default ``PendubotSwingUpConfig()``.
+        the robot loop's period (2 ms for DFKI's benchmark). Default ``PendubotSwingUpConfig()``; an
+        :class:`~fl_drake.experiments.AcrobotSwingUpConfig` makes it the acrobot's loop (its ``actuated_joint`` 1:
+        the records' torque is the elbow's, an (N, 2) one read in its second column).
     progress : callable, optional
         Called with an :class:`~fl_drake.experiments.IterationProgress` as each trial is scored (or planning
         failed); None = print its line to stderr when ``config.verbose``.
