@@ -94,6 +94,9 @@ def test_robustness_grid_configs_are_picklable_and_cover_every_condition():
     scaled = by_condition[("friction_scale", 3.0)].friction
     assert scaled.viscous[0] == pytest.approx(3 * 0.24150)
     assert by_condition[("friction_scale", 0.0)].friction is False
+    heavy = by_condition[("payload_kg", 4.0)].payload
+    assert heavy.mass_kg == 4.0 and heavy.attach_at_s == 4.0  # picked up at half the 8-s run
+    assert by_condition[("payload_kg", 0.0)].payload is None
     assert all(c.duration_s == 8.0 for c in configs)
 
 

@@ -15,6 +15,9 @@ condition           values                                                 how
 ``delay_ms``        0, 1, 2, 3, 4, 5                                       ``Disturbances.delay_s`` (not told)
 ``torque_noise``    0, 0.1, 0.3, 1, 3 N·m                                  ``Disturbances.torque_noise_std``
 ``friction_scale``  0, 0.5, 1, 2, 3 × :meth:`FrictionParameters.iiwa_default`  ``friction`` of the true plant
+``payload_kg``      0, 0.5, 1, 2, 4 kg                                     :class:`~fl_drake.Payload` (5 cm beyond
+                                                                           the flange) picked up at half the run,
+                                                                           unknown to all but the oracle
 ==================  =====================================================  ========================================
 
 ``quick=True`` keeps the ends and the middle of every range and shortens the runs to 8 s.
@@ -39,6 +42,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from fl_drake import _validation as v
+from fl_drake.config.payload import Payload
 from fl_drake.experiments.iiwa_tracking import IiwaTrackingConfig
 from fl_drake.world.joint_friction import FrictionParameters
 
@@ -51,6 +55,7 @@ CONDITIONS: Mapping[str, tuple[float, ...]] = {
     "delay_ms": (0.0, 1.0, 2.0, 3.0, 4.0, 5.0),
     "torque_noise": (0.0, 0.1, 0.3, 1.0, 3.0),
     "friction_scale": (0.0, 0.5, 1.0, 2.0, 3.0),
+    "payload_kg": (0.0, 0.5, 1.0, 2.0, 4.0),
 }
 """Condition → swept values (units in the module docstring)."""
 ROBUSTNESS_CONTROLLERS = ("nominal", "learned", "oracle")
@@ -85,6 +90,9 @@ def _at(base: IiwaTrackingConfig, condition: str, value: float) -> IiwaTrackingC
         return replace(base, disturbances=replace(base.disturbances, delay_s=1e-3 * value))
     if condition == "torque_noise":
         return replace(base, disturbances=replace(base.disturbances, torque_noise_std=float(value)))
+    if condition == "payload_kg":
+        return replace(base, payload=None if value == 0 else Payload(mass_kg=float(value),
+                                                                     attach_at_s=0.5 * base.duration_s))
     friction = FrictionParameters.iiwa_default()
     return replace(base, friction=False if value == 0 else FrictionParameters(
         tuple(value * b for b in friction.viscous), tuple(value * c for c in friction.coulomb),
