@@ -70,6 +70,12 @@ class AcrobotSwingUpConfig(PendubotSwingUpConfig):
     * ``planning`` = :func:`acrobot_planning`: joint speeds within 9 rad/s and a 2.5-s horizon first (the
       Pendubot's 12 rad/s and 4 s give the acrobot slow pumping plans).
 
+    Measured with the defaults (30 % mismatch, seeds 0–9, ``run_acrobot_swingup(AcrobotSwingUpConfig(seed=s))``,
+    ideal encoder): learned on 10/10 seeds, in 2 trials on 9 (seed 7: 3; its second trial scored 0.669 but missed
+    the loop's goal tolerance at T); v2 score of the successful trial 0.657, 0.621, 0.681, 0.592, 0.592, 0.657,
+    0.629, 0.620, 0.676, 0.656 (median 0.643, min 0.592; the best published acrobot v2 entry, TVLQR with the exact
+    model, 0.504); 22–52 s of wall time per seed.
+
     Parameters
     ----------
     mismatch, seed, max_iterations
