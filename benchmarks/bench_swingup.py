@@ -4,10 +4,12 @@ Prints each iteration as it ends, then a table, and writes JSON (``--out``)::
 
     python benchmarks/bench_swingup.py [--seeds 10] [--first-seed 0] [--robot default|dfki_c0] [--mismatch 0.3]
         [--max-iterations 5] [--encoder-bits B] [--cost effort|energy|min_time|leaderboard] [--baseline]
-        [--paper | --no-refit]
+        [--paper | --no-refit] [--acrobot]
 
 ``--paper`` runs :meth:`~fl_drake.experiments.PendubotSwingUpConfig.paper` (the paper's loop: GPs only),
-``--no-refit`` the default loop without the base-parameter refit (its GP-only variant).
+``--no-refit`` the default loop without the base-parameter refit (its GP-only variant), ``--acrobot`` the same loop
+on the acrobot (:class:`~fl_drake.experiments.AcrobotSwingUpConfig`: the elbow actuated; ``--robot dfki_c0`` is
+the RealAIGym acrobot board's robot).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from fl_drake.choices import (  # noqa: E402
     PlannerCost,
     values,
 )
+from fl_drake.experiments.acrobot_config import AcrobotSwingUpConfig  # noqa: E402
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig  # noqa: E402
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup  # noqa: E402
 from fl_drake.models import PendubotParameters  # noqa: E402
@@ -35,8 +38,8 @@ from fl_drake.reporting.benchmarks import swingup_seeds_table  # noqa: E402
 
 
 def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, encoder_bits: int | None,
-               cost: str | None, *, learn: bool = True, paper: bool = False, refit: bool = True
-               ) -> PendubotSwingUpConfig:
+               cost: str | None, *, learn: bool = True, paper: bool = False, refit: bool = True,
+               acrobot: bool = False) -> PendubotSwingUpConfig:
     """The run of one seed (also used by ``bench_pendubot_costs.py``).
 
     Parameters
@@ -60,8 +63,12 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
     refit : bool
         False = no base-parameter refit of the nominal model between trials (``refit_nominal=False``; the paper's
         loop never refits).
+    acrobot : bool
+        The acrobot's loop (:class:`~fl_drake.experiments.AcrobotSwingUpConfig`, its own defaults) instead of the
+        Pendubot's.
     """
-    base = PendubotSwingUpConfig.paper() if paper else PendubotSwingUpConfig()
+    cls = AcrobotSwingUpConfig if acrobot else PendubotSwingUpConfig
+    base = cls.paper() if paper else cls()
     if not refit:
         data = dataclasses.replace(base.offline.trial_data, refit_nominal=False)
         base = dataclasses.replace(base, offline=dataclasses.replace(base.offline, trial_data=data))
@@ -75,7 +82,8 @@ def config_for(seed: int, robot: str, mismatch: float, max_iterations: int, enco
 
 
 def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iterations: int, encoder_bits: int | None,
-                  cost: str | None, baseline: bool, paper: bool = False, refit: bool = True) -> dict[str, object]:
+                  cost: str | None, baseline: bool, paper: bool = False, refit: bool = True,
+                  acrobot: bool = False) -> dict[str, object]:
     """Run the learning loop (and optionally the no-learning baseline) for every seed; return the JSON report.
 
     Parameters
@@ -90,19 +98,21 @@ def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iteratio
         The paper's loop (:meth:`PendubotSwingUpConfig.paper`).
     refit : bool
         False = the loop without the nominal refit (see :func:`config_for`).
+    acrobot : bool
+        The acrobot's loop (see :func:`config_for`).
     """
     runs, baselines = [], []
     for seed in seeds:
         start = time.perf_counter()
         run = config_for(seed, robot, mismatch=mismatch, max_iterations=max_iterations, encoder_bits=encoder_bits,
-                         cost=cost, paper=paper, refit=refit)
+                         cost=cost, paper=paper, refit=refit, acrobot=acrobot)
         result = run_pendubot_swingup(run, progress=lambda p, s=seed: print(f"seed {s}: {p.line()}", file=sys.stderr,
                                                                             flush=True))
         runs.append(result.summary())
         if baseline:
             base = run_pendubot_swingup(config_for(seed, robot, mismatch=mismatch, max_iterations=1,
                                                    encoder_bits=encoder_bits, cost=cost, learn=False, paper=paper,
-                                                   refit=refit))
+                                                   refit=refit, acrobot=acrobot))
             baselines.append(base.summary())
         print(f"seed {seed}: success={result.success} trials={result.iterations_to_success} "
               f"score={runs[-1]['score_v2']} ({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
@@ -112,7 +122,7 @@ def run_benchmark(seeds: list[int], robot: str, *, mismatch: float, max_iteratio
     first = [r["iterations"][0]["planner_time_s"] for r in runs]
     warm = [it["planner_time_s"] for r in runs for it in r["iterations"][1:]]
     return {
-        "robot": robot, "paper": paper, "refit": refit and not paper, "mismatch": mismatch,
+        "robot": robot, "acrobot": acrobot, "paper": paper, "refit": refit and not paper, "mismatch": mismatch,
         "encoder_bits": encoder_bits, "cost": cost or "default",
         "seeds": seeds, "max_iterations": max_iterations,
         "successes": len(successes), "within_5": sum(1 for n in successes if n <= 5),
@@ -151,12 +161,13 @@ def main(argv: list[str] | None = None) -> int:
     variant.add_argument("--paper", action="store_true", help="the paper's loop (GPs only, no model refit)")
     variant.add_argument("--no-refit", action="store_true",
                          help="the default loop without the nominal model's refit (GPs only)")
+    parser.add_argument("--acrobot", action="store_true", help="the acrobot (elbow actuated) instead of the Pendubot")
     add_out_argument(parser, "bench_swingup.json")
     args = parser.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = run_benchmark(seeds, args.robot, mismatch=args.mismatch, max_iterations=args.max_iterations,
                            encoder_bits=args.encoder_bits, cost=args.cost, baseline=args.baseline, paper=args.paper,
-                           refit=not args.no_refit)
+                           refit=not args.no_refit, acrobot=args.acrobot)
     print(swingup_seeds_table(report))
     write_json(args.out, report)
     return 0

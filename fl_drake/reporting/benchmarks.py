@@ -39,6 +39,13 @@ def planner_table(report: Mapping[str, object]) -> str:
                            "max CPU [s]", "max τ / bound (1-ms check)"], rows)
 
 
+def _loop_label(report: dict) -> str:
+    """The loop column of a swing-up benchmark: the paper's, the default without its refit, or the default."""
+    if report.get("paper"):
+        return "paper (GPs only)"
+    return "default, no refit (GPs only)" if report.get("refit") is False else "default"
+
+
 def swingup_seeds_table(report: Mapping[str, object]) -> str:
     """One row per seed of a learning-loop benchmark, then the totals (trials, scores, planner times).
 
@@ -51,7 +58,8 @@ def swingup_seeds_table(report: Mapping[str, object]) -> str:
     total = markdown_table(
         ["robot", "loop", "encoder bits", "learned", "within 3 / 5 trials", "trials (median, max)",
          "v2 score (median, min)", "planner [s] (median, max)", "no-learning baseline"],
-        [[report["robot"], "paper (GPs only)" if report.get("paper") else "default", report["encoder_bits"] or "ideal",
+        [[report["robot"] + (" acrobot" if report.get("acrobot") else ""), _loop_label(report),
+          report["encoder_bits"] or "ideal",
           f"{report['successes']}/{n}", f"{report['within_3']} / {report['within_5']}",
           f"{report['trials_median']}, {report['trials_max']}",
           None if report["score_v2_median"] is None else
