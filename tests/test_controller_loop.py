@@ -73,7 +73,10 @@ def _outside_loop(config: IiwaTrackingConfig, duration: float, initial_state: np
 @pytest.mark.parametrize(("plant_step", "duration"), [(None, 2.0), (TC / 2, 0.5), (0.0, 0.5)])
 def test_the_loop_gives_the_composed_torques(plant_step, duration):
     """Learned controller, 20 % mismatch: the same torques to 1e-9 (discrete at Tc over 2 s, finer, continuous)."""
-    config = IiwaTrackingConfig(duration_s=duration, plant_time_step_s=plant_step)
+    # the loop's equality with the composed torques, without the learner's trust region (with it the continuous-plant
+    # run ended with 11 GP samples at 0.5 s, not > 100)
+    config = IiwaTrackingConfig(duration_s=duration, plant_time_step_s=plant_step,
+                                learning=ResidualLearningConfig(extrapolation_limit=0.0))
     logs = _composed(config, duration)
     torques, loop = _outside_loop(config, duration, logs["initial_state"])
     np.testing.assert_allclose(torques, logs["torque"], rtol=0, atol=1e-9)
@@ -101,7 +104,9 @@ def test_every_fl_baseline_holds_its_torque_over_the_step(controller):
 def test_the_torque_is_the_same_before_and_after_the_updates_of_its_tick():
     """Contract item 1 on the controller alone: τ_k read before the updates at t_k equals τ_k read after them."""
     # random positions: the delay search would (rightly) not trust any lag, and learn nothing; pair at the stated lag
-    config = IiwaTrackingConfig(learning=ResidualLearningConfig(max_unannounced_delay_s=0.0))
+    # (and without the inertia-error estimate, whose excitation by random positions would restart the GP at will)
+    config = IiwaTrackingConfig(learning=ResidualLearningConfig(max_unannounced_delay_s=0.0, inertia_memory_s=0.0,
+                                                                extrapolation_limit=0.0))
     controller = build_iiwa_controller(config)
     simulator = Simulator(controller.diagram)
     context = simulator.get_mutable_context()

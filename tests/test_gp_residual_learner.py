@@ -10,6 +10,7 @@ cloned, reset, the template never mutated).
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -525,3 +526,52 @@ def test_bad_gp_raises():
     with pytest.raises(ValueError, match=expected + r"'gp'$"):
         learner.reset_dataset(ctx, "gp")
     assert learner.gp_in(ctx).n_samples == 0
+
+
+# ------------------------------------------------------------------------ inertia correction and trust region
+@pytest.mark.parametrize("limit", [0.0, 0.05])
+def test_prediction_adds_the_inertia_correction_and_clips_to_the_trust_region(limit):
+    """Step k: clip(GP mean of the pairs of ticks 0..k−1, last target ± limit·max(scale, |last target|)) + ΔM̂ u_k,
+    u_k the last p query entries; against a GP fed by hand."""
+    pairs, queries = random_steps(30, seed=11)
+    gp = make_gp()
+    theta = np.array([[0.4, -0.1], [-0.1, 0.2]])
+    builder = DiagramBuilder()
+    learner = builder.AddSystem(GaussianProcessResidualLearner(gp, period_s=PERIOD, inertia_correction=True,
+                                                               extrapolation_limit=limit))
+    wire(builder, learner, builder.AddSystem(StepSource(pairs, queries)))
+    builder.ExportInput(learner.get_inertia_correction_input_port(), "inertia")
+    builder.ExportOutput(learner.get_prediction_output_port(), "prediction")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    diagram.get_input_port(0).FixValue(context, theta.ravel())
+    simulator = Simulator(diagram, context)
+    clipped = 0
+    for k in range(len(pairs)):
+        simulator.AdvanceTo(k * PERIOD)
+        got = diagram.get_output_port(0).Eval(context)
+        ref = reference(gp, pairs, k)
+        mean = ref.predict(queries[k])
+        added = [p for p in pairs[:k] if p[D + P] > 0.5]
+        if limit and added:
+            last = added[-1][D:D + P]
+            bound = limit * np.maximum(gp.output_scale, np.abs(last))
+            clipped += bool(np.any(np.abs(mean - last) > bound))
+            mean = np.clip(mean, last - bound, last + bound)
+        np.testing.assert_allclose(got, mean + theta @ queries[k][D - P:], rtol=1e-9, atol=1e-9)
+    assert (clipped > 0) == (limit > 0)
+
+
+def test_bad_inertia_and_trust_region_arguments_raise():
+    with pytest.raises(ValueError, match=re.escape("GaussianProcessResidualLearner.extrapolation_limit: expected a "
+                                                   "finite number >= 0, received -0.1")):
+        GaussianProcessResidualLearner(make_gp(), period_s=PERIOD, extrapolation_limit=-0.1)
+    with pytest.raises(ValueError, match=re.escape("GaussianProcessResidualLearner.inertia_correction: expected a "
+                                                   "bool, received 1")):
+        GaussianProcessResidualLearner(make_gp(), period_s=PERIOD, inertia_correction=1)
+    narrow = OnlineGaussianProcess(1, 2, SquaredExponentialKernel((1.0,), 1.0), GPConfig())
+    with pytest.raises(ValueError, match=re.escape("GaussianProcessResidualLearner.inertia_correction: expected "
+                                                   "False for a GP with input_dim 1 < output_dim 2, received True")):
+        GaussianProcessResidualLearner(narrow, period_s=PERIOD, inertia_correction=True)
+    with pytest.raises(RuntimeError, match="inertia_correction=True"):
+        GaussianProcessResidualLearner(make_gp(), period_s=PERIOD).get_inertia_correction_input_port()

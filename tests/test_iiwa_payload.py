@@ -122,3 +122,31 @@ def test_bad_payloads_raise():
         IiwaTrackingConfig(duration_s=5.0, payload=Payload(attach_at_s=10.0))
     with pytest.raises(ValueError, match="run_iiwa_payload.payload"):
         run_iiwa_payload(IiwaTrackingConfig(duration_s=12.0), Payload(attach_at_s=10.0))
+
+
+def test_the_learned_controller_re_adapts_after_a_payload_off_the_flange_axis():
+    """2 kg 8 cm off the flange axis (the wrist's inertia × 22) at 4 s of a 2-s-period task: with the inertia-error
+    estimate and the trust region (the defaults) the learned controller recovers within 1 s and ends within 2× its
+    pre-change error; without them (the pairing and learner of before) it never recovers (measured: final / before
+    310, the arm breaks away). Issue 17, item 3."""
+    from fl_drake.config.learning import ResidualLearningConfig
+
+    payload = Payload(mass_kg=2.0, com_m=(0.08, 0.0, 0.02), attach_at_s=4.0)
+    config = IiwaTrackingConfig(trajectory=FAST, duration_s=8.0)
+    adapted = run_iiwa_payload(config, payload, controllers=("learned",)).results["learned"].payload
+    assert adapted.recovery_time_s is not None and adapted.recovery_time_s <= 1.0
+    assert adapted.post_over_pre <= 2.0
+    plain = replace(config, learning=ResidualLearningConfig(inertia_memory_s=0.0, extrapolation_limit=0.0))
+    before = run_iiwa_payload(plain, payload, controllers=("learned",)).results["learned"].payload
+    assert before.recovery_time_s is None and before.post_over_pre > 10.0
+
+
+def test_payload_grid_table_rows_from_a_bench_report():
+    from fl_drake.reporting.iiwa import payload_grid_table
+
+    metrics = {"recovery_time_s": 0.25, "post_over_pre": 1.2, "peak_after": 0.01}
+    report = {"runs": [{"place": "axial", "mass_kg": 2.0, "seed": 0, "controllers": {"learned": metrics}},
+                       {"place": "offset", "mass_kg": 4.0, "seed": 1, "controllers": {"nominal": metrics}}]}
+    table = payload_grid_table(report).splitlines()
+    assert table[0].startswith("| place | mass [kg] | seed | recovery [s] | final / before |")
+    assert len(table) == 3 and table[2].startswith("| axial | 2 | 0 | 0.25 | 1.2 |")

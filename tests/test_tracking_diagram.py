@@ -131,7 +131,8 @@ def test_every_training_target_is_the_true_missing_torque():
     step j, so any misalignment of u, ε or the sample by one period fails this test.
     """
     # the stated lag's pairs from the first tick (the delay search's warm-up and its own pairs: test_delay_search)
-    stated_lag = ResidualLearningConfig(max_unannounced_delay_s=0.0)
+    # the plain pair Y (with the inertia-error estimate on, the GP's target is Y − ΔM̂ q̈: test_residual_targets)
+    stated_lag = ResidualLearningConfig(max_unannounced_delay_s=0.0, inertia_memory_s=0.0)
     tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", log_training=True,
                                                             learning=stated_lag))
     assert tracking.config.estimator == EstimatorConfig()  # ideal sensing: central differences
@@ -156,7 +157,8 @@ def test_smoothed_samples_pair_the_window_averages_of_u_and_eps():
     """
     estimator = EstimatorConfig(smoothing_window=5)
     tracking = build_tracking_diagram(TrackingDiagramConfig(controller="learned", log_training=True,
-                                                            estimator=estimator))
+                                                            estimator=estimator,
+                                                            learning=ResidualLearningConfig(inertia_memory_s=0.0)))
     logs = _simulate(tracking, 0.3)
     state, X, Y = logs["state"], logs["training_input"], logs["training_target"]
     u, eps = logs["commanded_acceleration"], logs["correction"]
@@ -188,7 +190,10 @@ def test_a_measurement_delay_delays_the_estimate_by_exactly_its_periods(stated, 
     config = TrackingDiagramConfig(controller="learned", log_training=True,
                                    sensing=SensingConfig(delay_s=stated * TC),
                                    disturbances=Disturbances(delay_s=unstated * TC, pulses=()),
-                                   learning=ResidualLearningConfig(max_unannounced_delay_s=0.0))
+                                   # the plain pair Y and no trust region (with it and the search off, the
+                                   # unstated delay makes the loop clip more: 76 valid pairs in 0.3 s at (0, 2))
+                                   learning=ResidualLearningConfig(max_unannounced_delay_s=0.0,
+                                                                   inertia_memory_s=0.0, extrapolation_limit=0.0))
     tracking = build_tracking_diagram(config)
     logs = _simulate(tracking, 0.3)
     state, X, Y = logs["state"], logs["training_input"], logs["training_target"]

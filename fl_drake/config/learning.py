@@ -72,6 +72,28 @@ class ResidualLearningConfig:
         (:class:`~fl_drake.residual.TorqueResidualTarget`, output ``estimated_delay``). Only with an unsmoothed
         estimator (central differences: the ideal-sensing default); a smoothing window (a stated coarse encoder)
         turns it off. Stating the delay in :class:`~fl_drake.config.SensingConfig` stays the exact path.
+    inertia_memory_s : float
+        Forgetting time constant [s], >= 0, of the fully actuated pairing's online estimate of the inertia error
+        ``ΔM̂`` (0 = off: the plain pairing of before): the slope of ``Y = ΔM q̈ + Δn`` in the acceleration, which
+        the GP's 0.2-s window cannot resolve; the GP then learns ``Y − ΔM̂ q̈`` and the prediction adds ``ΔM̂ u``
+        (:class:`~fl_drake.residual.InertiaErrorEstimate`). Measured (iiwa, 20 % mismatch, a 2-kg payload 8 cm off
+        the flange axis at 10 s, seed 0): without it the wrist's inertia grows 22× while the feedback keeps the
+        nominal one, the learning loop's gain ``M⁻¹ΔM`` reaches 0.96, and the run never recovers (final / before
+        6.0); with it, recovery in 0.38 s, final / before 1.9 (``benchmarks/bench_payload.py`` for the grid). A
+        0.2-s memory let the estimate fade and the wrist ring again.
+    inertia_excitation : float
+        Ridge level of that estimate [rad/s²], > 0: second differences of the measured q̈ well below it (steady
+        tracking: about 1e-4 rad/s² on the iiwa task) leave ``ΔM̂`` at 0. Measured: 0.01 and 0.1 let the few
+        differences of a start-up or of a 4-kg change overestimate a light joint's inertia (the loop gain then
+        falls below −1 and the arm diverged: 3 of 10 probe runs); 1.0 diverged in none of them, at the price of a
+        slower 4-kg recovery; 3.0 was worse on 4 kg.
+    extrapolation_limit : float
+        Trust region of the fully actuated learner's prediction around its newest sample [GP output scales per
+        output], >= 0 (0 = none): the GP mean at the query is clipped to within this many times
+        ``max(output scale, |latest target|)`` of the latest target
+        (:class:`~fl_drake.residual.GaussianProcessResidualLearner`). Measured: steady tracking departs by < 0.005
+        output scales; in the first 50 ms after a 2-kg payload the GP, fitting the old and the new regime side by
+        side with its small noise, departed by up to 32 (22 N·m), alternating in sign from tick to tick.
     """
 
     acceleration_input: AccelerationInput = AccelerationInput.COMMANDED
@@ -88,6 +110,9 @@ class ResidualLearningConfig:
     signal_variance_bounds: tuple[float, float] = (1e-4, 1e4)
     noise_variance_bounds: tuple[float, float] = (1e-8, 1e1)
     max_unannounced_delay_s: float = 0.01
+    inertia_memory_s: float = 2.0
+    inertia_excitation: float = 1.0
+    extrapolation_limit: float = 0.05
 
     def __post_init__(self) -> None:
         o = "ResidualLearningConfig"
@@ -110,6 +135,11 @@ class ResidualLearningConfig:
             set_(self, name, _bounds(o, name, getattr(self, name)))
         set_(self, "max_unannounced_delay_s", v.positive(o, "max_unannounced_delay_s", self.max_unannounced_delay_s,
                                                          allow_zero=True, unit="s"))
+        set_(self, "inertia_memory_s", v.positive(o, "inertia_memory_s", self.inertia_memory_s, allow_zero=True,
+                                                  unit="s"))
+        set_(self, "inertia_excitation", v.positive(o, "inertia_excitation", self.inertia_excitation, unit="rad/s²"))
+        set_(self, "extrapolation_limit", v.positive(o, "extrapolation_limit", self.extrapolation_limit,
+                                                     allow_zero=True, unit="output scales"))
         if not math.isfinite(self.lengthscale_bounds[1]):  # pragma: no cover - real_tuple rejects inf already
             raise v.fail(o, "lengthscale_bounds", "finite bounds", self.lengthscale_bounds)
 

@@ -262,7 +262,10 @@ def build_tracking_controller(config: object, *, estimate_perturbation: bool = F
         pairing = systems["pairing"] = builder.AddNamedSystem(
             "pairing", TorqueResidualTarget(nominal, context, target_config))
         learner = systems["learner"] = learners["torque"] = builder.AddNamedSystem(
-            "learner", GaussianProcessResidualLearner(gp, period_s=tc))
+            "learner", GaussianProcessResidualLearner(gp, period_s=tc, inertia_correction=pairing.estimates_inertia,
+                                                      extrapolation_limit=config.learning.extrapolation_limit))
+        if pairing.estimates_inertia:
+            builder.Connect(pairing.get_inertia_correction_output_port(), learner.get_inertia_correction_input_port())
         correction = learner.get_prediction_output_port()
         query = builder.AddNamedSystem("query", Multiplexer([2 * n, n]))
         builder.Connect(estimate, query.get_input_port(0))

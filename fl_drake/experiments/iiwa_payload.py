@@ -6,7 +6,10 @@
 :class:`~fl_drake.experiments.iiwa_results.PayloadMetrics` (RMS error norm over the trajectory period before the
 change, peak after, recovery time -- the forward moving RMS over one trajectory period back within 2× its
 pre-change value -- and the final-period RMS). Tables: :func:`fl_drake.reporting.iiwa.payload_table`; figure:
-:func:`fl_drake.plotting.plot_payload_change`.
+:func:`fl_drake.plotting.plot_payload_change`. The learned controller re-adapts through its pairing's estimate of
+the inertia error and its learner's trust region (:class:`~fl_drake.config.ResidualLearningConfig`
+``inertia_memory_s``, ``inertia_excitation``, ``extrapolation_limit``); the grid of masses, places and seeds is
+``benchmarks/bench_payload.py`` (``docs/results/bench_payload.json``).
 """
 
 from __future__ import annotations

@@ -21,7 +21,8 @@ import numpy as np
 
 from fl_drake.reporting.tables import markdown_table
 
-__all__ = ["baselines_table", "comparison_table", "payload_table", "reuse_table", "robustness_table", "sensing_table"]
+__all__ = ["baselines_table", "comparison_table", "payload_grid_table", "payload_table", "reuse_table",
+           "robustness_table", "sensing_table"]
 
 ROUND_OFF_RAD = 1e-9
 """Below this a denominator error is round-off (a joint held at rest), and its ratio is not shown."""
@@ -140,6 +141,27 @@ def payload_table(comparison: object) -> str:
         rows.append([label, p["pre_change_rms"], p["peak_after"], p["recovery_time_s"], p["post_change_rms"], ratio])
     return markdown_table(["controller", "RMS ‖e‖ before [rad]", "peak ‖e‖ after [rad]", "recovery [s]",
                            "RMS ‖e‖ final period [rad]", "final / before"], rows)
+
+
+def payload_grid_table(report: Mapping[str, object], controller: str = "learned") -> str:
+    """One row per payload run of ``benchmarks/bench_payload.py`` (place, mass, seed): recovery and final / before.
+
+    Parameters
+    ----------
+    report : Mapping
+        The benchmark's JSON report (``docs/results/bench_payload.json``).
+    controller : str
+        Which controller's metrics.
+    """
+    rows = []
+    for run in report["runs"]:
+        m = run["controllers"].get(controller)
+        if m is None:
+            continue
+        rows.append([run["place"], run["mass_kg"], run["seed"], m["recovery_time_s"], m["post_over_pre"],
+                     m["peak_after"]])
+    return markdown_table(["place", "mass [kg]", "seed", "recovery [s]", "final / before", "peak ‖e‖ after [rad]"],
+                          rows)
 
 
 def reuse_table(reuse: object) -> str:
