@@ -79,14 +79,14 @@ class ResidualLearningConfig:
         (:class:`~fl_drake.residual.InertiaErrorEstimate`). Measured (iiwa, 20 % mismatch, a 2-kg payload 8 cm off
         the flange axis at 10 s, seed 0): without it the wrist's inertia grows 22× while the feedback keeps the
         nominal one, the learning loop's gain ``M⁻¹ΔM`` reaches 0.96, and the run never recovers (final / before
-        6.0); with it, recovery in 0.38 s, final / before 1.9 (``benchmarks/bench_payload.py`` for the grid). A
+        6.0); with it, recovery in 0.38 s, final / before 1.58 (``benchmarks/bench_payload.py`` for the grid). A
         0.2-s memory let the estimate fade and the wrist ring again.
     inertia_excitation : float
         Ridge level of that estimate [rad/s²], > 0: second differences of the measured q̈ well below it (steady
-        tracking: about 1e-4 rad/s² on the iiwa task) leave ``ΔM̂`` at 0. Measured: 0.01 and 0.1 let the few
-        differences of a start-up or of a 4-kg change overestimate a light joint's inertia (the loop gain then
-        falls below −1 and the arm diverged: 3 of 10 probe runs); 1.0 diverged in none of them, at the price of a
-        slower 4-kg recovery; 3.0 was worse on 4 kg.
+        tracking: about 1e-4 rad/s² on the iiwa task) leave ``ΔM̂`` at 0. Measured on probe runs: with 0.01 the
+        few differences of a start-up (2-s-period task, seed 0) overestimated the wrist's inertia 12× (loop gain
+        −15) and the arm diverged; with 0.1, a 4-kg axial (seed 0) and a 2-kg offset payload (seed 1) diverged;
+        1.0 diverged in none, at the price of slower 4-kg recoveries; 3.0 was worse on 4 kg axial.
     extrapolation_limit : float
         Trust region of the fully actuated learner's prediction around its newest sample [GP output scales per
         output], >= 0 (0 = none): the GP mean at the query is clipped to within this many times
