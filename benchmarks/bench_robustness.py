@@ -9,12 +9,14 @@ the whole grid) into a fresh directory for the speed-up. Prints the tables and w
         [--out DIR]
 
 Every sweep streams to a JSON-lines file under ``--out``: re-running an interrupted benchmark resumes (the
-speed-up directories are emptied first, so their timings are always fresh).
+speed-up directories are emptied first, so their timings are always fresh). A robot left out of ``--robots`` keeps
+its entry of the existing ``bench_robustness.json`` (same ``--quick``), so one robot can be re-measured alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import sys
@@ -70,10 +72,15 @@ def main(argv: list[str] | None = None) -> int:
                              "then 1) instead of re-running the whole online sweep and the iiwa grid on 1 worker")
     add_out_argument(parser, "robustness")
     args = parser.parse_args(argv)
-    report: dict[str, object] = {"quick": args.quick, "cpus": os.cpu_count()}
+    previous = args.out / "bench_robustness.json"
+    report: dict[str, object] = json.loads(previous.read_text()) if previous.is_file() else {}
+    if report.get("quick", args.quick) != args.quick:  # a robot not re-run keeps its figures only from a like run
+        report = {}
+    report.update({"quick": args.quick, "cpus": os.cpu_count()})
     if "pendubot" in args.robots:
         full = run_pendubot_robustness(args.out / "pendubot", quick=args.quick, max_workers=2, progress=_say)
         report["pendubot"] = full
+        report.pop("pendubot_speedup", None)  # of the old sweeps
         total = sum(full["wall_time_s"].values())
         _say(f"pendubot: {sum(full['runs'].values())} runs on 2 workers in {total:.0f} s")
         print(pendubot_table(full["summaries"]))
@@ -93,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(two, ignore_errors=True)
         grid = run_iiwa_robustness(two, quick=args.quick, max_workers=2, progress=_say)
         report["iiwa"] = grid
+        report.pop("iiwa_speedup", None)  # of the old grid
         print(iiwa_table(grid["rows"]))
         if not args.no_speedup and not args.speedup_points:
             single = args.out / "iiwa_1worker"

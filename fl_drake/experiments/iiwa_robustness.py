@@ -22,16 +22,14 @@ condition           values                                                 how
 
 ``quick=True`` keeps the ends and the middle of every range and shortens the runs to 8 s.
 
-Measured (``python benchmarks/bench_robustness.py --robots iiwa``; default task, 20 s, seed 0, 20 % mismatch unless
-varied;
-nominal/learned, min – median – max over joints 1–6): mismatch 0.1–0.5: 61–805, learned within 1.5× of the oracle;
-stated encoders of 16–24 bit: ≥ 60 (14 bit: 13–28; 12 bit: 2.8–3.9, where the rule's 63-sample window smooths the
-task's accelerations too); stated friction × 0.5–3: 17–323, far better than the oracle, which does not know it.
-Two conditions the learned controller does not survive: an *unannounced* measurement delay (1–5 ms: learned
-2–20× *worse* than nominal -- each a-posteriori sample is paired with the command of the wrong step; a *stated*
-delay, ``SensingConfig(delay_s=2e-3)``, keeps learning working, nominal/learned 8–46 after 12 s) and white torque
-noise (0.1 N·m: 2.4–5.6, 1 N·m: 1.4–1.6; the noise enters the target Y directly, and on the wrist,
-M̂₆₆ ≈ 0.009 kg·m², 0.1 N·m is an acceleration noise of ~10 rad/s²).
+Measured (``python benchmarks/bench_robustness.py --robots iiwa --no-speedup``; default task, 20 s, seed 0, 20 %
+mismatch unless varied; nominal/learned and learned/oracle, min – max over joints 1–6): mismatch 0.1–0.5: 61–1000,
+learned within 1.07× of the oracle; stated encoders of 18–24 bit: ≥ 48 (12–16 bit: 37–230, learned/oracle up to
+18–85 on a joint, where the rule's window smooths the task's accelerations too); an *unannounced* delay of 1–5 ms
+(the pairing's delay search): 3.5–84, learned/oracle ≤ 1.43 / 1.57 / 1.63 / 1.67 / 1.69 at 1–5 ms; white torque
+noise of 0.1–3 N·m: 14–322, learned/oracle ≤ 0.91 (the oracle has no learned correction); stated friction × 0.5–3:
+31–363, far better than the oracle, which does not know it; a payload of 0.5–4 kg picked up at 10 s: 110–1990,
+learned/oracle ≤ 1.12 up to 1 kg, 1.5 at 2 kg, 2.0 at 4 kg (final period).
 """
 
 from __future__ import annotations
