@@ -354,3 +354,14 @@ def test_bad_pairing_inertia_fields_and_estimate_arguments_raise():
     learning = ResidualLearningConfig(inertia_memory_s=0.5, inertia_excitation=0.02)
     pairing = TorquePairingConfig.for_estimator(EstimatorConfig(), TC, learning)
     assert (pairing.inertia_memory_s, pairing.inertia_excitation) == (0.5, 0.02)
+
+
+def test_the_inertia_estimate_follows_the_sensor_rule_of_the_delay_search():
+    # on with the raw central difference (ideal sensing), off with a smoothing window (a stated coarse encoder):
+    # its second differences of a smoothed q̈ are the quantisation's, not the inertia's
+    learning = ResidualLearningConfig()
+    assert learning.inertia_memory_s > 0.0
+    raw = TorquePairingConfig.for_estimator(EstimatorConfig(), TC, learning)
+    smoothed = TorquePairingConfig.for_estimator(EstimatorConfig(smoothing_window=21, polyorder=3), TC, learning)
+    assert raw.inertia_memory_s == learning.inertia_memory_s and raw.max_extra_lag > 0
+    assert smoothed.inertia_memory_s == 0.0 and smoothed.max_extra_lag == 0

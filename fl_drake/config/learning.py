@@ -80,7 +80,8 @@ class ResidualLearningConfig:
         the flange axis at 10 s, seed 0): without it the wrist's inertia grows 22× while the feedback keeps the
         nominal one, the learning loop's gain ``M⁻¹ΔM`` reaches 0.96, and the run never recovers (final / before
         6.0); with it, recovery in 0.38 s, final / before 1.58 (``benchmarks/bench_payload.py`` for the grid). A
-        0.2-s memory let the estimate fade and the wrist ring again.
+        0.2-s memory let the estimate fade and the wrist ring again. Only with an unsmoothed estimator (as the
+        delay search): a smoothing window (a stated coarse encoder) turns it off.
     inertia_excitation : float
         Ridge level of that estimate [rad/s²], > 0: second differences of the measured q̈ well below it (steady
         tracking: about 1e-4 rad/s² on the iiwa task) leave ``ΔM̂`` at 0. Measured on probe runs: with 0.01 the
@@ -93,7 +94,9 @@ class ResidualLearningConfig:
         ``max(output scale, |latest target|)`` of the latest target
         (:class:`~fl_drake.residual.GaussianProcessResidualLearner`). Measured: steady tracking departs by < 0.005
         output scales; in the first 50 ms after a 2-kg payload the GP, fitting the old and the new regime side by
-        side with its small noise, departed by up to 32 (22 N·m), alternating in sign from tick to tick.
+        side with its small noise, departed by up to 32 (22 N·m), alternating in sign from tick to tick. Only
+        with an unsmoothed estimator: with a stated 16-bit encoder (window 21) this limit and the inertia estimate
+        made the final-period error 2–3× larger (1.5e-4–7.9e-4 rad against 9.1e-5–2.9e-4 on joints 1–6, seed 0).
     """
 
     acceleration_input: AccelerationInput = AccelerationInput.COMMANDED

@@ -42,6 +42,7 @@ from fl_drake.controller.model_change_correction import ModelChangeCorrection
 from fl_drake.controller.trajectory_source import SinusoidalTrajectory
 from fl_drake.learning import GPFileError
 from fl_drake.perturbation import ParameterPerturbation, inertial_difference, perturb_inertial_parameters
+from fl_drake.residual._pairing import unsmoothed
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
@@ -263,7 +264,8 @@ def build_tracking_controller(config: object, *, estimate_perturbation: bool = F
             "pairing", TorqueResidualTarget(nominal, context, target_config))
         learner = systems["learner"] = learners["torque"] = builder.AddNamedSystem(
             "learner", GaussianProcessResidualLearner(gp, period_s=tc, inertia_correction=pairing.estimates_inertia,
-                                                      extrapolation_limit=config.learning.extrapolation_limit))
+                                                      extrapolation_limit=config.learning.extrapolation_limit
+                                                      if unsmoothed(config.estimator) else 0.0))
         if pairing.estimates_inertia:
             builder.Connect(pairing.get_inertia_correction_output_port(), learner.get_inertia_correction_input_port())
         correction = learner.get_prediction_output_port()

@@ -60,6 +60,21 @@ def check_search_fields(config: Any, owner: str) -> None:
                                                     low_open=True))
 
 
+def unsmoothed(estimator: EstimatorConfig) -> bool:
+    """Whether the samples' q̈ is the raw central difference (no smoothing window): what the online mechanisms that
+    read single-step changes of the samples need -- the delay search (:func:`searched_extra_lag`), the inertia-error
+    estimate and the learner's extrapolation limit. Measured on the iiwa with a stated 16-bit encoder (window 21,
+    seed 0, 20 % mismatch): the last two on give a final-period RMS of 1.5e-4–7.9e-4 rad on joints 1–6, off
+    9.1e-5–2.9e-4.
+
+    Parameters
+    ----------
+    estimator : EstimatorConfig
+        The estimator of the samples.
+    """
+    return estimator.smoothing_window is None
+
+
 def searched_extra_lag(estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig) -> int:
     """``learning.max_unannounced_delay_s`` in whole periods (rounded down) for an unsmoothed estimator, else 0.
 
@@ -76,7 +91,7 @@ def searched_extra_lag(estimator: EstimatorConfig, period_s: float, learning: Re
     learning : ResidualLearningConfig
         Its ``max_unannounced_delay_s``.
     """
-    if estimator.smoothing_window is not None:
+    if not unsmoothed(estimator):
         return 0
     return int(math.floor(learning.max_unannounced_delay_s / period_s + 1e-9))
 

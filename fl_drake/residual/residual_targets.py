@@ -69,7 +69,7 @@ from fl_drake.config.estimation import EstimatorConfig
 from fl_drake.config.learning import ResidualLearningConfig
 from fl_drake.config.sensing import acceleration_average_weights
 from fl_drake.residual._lag_search import LagSearch
-from fl_drake.residual._pairing import check_pairing_fields, check_search_fields, pairing_for_estimator
+from fl_drake.residual._pairing import check_pairing_fields, check_search_fields, pairing_for_estimator, unsmoothed
 from fl_drake.residual._residual_records import generalized_effort_limits, window_records
 from fl_drake.residual.formulas import torque_residual
 from fl_drake.residual.step_records import StepRecords, step_index
@@ -356,13 +356,15 @@ class TorquePairingConfig:
         -------
         TorquePairingConfig
             ``lag = estimator.lag + delay_steps``, the estimator's window weights (with ``average``), and
-            ``inertia_memory_s`` / ``inertia_excitation`` from ``learning``, and
+            ``inertia_memory_s`` / ``inertia_excitation`` from ``learning`` (``inertia_memory_s`` 0 for a smoothing
+            estimator, :func:`~fl_drake.residual._pairing.unsmoothed`), and
             ``max_extra_lag`` from ``learning.max_unannounced_delay_s``
             (:func:`~fl_drake.residual._pairing.searched_extra_lag`: 0 for a smoothing estimator).
         """
         def window() -> dict[str, object]:  # after the checks of estimator and learning
             weights = tuple(acceleration_average_weights(estimator, period_s)[::-1]) if average else None
-            return {"acceleration_weights": weights, "inertia_memory_s": learning.inertia_memory_s,
+            memory = learning.inertia_memory_s if unsmoothed(estimator) else 0.0
+            return {"acceleration_weights": weights, "inertia_memory_s": memory,
                     "inertia_excitation": learning.inertia_excitation}
 
         return pairing_for_estimator(cls, estimator, period_s, learning, delay_steps=delay_steps, extra=window)
