@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
 
 from fl_drake.learning import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
-from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
+from fl_drake.residual.gp_residual_learner import TARGET_NOISE_WIDENING, GaussianProcessResidualLearner
 
 PERIOD = 0.01
 D = P = 2
@@ -531,8 +531,9 @@ def test_bad_gp_raises():
 # ------------------------------------------------------------------------ inertia correction and trust region
 @pytest.mark.parametrize("limit", [0.0, 0.05])
 def test_prediction_adds_the_inertia_correction_and_clips_to_the_trust_region(limit):
-    """Step k: clip(GP mean of the pairs of ticks 0..k−1, last target ± limit·max(scale, |last target|)) + ΔM̂ u_k,
-    u_k the last p query entries; against a GP fed by hand."""
+    """Step k: clip(GP mean of the pairs of ticks 0..k−1, last target ± (limit·max(scale, |last target|) + w σ_y))
+    + ΔM̂ u_k, u_k the last p query entries, σ_y = 1.4826/√2 · median |Δ target| of the targets added so far (0
+    with one), w = TARGET_NOISE_WIDENING; against a GP fed by hand."""
     pairs, queries = random_steps(30, seed=11)
     gp = make_gp()
     theta = np.array([[0.4, -0.1], [-0.1, 0.2]])
@@ -555,7 +556,10 @@ def test_prediction_adds_the_inertia_correction_and_clips_to_the_trust_region(li
         added = [p for p in pairs[:k] if p[D + P] > 0.5]
         if limit and added:
             last = added[-1][D:D + P]
-            bound = limit * np.maximum(gp.output_scale, np.abs(last))
+            targets = np.array([p[D:D + P] for p in added])
+            spread = 1.4826 / np.sqrt(2.0) * np.median(np.abs(np.diff(targets, axis=0)), axis=0) \
+                if len(added) > 1 else 0.0
+            bound = limit * np.maximum(gp.output_scale, np.abs(last)) + TARGET_NOISE_WIDENING * spread
             clipped += bool(np.any(np.abs(mean - last) > bound))
             mean = np.clip(mean, last - bound, last + bound)
         np.testing.assert_allclose(got, mean + theta @ queries[k][D - P:], rtol=1e-9, atol=1e-9)

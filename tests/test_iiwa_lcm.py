@@ -88,10 +88,10 @@ def _encoder_friction(controller: str, seed: int = 0) -> IiwaLcmConfig:
 
 
 def test_a_20_bit_encoder_and_friction_through_lcm_quantise_the_status_and_learning_still_helps():
-    """2 s, seed 0. Measured (drake 1.51.1): nominal/learned 1.82 2.05 2.00 2.32 1.46 1.52 on joints 1–6 (seeds 1
-    and 2: min 2.21 and 1.70; over 10 s 1.5–2.9 on seeds 0–2, below the issue's 5: the Coulomb part with the
-    one-period round trip, ``benchmarks/bench_iiwa_lcm.py``); the friction raises the oracle's error 20–180× over the
-    ideal robot's (the oracle does not know it); received positions are 3e-11 counts off the grid at most."""
+    """2 s, seed 0. Measured (drake 1.51.1): nominal/learned 2.39 1.89 2.16 2.62 12.7 10.0 on joints 1–6 (seeds 1
+    and 2: min 3.71 and 2.09; with the learner's trust region centred on the noisy newest target and not widened by
+    the targets' noise, 0.13–0.42: ``TARGET_NOISE_WIDENING``); the friction raises the oracle's error 20–180× over
+    the ideal robot's (the oracle does not know it); received positions are 3e-11 counts off the grid at most."""
     runs = {kind: run_iiwa_lcm(_encoder_friction(kind), 2.0) for kind in ("nominal", "learned", "oracle")}
     step = 2.0 * np.pi / 2**20
     for run in runs.values():

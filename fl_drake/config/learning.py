@@ -91,10 +91,14 @@ class ResidualLearningConfig:
     extrapolation_limit : float
         Trust region of the fully actuated learner's prediction around its newest sample [GP output scales per
         output], >= 0 (0 = none): the GP mean at the query is clipped to within this many times
-        ``max(output scale, |latest target|)`` of the latest target
+        ``max(output scale, |latest target|)``, plus the targets' own tick-to-tick noise, of the latest target
         (:class:`~fl_drake.residual.GaussianProcessResidualLearner`). Measured: steady tracking departs by < 0.005
         output scales; in the first 50 ms after a 2-kg payload the GP, fitting the old and the new regime side by
-        side with its small noise, departed by up to 32 (22 N·m), alternating in sign from tick to tick. Only
+        side with its small noise, departed by up to 32 (22 N·m), alternating in sign from tick to tick.
+        ``bench_payload`` (0.5–4 kg, two places, seeds 0–2): 22 of 24 runs within the issue-17 targets (0.5–2 kg
+        all 18, recovery ≤ 0.52 s, final / before ≤ 1.45; 4 kg 4 of 6: recoveries 3.1 s and 1.25 s missed). Without
+        the noise term the clip passed single targets' noise to the command (through LCM with a 20-bit encoder and
+        friction: 2.4–7.7× worse than nominal). Only
         with an unsmoothed estimator: with a stated 16-bit encoder (window 21) this limit and the inertia estimate
         made the final-period error 2–3× larger (1.5e-4–7.9e-4 rad against 9.1e-5–2.9e-4 on joints 1–6, seed 0).
     """

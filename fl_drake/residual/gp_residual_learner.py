@@ -51,19 +51,58 @@ from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD
 __all__ = ["GaussianProcessResidualLearner"]
 
 
+_SPREAD_WINDOW = 200
+"""Consecutive-target differences behind the targets' tick-to-tick noise estimate (the latest ones) [pairs]."""
+TARGET_NOISE_WIDENING = 1.0
+"""Multiple of the targets' tick-to-tick noise σ_y added to the extrapolation limit's half width: one standard
+deviation. Measured on a grid {0, 0.1, 0.2, 0.5, 1} (iiwa, 20 % mismatch, seed 0 unless said): through LCM with a
+20-bit encoder and friction (2 s) 0 and 0.1 let the run diverge (nominal/learned 0.13-0.78), 0.2 left seed 2 at
+0.91, 0.5 and 1 gave >= 1.97 on seeds 0-2; with the iiwa friction preset unmodelled (20 s) 0.5 fell to 10-17 where 1
+gives 122-305; white torque noise of 0.1 N·m: learned/oracle <= 0.91 (0), 1.62 (0.5), 3.12 (1) -- the narrow
+region acts as a time-delay estimate of the disturbance, which helps there and is what diverged through LCM."""
+
+
+class _TargetNoise:
+    """Robust tick-to-tick noise of the targets added, per output: ``1.4826 / √2 · median |y_k − y_{k−1}|`` over
+    the latest :data:`_SPREAD_WINDOW` consecutive pairs (a one-off jump -- a regime change -- barely moves it)."""
+
+    __slots__ = ("last", "steps", "count", "std")
+
+    def __init__(self, p: int) -> None:
+        self.last: np.ndarray | None = None  # the latest target added (None: none since the dataset (re)started)
+        self.steps = np.zeros((_SPREAD_WINDOW, p))
+        self.count = 0
+        self.std = np.zeros(p)
+
+    def add(self, y: np.ndarray) -> None:
+        if self.last is not None:
+            self.steps[self.count % _SPREAD_WINDOW] = np.abs(y - self.last)
+            self.count += 1
+            n = min(self.count, _SPREAD_WINDOW)
+            self.std = (1.4826 / math.sqrt(2.0)) * np.median(self.steps[:n], axis=0)
+        self.last = y.copy()
+
+    def copy(self) -> _TargetNoise:
+        out = _TargetNoise(self.steps.shape[1])
+        out.last = None if self.last is None else self.last.copy()
+        out.steps, out.count, out.std = self.steps.copy(), self.count, self.std.copy()
+        return out
+
+
 class _GPHandle:
-    """Box around one context's GP (the system's abstract state), with the memo of the step's prediction.
+    """Box around one context's GP (the system's abstract state), with the memo of the step's prediction and the
+    latest targets' noise (:class:`_TargetNoise`, the extrapolation limit's centre and width).
 
     ``copy.deepcopy`` (what pydrake's ``Value[object].Clone()`` calls) returns a new box holding an independent
     ``gp.copy()`` and no memo.
     """
 
-    __slots__ = ("gp", "skipped", "memo_step", "memo_mean", "memo_std", "last_y")
+    __slots__ = ("gp", "skipped", "memo_step", "memo_mean", "memo_std", "targets")
 
-    def __init__(self, gp: OnlineGaussianProcess, skipped: int = 0, last_y: np.ndarray | None = None) -> None:
+    def __init__(self, gp: OnlineGaussianProcess, skipped: int = 0, targets: _TargetNoise | None = None) -> None:
         self.gp = gp
         self.skipped = skipped
-        self.last_y = last_y  # the target of the latest pair added (None: none since the dataset (re)started)
+        self.targets = _TargetNoise(gp.output_dim) if targets is None else targets
         self.clear()
 
     def clear(self) -> None:
@@ -72,7 +111,7 @@ class _GPHandle:
         self.memo_mean = self.memo_std = None
 
     def __deepcopy__(self, memo: dict) -> _GPHandle:
-        return _GPHandle(self.gp.copy(), self.skipped, None if self.last_y is None else self.last_y.copy())
+        return _GPHandle(self.gp.copy(), self.skipped, self.targets.copy())
 
     def __copy__(self) -> _GPHandle:
         return self.__deepcopy__({})
@@ -117,10 +156,14 @@ class GaussianProcessResidualLearner(LeafSystem):
     extrapolation_limit : float
         Largest departure of the GP mean at the query from the target of the latest pair added, per output, in
         units of the GP's output scale, >= 0 (keyword; 0 = no limit): the mean is clipped to
-        ``last_y ± extrapolation_limit · output_scale`` (before ``ΔM̂ u``). Measured on the iiwa: in steady tracking
-        the departure stays below 0.005 output scales; in the first 50 ms after a 2-kg payload the GP, fitting the
-        old and the new regime side by side with its small noise, extrapolated up to 32 output scales (22 N·m)
-        away from its newest sample, alternating in sign from tick to tick.
+        ``last_y ± (extrapolation_limit · max(output_scale, |last_y|) + w σ_y)`` (before ``ΔM̂ u``), ``σ_y`` the
+        targets' tick-to-tick noise (``1.4826/√2 · median |y_k − y_{k−1}|`` over the latest 200 pairs, robust to
+        one jump), ``w`` :data:`TARGET_NOISE_WIDENING`. Measured on the iiwa: in steady tracking the departure stays below 0.005 output scales; in the
+        first 50 ms after a 2-kg payload the GP, fitting the old and the new regime side by side with its small
+        noise, extrapolated up to 32 output scales (22 N·m) away from its newest sample, alternating in sign from
+        tick to tick. Without ``σ_y`` the clip passed the noise of single targets on to the command: through LCM
+        with a 20-bit encoder and friction (the GP departing by a median 0.53 output scales from the noisy newest
+        target) it made the learned controller 2.4–7.7× *worse* than nominal; with it 1.9–12.7× better.
     """
 
     def __init__(self, gp: OnlineGaussianProcess, *, period_s: float, learn: bool = True,
@@ -174,9 +217,10 @@ class GaussianProcessResidualLearner(LeafSystem):
                 mean, std = handle.gp.predict(query, return_std=True)
             else:
                 mean, std = handle.gp.predict(query, validate=False), None
-        if self._limit is not None and handle.last_y is not None:  # the trust region around the newest sample
-            bound = self._limit * np.maximum(self._scale, np.abs(handle.last_y))
-            mean = np.clip(mean, handle.last_y - bound, handle.last_y + bound)
+        last = handle.targets.last
+        if self._limit is not None and last is not None:  # the trust region around the newest sample
+            bound = self._limit * np.maximum(self._scale, np.abs(last)) + TARGET_NOISE_WIDENING * handle.targets.std
+            mean = np.clip(mean, last - bound, last + bound)
         if self._inertia is not None:  # + ΔM̂ u: the slope in u the window cannot show the GP
             p = self._p
             mean = mean + self._inertia.Eval(context).reshape(p, p) @ query[self._d - p:]
@@ -207,13 +251,13 @@ class GaussianProcessResidualLearner(LeafSystem):
             flag = pair[d + p]
             if flag == RESTART or flag == RESTART_AND_ADD:  # the pairing changed: the earlier pairs are wrong
                 handle = context.get_abstract_state(self._gp_index).get_value()
-                handle.gp = self._template.copy()
+                handle.gp, handle.targets = self._template.copy(), _TargetNoise(p)
             if flag > 0.5:
                 handle = context.get_abstract_state(self._gp_index).get_value()
                 if math.isfinite(pair @ pair) or np.isfinite(pair).all():
                     with tick_region():
                         handle.gp.add(pair[:d], pair[d:d + p], validate=False)  # the memo of step k stays
-                    handle.last_y = pair[d:d + p].copy()
+                    handle.targets.add(pair[d:d + p])
                 else:
                     handle.skipped += 1
         return EventStatus.Succeeded()
