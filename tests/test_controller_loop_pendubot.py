@@ -24,7 +24,7 @@ from fl_drake.experiments import SwingUpPolicy
 from fl_drake.models import add_pendubot
 from fl_drake.world.joint_encoder import JointEncoder
 
-POLICY = Path(__file__).resolve().parents[1] / "docs" / "results" / "robustness" / "pendubot" / "policy"
+POLICY = Path(__file__).resolve().parent / "data" / "pendubot_policy_v1"  # DFKI C.0's robustness policy, v1
 CONTINUOUS = SimulatorConfig(integration_scheme="runge_kutta3", max_step_size=2.5e-4, use_error_control=False)
 
 

@@ -224,8 +224,8 @@ def test_both_pairing_configs_search_by_the_same_rule():
 
 
 def test_the_pendubot_searches_the_protocols_40_ms_and_an_older_policy_file_gets_that_default():
-    """ε_a's default covers DFKI's delay sweep (0–40 ms); the committed robustness policy predates the field and
-    loads with the Pendubot's default, not the shared 10 ms."""
+    """ε_a's default covers DFKI's delay sweep (0–40 ms); a policy file that predates the field (the robustness
+    policy as committed before it, kept in ``tests/data``) loads with the Pendubot's default, not the shared 10 ms."""
     from pathlib import Path
 
     from fl_drake.experiments import SwingUpPolicy
@@ -233,6 +233,6 @@ def test_the_pendubot_searches_the_protocols_40_ms_and_an_older_policy_file_gets
 
     assert default_actuated_learning().max_unannounced_delay_s == 0.04
     assert ResidualLearningConfig().max_unannounced_delay_s == 0.01
-    path = Path(__file__).resolve().parents[1] / "docs" / "results" / "robustness" / "pendubot" / "policy"
+    path = Path(__file__).resolve().parent / "data" / "pendubot_policy_v1"
     assert "max_unannounced_delay_s" not in (path / "policy.json").read_text()
     assert SwingUpPolicy.load(path).settings.actuated.max_unannounced_delay_s == 0.04

@@ -19,7 +19,7 @@ from fl_drake.experiments import SwingUpPolicy
 from fl_drake.experiments.pendubot_session import loop_record
 from fl_drake.interfaces.dfki import DfkiPendubotController, save_trial_csv
 
-POLICY = Path(__file__).resolve().parents[1] / "docs" / "results" / "robustness" / "pendubot" / "policy"
+POLICY = Path(__file__).resolve().parent / "data" / "pendubot_policy_v1"  # DFKI C.0's robustness policy, v1
 DT = 1e-3
 
 

@@ -111,9 +111,8 @@ def test_bad_input_is_rejected(policy, tmp_path):
 
 
 def test_a_policy_saved_by_the_previous_release_loads():
-    folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "robustness" / "pendubot" / "policy"
-    if not (folder / "policy.json").is_file():
-        pytest.skip("no committed policy")
+    # the robustness benchmark's policy as committed before the criteria were saved (a copy: that one is re-learned)
+    folder = Path(__file__).resolve().parent / "data" / "pendubot_policy_v1"
     meta = json.loads((folder / "policy.json").read_text())
     assert "criteria" not in meta  # written before the criteria were saved: the defaults apply
     loaded = SwingUpPolicy.load(folder)

@@ -79,6 +79,8 @@ def test_progress_is_reported_once_per_iteration_and_the_result_carries_the_reso
     assert result.config.estimator is not None and result.config.actuated.gp is not None
     assert result.policy is not None and result.policy.plan is result.iterations[-1].plan
     assert result.policy.settings == result.config.trial_settings  # the one object the loop and its policy share
+    # the policy carries the ε_a dataset its successful trial ended with (a frozen replay predicts from it)
+    assert result.policy.actuated_gp is not None and result.policy.actuated_gp.n_samples > 0
     summary = result.summary()
     assert summary["iterations_to_success"] == result.iterations_to_success
     assert summary["score_v2"] == pytest.approx(result.iterations[-1].leaderboard.score)

@@ -73,7 +73,10 @@ class SwingUpPolicy:
     schedule : FeedbackSchedule
         The TVLQR gains along it and the goal LQR (arrays).
     actuated_gp : OnlineGaussianProcess or None
-        The ε_a GP a trial starts from (input (q, q̇, q̈_a or u), output [N·m]); None = no ε_a.
+        The ε_a GP a trial starts from (input (q, q̇, q̈_a or u), output [N·m]); None = no ε_a. The policy of a
+        successful learning run holds the dataset its successful trial *ended* with (what a frozen replay,
+        ``learn_online=False``, predicts from; before, it held the empty GP that trial started from, so a frozen
+        replay had no ε_a at all -- the cause of the frozen policy's 0 of 50 under torque pulses).
     passive_gp : OnlineGaussianProcess or None
         The ε_u GP the plan was made with (input (q, q̇, q̈_a), output [rad/s²]).
     nominal_parameters : PendubotParameters

@@ -286,7 +286,10 @@ class PendubotLearningSession:
                             duration=n.duration, num_points=self._data.gp.size, fallback=n.fallback,
                             model=self._model, true_parameters=lengths)
         self._history.append(result)
-        self._executed, self._next, self._controller = n.policy, None, None
+        executed = n.policy
+        if result.success and learned is not None:  # what it learned on the way up: what a frozen replay predicts
+            executed = replace(executed, actuated_gp=learned)
+        self._executed, self._next, self._controller = executed, None, None
         lb = result.leaderboard
         self._progressed(n.iteration, n.planner_time, plan_duration=n.plan.duration, success=result.success,
                          benchmark_success=result.benchmark_success,
