@@ -5,12 +5,14 @@ condition and 50 pulse runs: about 1,000 runs) and :func:`~fl_drake.experiments.
 on a local pool of 2 workers, then re-runs one sweep per robot with 1 worker (Pendubot: the *online* variant; iiwa:
 the whole grid) into a fresh directory for the speed-up. Prints the tables and writes ``bench_robustness.json``::
 
-    python benchmarks/bench_robustness.py [--robots pendubot iiwa] [--quick] [--no-speedup] [--speedup-points N]
-        [--out DIR]
+    python benchmarks/bench_robustness.py [--robots pendubot iiwa] [--variants online frozen relearn] [--quick]
+        [--no-speedup] [--speedup-points N] [--relearn-policy] [--resume] [--out DIR]
 
-Every sweep streams to a JSON-lines file under ``--out``: re-running an interrupted benchmark resumes (the
-speed-up directories are emptied first, so their timings are always fresh). A robot left out of ``--robots`` keeps
-its entry of the existing ``bench_robustness.json`` (same ``--quick``), so one robot can be re-measured alone.
+Every sweep streams to a JSON-lines file under ``--out``; the Pendubot variants re-run start from empty files
+unless ``--resume`` (an interrupted run then resumes); the iiwa and speed-up directories are always emptied first.
+A robot left out of ``--robots`` keeps its entry of the existing ``bench_robustness.json`` (same ``--quick``), so
+one robot can be re-measured alone; so does a Pendubot variant left out of ``--variants`` (its summary, curve, run
+count and wall time). ``--relearn-policy`` learns the online / frozen variants' policy afresh.
 """
 
 from __future__ import annotations
@@ -65,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", choices=("pendubot", "iiwa"), default=["pendubot", "iiwa"])
+    parser.add_argument("--variants", nargs="+", choices=("online", "frozen", "relearn"),
+                        default=["online", "frozen", "relearn"], help="Pendubot variants to re-run")
+    parser.add_argument("--relearn-policy", action="store_true", help="learn the Pendubot policy afresh")
+    parser.add_argument("--resume", action="store_true", help="keep the Pendubot sweep files (an interrupted run)")
     parser.add_argument("--quick", action="store_true", help="reduced grids (a check, not the figures)")
     parser.add_argument("--no-speedup", action="store_true", help="skip the 1-worker re-runs")
     parser.add_argument("--speedup-points", type=int, default=None,
@@ -78,9 +84,29 @@ def main(argv: list[str] | None = None) -> int:
         report = {}
     report.update({"quick": args.quick, "cpus": os.cpu_count()})
     if "pendubot" in args.robots:
-        full = run_pendubot_robustness(args.out / "pendubot", quick=args.quick, max_workers=2, progress=_say)
+        folder = args.out / "pendubot"
+        if args.relearn_policy:
+            shutil.rmtree(folder / "policy", ignore_errors=True)
+        for variant in [] if args.resume else args.variants:  # re-measured from scratch
+            (folder / f"robustness_{variant}.jsonl").unlink(missing_ok=True)
+        full = run_pendubot_robustness(folder, variants=args.variants, quick=args.quick, max_workers=2,
+                                       progress=_say)
+        kept = report.get("pendubot") or {}
+        for key in ("summaries", "curves", "runs", "wall_time_s"):
+            merged = {k: v for k, v in (kept.get(key) or {}).items() if key == "curves" or k not in args.variants}
+            if key == "curves":  # condition -> variant -> curve
+                merged = {c: {w: curve for w, curve in per.items() if w not in args.variants}
+                          for c, per in merged.items()}
+                for c, per in full[key].items():
+                    merged.setdefault(c, {}).update(per)
+            else:
+                merged.update(full[key])
+            full[key] = merged
+        if full.get("learning") is None and not args.relearn_policy:
+            full["learning"] = kept.get("learning")
         report["pendubot"] = full
-        report.pop("pendubot_speedup", None)  # of the old sweeps
+        if not args.no_speedup:
+            report.pop("pendubot_speedup", None)  # of the old sweeps: re-measured below
         total = sum(full["wall_time_s"].values())
         _say(f"pendubot: {sum(full['runs'].values())} runs on 2 workers in {total:.0f} s")
         print(pendubot_table(full["summaries"]))
