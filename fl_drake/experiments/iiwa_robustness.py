@@ -24,12 +24,15 @@ condition           values                                                 how
 
 Measured (``python benchmarks/bench_robustness.py --robots iiwa --no-speedup``; default task, 20 s, seed 0, 20 %
 mismatch unless varied; nominal/learned and learned/oracle, min – max over joints 1–6): mismatch 0.1–0.5: 61–1000,
-learned within 1.07× of the oracle; stated encoders of 18–24 bit: ≥ 48 (12–16 bit: 37–230, learned/oracle up to
-18–85 on a joint, where the rule's window smooths the task's accelerations too); an *unannounced* delay of 1–5 ms
-(the pairing's delay search): 3.5–84, learned/oracle ≤ 1.43 / 1.57 / 1.63 / 1.67 / 1.69 at 1–5 ms; white torque
-noise of 0.1–3 N·m: 14–322, learned/oracle ≤ 0.91 (the oracle has no learned correction); stated friction × 0.5–3:
-31–363, far better than the oracle, which does not know it; a payload of 0.5–4 kg picked up at 10 s: 110–1990,
-learned/oracle ≤ 1.12 up to 1 kg, 1.5 at 2 kg, 2.0 at 4 kg (final period).
+learned within 1.07× of the oracle; stated encoders of 18–22 bit: ≥ 114, learned/oracle ≤ 1.34; 24 bit: 24–123,
+learned/oracle 2.9–6.5 (the learner's trust region, widened by the targets' quantisation noise, no longer pins the
+prediction to the newest sample: 1.3–2.4 pinned); 12–16 bit: 8.6–397, learned/oracle up to 27–35 on a joint, where
+the rule's window smooths the task's accelerations too; an *unannounced* delay of 1–5 ms (the pairing's delay
+search): 3.5–84, learned/oracle ≤ 1.43 / 1.57 / 1.63 / 1.67 / 1.69 at 1–5 ms; white torque noise of 0.1 / 0.3 / 1 /
+3 N·m: 10–80 / 2.4–19 / 1.6–6 / 1.3–2.2, learned/oracle ≤ 3.1 / 4.5 / 4.0 / 4.0 (pinned to the newest sample it was
+≤ 0.91: the narrow region acted as a time-delay estimate of the noise -- and diverged through LCM); stated friction
+× 0.5–3: 45–348, far better than the oracle, which does not know it; a payload of 0.5–4 kg picked up at 10 s:
+119–1950, learned/oracle ≤ 1.07 / 1.10 / 1.36 / 1.38 at 0.5 / 1 / 2 / 4 kg (final period).
 """
 
 from __future__ import annotations

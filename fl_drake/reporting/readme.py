@@ -94,6 +94,13 @@ def _load(path: Path) -> dict:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
+def _payload_grid(report: dict) -> str:
+    """The payload grid of ``bench_payload.json``, the learned controller's runs."""
+    from fl_drake.reporting.iiwa import payload_grid_table
+
+    return payload_grid_table(report)
+
+
 def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callable[[], str]]:
     """Block name → renderer for every committed results file found in ``results_dir``.
 
@@ -101,8 +108,8 @@ def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callabl
     :func:`fl_drake.reporting.reproduce.report_tables`; the benchmark JSONs give ``iiwa-seeds``
     (``bench_sensing.json``), ``swingup-seeds-<name>`` (``bench_swingup_<name>.json``), ``planner``
     (``bench_planner.json``), ``robustness`` (``robustness/bench_robustness.json``), ``tracking-speed``
-    (``bench_tracking.json``), ``gp`` (``bench_gp.json``), ``blas-threads`` (``bench_threads.json``) and ``iiwa-reuse``
-    (``reuse/reuse.json``).
+    (``bench_tracking.json``), ``gp`` (``bench_gp.json``), ``blas-threads`` (``bench_threads.json``), ``iiwa-reuse``
+    (``reuse/reuse.json``) and ``payload-grid`` (``bench_payload.json``).
 
     Parameters
     ----------
@@ -124,7 +131,8 @@ def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callabl
               "tracking-speed": ("bench_tracking.json", benchmarks.tracking_speed_table),
               "gp": ("bench_gp.json", benchmarks.gp_table),
               "blas-threads": ("bench_threads.json", benchmarks.threads_table),
-              "iiwa-reuse": ("reuse/reuse.json", benchmarks.reuse_tables)}
+              "iiwa-reuse": ("reuse/reuse.json", benchmarks.reuse_tables),
+              "payload-grid": ("bench_payload.json", _payload_grid)}
     for name, (file, render) in simple.items():
         if (root / file).is_file():
             renderers[name] = lambda f=root / file, r=render: r(_load(f))
