@@ -17,7 +17,8 @@ from pydrake.systems.analysis import Simulator
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.models import add_iiwa7
 from fl_drake.perturbation import perturb_inertial_parameters
-from fl_drake.residual.residual_targets import InertiaErrorEstimate, TorquePairingConfig, TorqueResidualTarget
+from fl_drake.residual.inertia_error_estimate import InertiaErrorEstimate
+from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
 
 N = 7
 TC = 1e-3

@@ -76,12 +76,13 @@ class ResidualLearningConfig:
         Forgetting time constant [s], >= 0, of the fully actuated pairing's online estimate of the inertia error
         ``ΔM̂`` (0 = off: the plain pairing of before): the slope of ``Y = ΔM q̈ + Δn`` in the acceleration, which
         the GP's 0.2-s window cannot resolve; the GP then learns ``Y − ΔM̂ q̈`` and the prediction adds ``ΔM̂ u``
-        (:class:`~fl_drake.residual.InertiaErrorEstimate`). Measured (iiwa, 20 % mismatch, a 2-kg payload 8 cm off
-        the flange axis at 10 s, seed 0): without it the wrist's inertia grows 22× while the feedback keeps the
-        nominal one, the learning loop's gain ``M⁻¹ΔM`` reaches 0.96, and the run never recovers (final / before
-        6.0); with it, recovery in 0.38 s, final / before 1.58 (``benchmarks/bench_payload.py`` for the grid). A
-        0.2-s memory let the estimate fade and the wrist ring again. Only with an unsmoothed estimator (as the
-        delay search): a smoothing window (a stated coarse encoder) turns it off.
+        (:class:`~fl_drake.residual.inertia_error_estimate.InertiaErrorEstimate`). Measured (iiwa, 20 % mismatch,
+        a 2-kg payload 8 cm off the flange axis at 10 s, seed 0): without it the wrist's inertia grows 22× while
+        the feedback keeps the nominal one, the learning loop's gain ``M⁻¹ΔM`` reaches 0.96, and the run never
+        recovers (final / before 6.0); with it, recovery in 0.38 s, final / before 1.58
+        (``benchmarks/bench_payload.py`` for the grid). A 0.2-s memory let the estimate fade and the wrist ring
+        again. Only with an unsmoothed estimator (as the delay search): a smoothing window (a stated coarse
+        encoder) turns it off.
     inertia_excitation : float
         Ridge level of that estimate [rad/s²], > 0: second differences of the measured q̈ well below it (steady
         tracking: about 1e-4 rad/s² on the iiwa task) leave ``ΔM̂`` at 0. Measured on probe runs: with 0.01 the

@@ -158,12 +158,13 @@ class GaussianProcessResidualLearner(LeafSystem):
         units of the GP's output scale, >= 0 (keyword; 0 = no limit): the mean is clipped to
         ``last_y ± (extrapolation_limit · max(output_scale, |last_y|) + w σ_y)`` (before ``ΔM̂ u``), ``σ_y`` the
         targets' tick-to-tick noise (``1.4826/√2 · median |y_k − y_{k−1}|`` over the latest 200 pairs, robust to
-        one jump), ``w`` :data:`TARGET_NOISE_WIDENING`. Measured on the iiwa: in steady tracking the departure stays below 0.005 output scales; in the
-        first 50 ms after a 2-kg payload the GP, fitting the old and the new regime side by side with its small
-        noise, extrapolated up to 32 output scales (22 N·m) away from its newest sample, alternating in sign from
-        tick to tick. Without ``σ_y`` the clip passed the noise of single targets on to the command: through LCM
-        with a 20-bit encoder and friction (the GP departing by a median 0.53 output scales from the noisy newest
-        target) it made the learned controller 2.4–7.7× *worse* than nominal; with it 1.9–12.7× better.
+        one jump), ``w`` :data:`TARGET_NOISE_WIDENING`. Measured on the iiwa: in steady tracking the departure
+        stays below 0.005 output scales; in the first 50 ms after a 2-kg payload the GP, fitting the old and the
+        new regime side by side with its small noise, extrapolated up to 32 output scales (22 N·m) away from its
+        newest sample, alternating in sign from tick to tick. Without ``σ_y`` the clip passed the noise of single
+        targets on to the command: through LCM with a 20-bit encoder and friction (the GP departing by a median
+        0.53 output scales from the noisy newest target) it made the learned controller 2.4–7.7× *worse* than
+        nominal; with it 1.9–12.7× better.
     """
 
     def __init__(self, gp: OnlineGaussianProcess, *, period_s: float, learn: bool = True,
