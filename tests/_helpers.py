@@ -10,6 +10,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
+from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
 from fl_drake.models import add_iiwa7, add_pendubot
 from fl_drake.perturbation import perturb_inertial_parameters
 
@@ -112,3 +113,15 @@ def regressor_by_parameter_steps(plant, body_names, q, v, v_r, a_r):
             body.SetSpatialInertiaInBodyFrame(context, SpatialInertia(m_k, h_k / m_k, unit, True))
             columns.append(polarised_torque(plant, context, q, v, v_r, a_r) - base)
     return np.column_stack(columns)
+
+
+def random_pendubot_gp(seed: int, output_scale: float, num_points: int) -> OnlineGaussianProcess:
+    """A Pendubot residual GP (input (q, q̇, q̈_a), one output) on ``num_points`` random samples with scaled inputs,
+    so that its gradient is of the same order as the nominal terms (planner-derivative tests)."""
+    rng = np.random.default_rng(seed)
+    gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0, 1.5, 1.0, 2.0, 1.0), 0.8),
+                               GPConfig(capacity=num_points), input_scale=np.array([1.0, 1.0, 5.0, 5.0, 20.0]),
+                               output_scale=np.array([output_scale]))
+    X = rng.uniform(-1.0, 1.0, size=(num_points, 5)) * np.array([np.pi, np.pi, 6.0, 6.0, 20.0])
+    gp.add_batch(X, output_scale * rng.normal(size=(num_points, 1)))
+    return gp

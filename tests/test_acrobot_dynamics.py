@@ -10,11 +10,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _helpers import random_pendubot_gp
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.multibody.plant import MultibodyPlant
 from scipy.integrate import solve_ivp
 
-from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
+from fl_drake.learning.gaussian_process import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot, pendubot_urdf
 from fl_drake.planning import (
     ACROBOT,
@@ -61,13 +62,7 @@ def _random_states(rng, num):
 
 
 def _random_gp(seed: int, output_scale: float) -> OnlineGaussianProcess:
-    rng = np.random.default_rng(seed)
-    gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0, 1.5, 1.0, 2.0, 1.0), 0.8), GPConfig(capacity=60),
-                               input_scale=np.array([1.0, 1.0, 5.0, 5.0, 20.0]),
-                               output_scale=np.array([output_scale]))
-    X = rng.uniform(-1.0, 1.0, size=(60, 5)) * np.array([np.pi, np.pi, 6.0, 6.0, 20.0])
-    gp.add_batch(X, output_scale * rng.normal(size=(60, 1)))
-    return gp
+    return random_pendubot_gp(seed, output_scale, 60)
 
 
 def test_the_acrobot_plant_has_its_actuator_on_the_elbow():

@@ -7,8 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _helpers import random_pendubot_gp
 
-from fl_drake.learning.gaussian_process import GPConfig, OnlineGaussianProcess, SquaredExponentialKernel
+from fl_drake.learning.gaussian_process import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters
 from fl_drake.planning import SwingUpConfig, check_planner_gradients
 from fl_drake.planning import transcription as transcription_module
@@ -18,14 +19,7 @@ from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 
 def _random_gp(seed: int, output_scale: float) -> OnlineGaussianProcess:
-    """A GP on random data with scaled inputs, so that its gradient is of the same order as the nominal terms."""
-    rng = np.random.default_rng(seed)
-    gp = OnlineGaussianProcess(5, 1, SquaredExponentialKernel((1.0, 1.5, 1.0, 2.0, 1.0), 0.8), GPConfig(capacity=80),
-                               input_scale=np.array([1.0, 1.0, 5.0, 5.0, 20.0]),
-                               output_scale=np.array([output_scale]))
-    X = rng.uniform(-1.0, 1.0, size=(80, 5)) * np.array([np.pi, np.pi, 6.0, 6.0, 20.0])
-    gp.add_batch(X, output_scale * rng.normal(size=(80, 1)))
-    return gp
+    return random_pendubot_gp(seed, output_scale, 80)
 
 
 CASES = {
