@@ -124,3 +124,20 @@ def test_the_loop_config_takes_a_finer_or_continuous_plant_and_refuses_other_ste
     with pytest.raises(ValueError, match=r"PendubotSwingUpConfig.plant_time_step_s: expected None, 0 or a whole "
                                          r"divisor of period_s = 0.001 s, received 0.0007"):
         PendubotSwingUpConfig(plant_time_step_s=7e-4)
+
+
+@pytest.mark.parametrize("t0", [0.0, 4.224, 17.3])
+def test_each_step_stores_its_own_measurement_whatever_the_start_time(policy, t0):
+    # regression: AdvanceTo(t0 + steps·Tc) can land an ulp beyond the tick Drake schedules, and then ran tick
+    # k+1's updates with q_k (after a restart at 4.224 s: a zero velocity estimate, then a doubled one)
+    controller = build_pendubot_controller(policy)
+    loop = ControllerLoop(controller)
+    estimator = controller.systems["estimator"]
+    tc = controller.period_s
+    q0, rate = np.array([1.0, 0.5]), np.array([3.0, -1.0])
+    loop.reset(q0, t0)
+    for k in range(400):
+        loop.step(t0 + k * tc, q0 + rate * k * tc)
+        held = estimator.GetMyContextFromRoot(loop.context).get_discrete_state(0).get_value()
+        assert round(held[0]) == round(t0 / tc) + k                  # the tick it stored is this step's
+        np.testing.assert_allclose(held[2:4], q0 + rate * k * tc, atol=1e-12)

@@ -24,6 +24,9 @@ __all__ = ["ControllerLoop"]
 
 _TIME_TOLERANCE = 1e-6
 """Seconds: how far a step's ``t`` may be from the previous one plus one period."""
+_ADVANCE_GUARD = 1e-8
+"""Fraction of a period short of the next tick that a step advances to (far below the 1e-6 tick tolerance of
+:func:`fl_drake._sampling.step_index`, far above floating-point rounding)."""
 
 
 class ControllerLoop:
@@ -151,5 +154,9 @@ class ControllerLoop:
             torque = self._torque.Eval(self._context).copy()
             self._steps += 1
             self._next_time = self._t0 + self._steps * self._period
-            self._simulator.AdvanceTo(self._next_time)
+            # stop just short of t_{k+1}: its updates must wait for its measurement. t0 + steps·Tc can land an ulp
+            # beyond the time Drake gives that tick's periodic events, and AdvanceTo(t_{k+1}) then ran them with the
+            # old measurement (found after a restart at t0 = 4.224 s, period 1 ms: the estimator stored q_k as
+            # q_{k+1}, a zero velocity, then a doubled one). Every system reads its tick as floor(t/Tc + 1e-6).
+            self._simulator.AdvanceTo(self._next_time - _ADVANCE_GUARD * self._period)
         return torque

@@ -13,7 +13,9 @@ One Diagram, ``measured_position`` (2) → ``torque`` (2, the passive entry 0), 
 
 Systems (named): ``estimator`` (:class:`~fl_drake.residual.FiniteDifferenceEstimator`), ``stabilizer``
 (:class:`~fl_drake.controller.TrajectoryStabilizer`: the plan's feed-forward and TVLQR gains, then the balancing
-LQR; sampled at the ticks), ``law`` (:class:`~fl_drake.controller.CollocatedPFLController` on the nominal model),
+LQR; sampled at the ticks; with a policy's plan library the any-start
+:class:`~fl_drake.controller.LibraryStabilizer`), ``law`` (:class:`~fl_drake.controller.CollocatedPFLController` on
+the nominal model),
 ``to_joints`` (a C++ ``MatrixGain``: the actuation in joint order), and with an ε_a GP ``pairing``
 (:class:`~fl_drake.residual.ActuatedResidualTarget`) and ``learner``
 (:class:`~fl_drake.residual.GaussianProcessResidualLearner`; ``learn_online=False``: prediction only).
@@ -31,11 +33,13 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, 
 from fl_drake import _validation as v
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.controller.controller_diagram import ControllerDiagram
+from fl_drake.controller.library_stabilizer import LibraryStabilizer, LibrarySwitchingConfig
 from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
 from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
+from fl_drake.planning.swingup_library import SwingUpLibrary
 from fl_drake.residual.actuated_residual_target import ActuatedPairingConfig, ActuatedResidualTarget
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
@@ -70,6 +74,7 @@ class _Parts:
     estimator: EstimatorConfig
     actuated: ResidualLearningConfig
     actuated_joint: int
+    library: SwingUpLibrary | None
 
 
 def _parts(policy: object) -> _Parts:
@@ -91,11 +96,14 @@ def _parts(policy: object) -> _Parts:
                   sensing=v.instance(o, "policy.settings.sensing", settings.sensing, SensingConfig),
                   estimator=estimator,
                   actuated=v.instance(o, "policy.settings.actuated", settings.actuated, ResidualLearningConfig),
-                  actuated_joint=v.integer(o, "policy.actuated_joint", getattr(policy, "actuated_joint", 0), 0, 1))
+                  actuated_joint=v.integer(o, "policy.actuated_joint", getattr(policy, "actuated_joint", 0), 0, 1),
+                  library=v.instance(o, "policy.library", getattr(policy, "library", None), SwingUpLibrary,
+                                     optional=True))
 
 
 def build_pendubot_controller(policy: object, learn_online: bool = True, *,
-                              estimate_perturbation: bool = False, discrete_plant: bool = False) -> ControllerDiagram:
+                              estimate_perturbation: bool = False, discrete_plant: bool = False,
+                              switching: LibrarySwitchingConfig | None = None) -> ControllerDiagram:
     """The plant-free swing-up controller of a policy (see the module docstring).
 
     Parameters
@@ -115,6 +123,10 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
         sample with its own step's torque. False (a physical robot, a continuous simulation such as DFKI's RK4
         loop): with the mean of the torques of the two steps the sample's stencil spans
         (:class:`~fl_drake.residual.ActuatedPairingConfig`'s ``discrete_plant``).
+    switching : LibrarySwitchingConfig or None
+        With a policy that holds a plan library (``policy.library``, :func:`~fl_drake.experiments.any_start_policy`)
+        the stabilizer is a :class:`~fl_drake.controller.LibraryStabilizer` (any start state) with these radii
+        (None = its defaults), and the diagram exports ``active_plan``; ignored without a library.
 
     Returns
     -------
@@ -138,9 +150,13 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
         builder.ExportInput(adder.get_input_port(1), "estimate_perturbation")
         estimate = adder.get_output_port()
     s = parts.schedule
-    stabilizer = systems["stabilizer"] = builder.AddNamedSystem("stabilizer", TrajectoryStabilizer(
-        s.times, s.states, s.commands, s.gains, s.goal_state, goal_gain=s.goal_gain, period_s=tc,
-        velocity_lag_s=estimator.velocity_lag_s))
+    if parts.library is None:
+        stabilizer = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, s.goal_state, goal_gain=s.goal_gain,
+                                          period_s=tc, velocity_lag_s=estimator.velocity_lag_s)
+    else:
+        stabilizer = LibraryStabilizer(parts.library, period_s=tc, velocity_lag_s=estimator.velocity_lag_s,
+                                       switching=switching)
+    systems["stabilizer"] = builder.AddNamedSystem("stabilizer", stabilizer)
     law = systems["law"] = builder.AddNamedSystem("law", CollocatedPFLController(nominal, context))
     builder.Connect(estimate, stabilizer.get_estimated_state_input_port())
     builder.Connect(estimate, law.get_estimated_state_input_port())
@@ -180,6 +196,8 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
     builder.ExportOutput(command, "commanded_acceleration")
     builder.ExportOutput(residual, "correction")
     builder.ExportOutput(law.get_saturated_output_port(), "saturated")
+    if parts.library is not None:
+        builder.ExportOutput(stabilizer.get_active_plan_output_port(), "active_plan")
     diagram = builder.Build()
     diagram.set_name("controller")
     return ControllerDiagram(diagram=diagram, period_s=tc, nominal_plant=nominal, nominal_context=context,

@@ -11,19 +11,14 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from fl_drake._sampling import step_index
+from fl_drake.controller._sampled_feedback import (
+    SampledFeedback,
+    check_schedule_arrays,
+    feedback_command,
+    wrap_angle,
+)
 
 __all__ = ["TrajectoryStabilizer", "wrap_angle"]
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles [rad] to (−π, π] elementwise.
-
-    Parameters
-    ----------
-    angle : numpy.ndarray or float
-        Angles [rad], any shape.
-    """
-    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
 
 
 class TrajectoryStabilizer(LeafSystem):
@@ -88,22 +83,8 @@ class TrajectoryStabilizer(LeafSystem):
             raise ValueError(f"velocity_lag_s: expected a finite value >= 0 [s], received {velocity_lag_s!r}")
         self._period = None if period_s is None else float(period_s)
         self._velocity_lag = float(velocity_lag_s)
-        times = np.asarray(times, dtype=float).ravel()
-        if times.size < 2 or not np.all(np.diff(times) > 0):
-            raise ValueError(f"times: expected >= 2 strictly increasing values, received {times.size} values")
-        states = np.asarray(states, dtype=float)
-        if states.ndim != 2 or states.shape[0] != times.size or states.shape[1] % 2:
-            raise ValueError(f"states: expected shape ({times.size}, 2n), received {states.shape}")
-        nx = states.shape[1]
-        commands = np.asarray(commands, dtype=float)
-        if commands.ndim == 1:
-            commands = commands[:, None]
-        if commands.shape[0] != times.size:
-            raise ValueError(f"commands: expected shape ({times.size}, m), received {commands.shape}")
-        m = commands.shape[1]
-        gains = np.asarray(gains, dtype=float)
-        if gains.shape != (times.size, m, nx):
-            raise ValueError(f"gains: expected shape {(times.size, m, nx)}, received {gains.shape}")
+        times, states, commands, gains = check_schedule_arrays(times, states, commands, gains)
+        nx, m = states.shape[1], commands.shape[1]
         goal_state = np.asarray(goal_state, dtype=float).ravel()
         goal_gain = np.asarray(goal_gain, dtype=float)
         if goal_state.shape != (nx,):
@@ -113,12 +94,10 @@ class TrajectoryStabilizer(LeafSystem):
         goal_command = np.zeros(m) if goal_command is None else np.asarray(goal_command, dtype=float).ravel()
         if goal_command.shape != (m,):
             raise ValueError(f"goal_command: expected shape ({m},), received {goal_command.shape}")
-        for name, arr in (("states", states), ("commands", commands), ("gains", gains), ("goal_gain", goal_gain)):
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name}: expected finite values, received non-finite entries")
-        self._times, self._states, self._commands, self._gains = times, states, commands, gains
+        if not np.all(np.isfinite(goal_gain)):
+            raise ValueError("goal_gain: expected finite values, received non-finite entries")
+        self._plan = SampledFeedback(times, states, commands, gains, velocity_lag_s)
         self._goal_state, self._goal_gain, self._goal_command = goal_state, goal_gain, goal_command
-        self._nq = nx // 2
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         # the command depends on the estimate *and* on time (x_d(t), u_d(t), K(t)): without the time ticket the
         # cached output of a fixed input was returned unchanged at every later time
@@ -133,26 +112,17 @@ class TrajectoryStabilizer(LeafSystem):
     @property
     def end_time(self) -> float:
         """Time at which the goal regulator takes over [s]."""
-        return float(self._times[-1])
+        return self._plan.end_time
 
     @property
     def velocity_lag_s(self) -> float:
         """δ [s]: the plan's velocity is taken at t − δ (see the class docstring)."""
         return self._velocity_lag
 
-    def _lerp(self, t: float, arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-        times = self._times
-        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
-        s = min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
-        return tuple((1.0 - s) * a[i] + s * a[i + 1] for a in arrays)
-
     def _interpolate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if t >= self._times[-1]:
+        if t >= self._plan.end_time:
             return self._goal_state, self._goal_command, self._goal_gain
-        state, command, gain = self._lerp(t, (self._states, self._commands, self._gains))
-        if self._velocity_lag > 0.0:
-            state[self._nq:] = self._lerp(t - self._velocity_lag, (self._states[:, self._nq:],))[0]
-        return state, command, gain
+        return self._plan.interpolate(t)
 
     def command(self, t: float, x: np.ndarray) -> np.ndarray:
         """The acceleration command (m,) [rad/s²].
@@ -164,10 +134,7 @@ class TrajectoryStabilizer(LeafSystem):
         x : numpy.ndarray
             State estimate (2n,).
         """
-        x_ref, u_ref, K = self._interpolate(float(t))
-        error = np.asarray(x, dtype=float) - x_ref
-        error[: self._nq] = wrap_angle(error[: self._nq])
-        return u_ref - K @ error
+        return feedback_command(*self._interpolate(float(t)), x)
 
     def _time(self, context: Context) -> float:
         t = context.get_time()

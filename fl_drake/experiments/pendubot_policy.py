@@ -4,11 +4,12 @@ A policy is what one trial of the learning loop executed: the plan and its feedb
 GP the trial started from, the ε_u GP the plan was made with, the nominal parameters the controller assumes and the
 :class:`~fl_drake.experiments.pendubot_settings.TrialSettings` it was learned with (period, sensing, estimator, ε_a,
 success criteria). :meth:`SwingUpPolicy.save` writes a directory of ``policy.json`` (settings and parameters),
-``plan.npz`` and ``schedule.npz`` (arrays, no pickle) and the GPs in their own versioned format
-(:meth:`~fl_drake.learning.OnlineGaussianProcess.save`); no pydrake object is stored. :func:`run_policy_trial` runs
-one trial of a policy on any true Pendubot with any disturbances, with the online ε_a on or frozen, and returns the
-benchmark's record: the 2-ms grid over 10 s, the loop's ``success`` and the benchmark's ``benchmark_success``, and
-the v2 leaderboard score. :class:`PolicyTrialConfig` is the picklable form for sweeps.
+``plan.npz``, ``schedule.npz`` (and ``library.npz`` with a library of any-start plans; arrays, no pickle) and the
+GPs in their own versioned format (:meth:`~fl_drake.learning.OnlineGaussianProcess.save`); no pydrake object is
+stored. :func:`run_policy_trial` runs one trial of a policy on any true Pendubot with any disturbances, with the
+online ε_a on or frozen, and returns the benchmark's record: the 2-ms grid over 10 s, the loop's ``success`` and the
+benchmark's ``benchmark_success``, and the v2 leaderboard score. :class:`PolicyTrialConfig` is the picklable form
+for sweeps.
 """
 
 from __future__ import annotations
@@ -32,11 +33,13 @@ from fl_drake.learning import GPConfig, OnlineGaussianProcess
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.plan import SwingUpPlan
 from fl_drake.planning.stabilization import FeedbackSchedule
+from fl_drake.planning.swingup_library import SwingUpLibrary
 
 __all__ = ["PolicyTrialConfig", "PolicyTrialRecord", "SwingUpPolicy", "run_policy_trial", "run_policy_trial_config"]
 
 FORMAT_NAME = "fl_drake.SwingUpPolicy"
 FORMAT_VERSION = 1
+_LIBRARY_FILE = "library.npz"
 _GP_FILES = {"actuated_gp": "actuated_gp.npz", "passive_gp": "passive_gp.npz"}
 
 
@@ -89,6 +92,10 @@ class SwingUpPolicy:
     actuated_joint : int
         The robot: 0 = the shoulder carries the torque (the Pendubot, default), 1 = the elbow (the acrobot,
         :func:`~fl_drake.experiments.run_acrobot_swingup`). Its trials, controller and scores follow it.
+    library : SwingUpLibrary or None
+        Swing-ups planned ahead from a grid of start states (:func:`~fl_drake.experiments.any_start_policy`): the
+        controller then starts from any state (:class:`~fl_drake.controller.LibraryStabilizer`). None (default):
+        the plan from its start only (:class:`~fl_drake.controller.TrajectoryStabilizer`).
     """
 
     plan: SwingUpPlan
@@ -99,6 +106,7 @@ class SwingUpPolicy:
     settings: TrialSettings = field(default_factory=TrialSettings)
     learned_on: PendubotParameters | None = None
     actuated_joint: int = 0
+    library: SwingUpLibrary | None = None
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -111,6 +119,7 @@ class SwingUpPolicy:
         object.__setattr__(self, "settings", self.settings.trial_settings.resolved())
         v.instance(o, "learned_on", self.learned_on, PendubotParameters, optional=True)
         object.__setattr__(self, "actuated_joint", v.integer(o, "actuated_joint", self.actuated_joint, 0, 1))
+        v.instance(o, "library", self.library, SwingUpLibrary, optional=True)
 
     def trial_config(self, *, true_parameters: PendubotParameters | None = None,
                      disturbances: Disturbances | None = None, learn_online: bool = True,
@@ -162,6 +171,11 @@ class SwingUpPolicy:
                 gp.save(folder / filename, metadata={"policy": FORMAT_NAME, "role": name,
                                                      "period_s": self.settings.period_s})
                 gps[name] = filename
+        library = folder / _LIBRARY_FILE
+        if self.library is not None:
+            np.savez(library, **self.library.to_arrays())
+        elif library.exists():
+            library.unlink()
         settings = self.settings
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "period_s": settings.period_s,
                 "nominal_parameters": self.nominal_parameters.as_dict(),
@@ -201,6 +215,10 @@ class SwingUpPolicy:
         with np.load(folder / "schedule.npz", allow_pickle=False) as data:
             schedule = FeedbackSchedule(**{k: data[k].copy() for k in data.files})
         gps = {name: OnlineGaussianProcess.load(folder / filename) for name, filename in meta["gps"].items()}
+        library = None
+        if (folder / _LIBRARY_FILE).exists():
+            with np.load(folder / _LIBRARY_FILE, allow_pickle=False) as data:
+                library = SwingUpLibrary.from_arrays({k: data[k] for k in data.files})
         learned_on = meta.get("learned_on")
         settings = TrialSettings(period_s=meta["period_s"], sensing=SensingConfig(**meta["sensing"]),
                                  estimator=EstimatorConfig(**meta["estimator"]),
@@ -209,7 +227,8 @@ class SwingUpPolicy:
         return cls(plan=plan, schedule=schedule, actuated_gp=gps.get("actuated_gp"), passive_gp=gps.get("passive_gp"),
                    nominal_parameters=PendubotParameters(**meta["nominal_parameters"]), settings=settings,
                    learned_on=None if learned_on is None else PendubotParameters(**learned_on),
-                   actuated_joint=meta.get("actuated_joint", 0))  # a file written before the acrobot: a Pendubot
+                   # a file written before the acrobot: a Pendubot; before the library: none
+                   actuated_joint=meta.get("actuated_joint", 0), library=library)
 
 
 @dataclass(frozen=True, kw_only=True)

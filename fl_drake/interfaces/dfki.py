@@ -9,7 +9,8 @@ plan then the goal LQR, collocated PFL, online ε_a).
 
 * **Convention.** DFKI's state ``x = (q1, q2, q̇1, q̇2)`` has q1 from hanging down and q2 relative to link 1, upright
   = (π, 0): fl_drake's (:class:`~fl_drake.models.PendubotParameters`). Only the positions are used (the controller
-  estimates its velocities from them, as on the robot). The output is ``(τ1, 0)`` [N·m].
+  estimates its velocities from them, as on the robot). The output is ``(τ1, 0)`` [N·m] (``(0, τ2)`` for an
+  acrobot policy).
 * **Clock.** The controller runs at the caller's ``dt``, which must be the period the policy was learned at. The
   first call after :meth:`~DfkiPendubotController.init_` (or :meth:`~DfkiPendubotController.reset_`) sets the
   caller's time origin ``t₀``: the plan starts there. The caller's clock is a float sum of ``dt`` steps: a ``t``
@@ -137,7 +138,7 @@ class DfkiPendubotController:
         Returns
         -------
         numpy.ndarray
-            (2,) torque (τ1, 0) [N·m].
+            (2,) torque [N·m]: (τ1, 0) for a Pendubot policy, (0, τ2) for an acrobot's.
 
         Raises
         ------
@@ -169,4 +170,4 @@ class DfkiPendubotController:
         torque = self.loop.step(self._next * self.dt, q)
         self._next += 1
         self._fresh_loop = False
-        return np.array([torque[0], 0.0])
+        return np.array(torque, dtype=float)  # joint order, 0 on the passive joint

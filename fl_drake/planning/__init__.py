@@ -24,9 +24,13 @@ from fl_drake.planning.swing_up import (
     SwingUpPlanner,
     sampled_plan_torque,
 )
+from fl_drake.planning.swingup_library import SwingUpLibrary, SwingUpLibraryConfig, library_start_states
 from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 __all__ = [
+    "SwingUpLibrary",
+    "SwingUpLibraryConfig",
+    "library_start_states",
     "ACROBOT",
     "CollocationProgram",
     "DrakeCollocationTranscription",

@@ -1,0 +1,278 @@
+"""Swing-up from any state: follow the library plan that passes nearest, then balance (:class:`LibraryStabilizer`).
+
+The any-start outer loop of the Pendubot / acrobot controller. It holds a :class:`~fl_drake.planning.SwingUpLibrary`
+(plans made ahead with the learned residuals, their TVLQR gains) and the goal LQR, and at every tick t_k chooses
+what to follow from the state estimate x̂_k, with the choice kept in the Context:
+
+* **entering** (the first tick after a start or a restart, checked again two ticks later when the velocity
+  estimate exists; or after leaving):
+  the goal regulator if x̂ is within ``enter_radius`` of the goal, else the sample (plan p, time τ*) of the whole
+  library nearest to x̂ in the distance d(x, y)² = |wrap(q_x − q_y)|² + w_v² |q̇_x − q̇_y|², if it is within
+  ``entry_radius``; the plan's clock is then set so that it reads τ* now. With no sample that near, it **goes
+  home**;
+* **going home** (the fall-back): u = −K_home wrap(x̂ − x_home), the library's LQR of hanging at rest, until a
+  sample comes within ``entry_radius`` (at the latest the first plan's start, hanging at rest). Entering a plan far
+  from it makes the high TVLQR gains saturate the torque and spin the robot up (measured on the global protocol
+  before the fall-back existed: shoulder speeds of 20 rad/s within 80 ms, the choice chattering between plans);
+* **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
+  velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
+  beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than
+  ``switch_ratio`` times the current distance (hysteresis), and beyond ``abandon_radius`` with none it goes home;
+* **balancing**: u = −K_goal wrap(x̂ − x_goal); beyond ``leave_radius`` from the goal (a push, a reset out of the
+  LQR's basin) it re-enters or goes home as when following.
+
+No plan is made on line: every call costs one interpolation, and a nearest-sample search (one vectorised distance
+over the library's samples, about 20,000 of them for 36 plans) only on the ticks that re-enter. Starting from the
+first plan's start (the policy's own swing-up from hanging at rest), the command is the
+:class:`TrajectoryStabilizer`'s along that plan.
+
+Ports: input ``estimated_state`` (4); outputs ``acceleration_command`` (1) [rad/s²], ``reference_state`` (4) and
+``active_plan`` (1: the plan followed, −1 while balancing, −2 while going home). Discrete state
+``[k_held, plan, t_start, k_first]`` (step index of the tick it was updated at, −1 before the first; plan index,
+−1 or −2; the plan's clock origin [s]; the first tick's index), updated at every tick; the choice for tick k is
+formed once in a cache entry that the outputs and the update share.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, ValueProducer
+
+from fl_drake import _validation as v
+from fl_drake._sampling import step_index
+from fl_drake.controller._sampled_feedback import SampledFeedback, check_schedule_arrays, feedback_command
+from fl_drake.planning.swingup_library import SwingUpLibrary
+
+__all__ = ["LibraryStabilizer", "LibrarySwitchingConfig"]
+
+_GOAL = -1
+_HOME = -2
+_SETTLE_TICKS = 2
+"""Ticks after a (re)start at which the choice is checked again: the first tick's velocity estimate is 0 (the
+estimator has one sample), not the robot's, so a choice made on it is re-examined once the velocity exists."""
+
+
+@dataclass(frozen=True)
+class LibrarySwitchingConfig:
+    """When :class:`LibraryStabilizer` enters, leaves or changes a plan (validated: ``ValueError`` naming the field).
+
+    Distances are d(x, y) = sqrt(|wrap(q_x − q_y)|² + w_v²|q̇_x − q̇_y|²) [rad].
+
+    Parameters
+    ----------
+    velocity_weight_s : float
+        w_v [s], > 0: 1 rad/s of velocity error counts as w_v rad.
+    enter_radius : float
+        Entering within this distance of the goal starts the goal regulator [rad], > 0.
+    leave_radius : float
+        The goal regulator hands back to the library beyond this distance from the goal [rad], >= enter_radius.
+    entry_radius : float
+        A plan is entered only at a sample within this distance [rad], > 0; farther, it goes home.
+    track_radius : float
+        A followed plan is reconsidered beyond this distance from its reference [rad], > 0.
+    abandon_radius : float
+        Beyond this distance from the reference (or from the goal while balancing) with no sample to enter, the
+        controller goes home [rad], >= track_radius.
+    switch_ratio : float
+        Re-enter only at a sample nearer than this fraction of the current distance, in (0, 1] (hysteresis).
+    """
+
+    velocity_weight_s: float = 0.1
+    enter_radius: float = 0.25
+    leave_radius: float = 0.6
+    entry_radius: float = 0.6
+    track_radius: float = 0.4
+    abandon_radius: float = 1.0
+    switch_ratio: float = 0.5
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        for name in ("velocity_weight_s", "enter_radius", "entry_radius", "track_radius"):
+            object.__setattr__(self, name, v.positive(o, name, getattr(self, name)))
+        object.__setattr__(self, "leave_radius", v.real(o, "leave_radius", self.leave_radius, self.enter_radius))
+        object.__setattr__(self, "abandon_radius", v.real(o, "abandon_radius", self.abandon_radius,
+                                                          self.track_radius))
+        object.__setattr__(self, "switch_ratio", v.real(o, "switch_ratio", self.switch_ratio, 0.0, 1.0,
+                                                        low_open=True))
+
+
+class LibraryStabilizer(LeafSystem):
+    """Any-start outer loop over a plan library, then the goal LQR (see the module docstring).
+
+    Parameters
+    ----------
+    library : SwingUpLibrary
+        The plans (their schedules' goal state and goal gain: the first plan's).
+    period_s : float
+        Control period Tc [s], > 0 (keyword): the choice and the command are those of the tick t_k.
+    velocity_lag_s : float
+        δ >= 0 [s] (keyword): the estimate's velocity lag (:attr:`FiniteDifferenceEstimator.velocity_lag_s`).
+    switching : LibrarySwitchingConfig or None
+        Radii and weights (keyword; None = the defaults).
+    """
+
+    def __init__(self, library: SwingUpLibrary, *, period_s: float, velocity_lag_s: float = 0.0,
+                 switching: LibrarySwitchingConfig | None = None) -> None:
+        super().__init__()
+        o = type(self).__name__
+        v.instance(o, "library", library, SwingUpLibrary)
+        self._home_state, self._home_gain = library.home_state, library.home_gain
+        self._period = v.positive(o, "period_s", period_s, unit="s")
+        lag = v.positive(o, "velocity_lag_s", velocity_lag_s, allow_zero=True, unit="s")
+        self._switching = switching = (LibrarySwitchingConfig() if switching is None
+                                       else v.instance(o, "switching", switching, LibrarySwitchingConfig))
+        self._plans = []
+        for i, s in enumerate(library.schedules):
+            arrays = check_schedule_arrays(s.times, s.states, s.commands, s.gains, prefix=f"library.schedules[{i}].")
+            self._plans.append(SampledFeedback(*arrays, velocity_lag_s=lag))
+        first = library.schedules[0]
+        self._goal_state = np.asarray(first.goal_state, dtype=float).ravel()
+        self._goal_gain = np.asarray(first.goal_gain, dtype=float)
+        if self._goal_state.shape != (4,) or self._goal_gain.shape != (1, 4):
+            raise v.fail(o, "library", "schedules with a (4,) goal state and a (1, 4) goal gain",
+                         f"{self._goal_state.shape} and {self._goal_gain.shape}")
+        refs = [p.reference_samples() for p in self._plans]
+        self._sample_states = np.concatenate(refs)
+        self._sample_plan = np.concatenate([np.full(len(r), i) for i, r in enumerate(refs)])
+        self._sample_time = np.concatenate([p.times for p in self._plans])
+        self._weights = np.array([1.0, 1.0, switching.velocity_weight_s, switching.velocity_weight_s])
+        self._state_index = self.DeclareDiscreteState(np.array([-1.0, _HOME, 0.0, 0.0]))
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 4)
+        self._tick = self.DeclareCacheEntry(
+            "choice, command and reference of the current tick",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(4 + 1 + 4)).Clone, calc=self._calc_tick),
+            {self.time_ticket(), self.xd_ticket(), self._state_port.ticket()})
+        prereqs = {self._tick.ticket()}
+        self._command_port = self.DeclareVectorOutputPort("acceleration_command", 1, self._calc_command,
+                                                          prerequisites_of_calc=prereqs)
+        self._reference_port = self.DeclareVectorOutputPort("reference_state", 4, self._calc_reference,
+                                                            prerequisites_of_calc=prereqs)
+        self._plan_port = self.DeclareVectorOutputPort("active_plan", 1, self._calc_plan,
+                                                       prerequisites_of_calc=prereqs)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+
+    @property
+    def switching(self) -> LibrarySwitchingConfig:
+        """The switching rule's radii and weights."""
+        return self._switching
+
+    # ------------------------------------------------------------------ the choice
+    def _distance(self, x: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        error = x - refs
+        error[..., :2] = np.pi - np.mod(np.pi - error[..., :2], 2.0 * np.pi)
+        return np.sqrt(np.sum((error * self._weights) ** 2, axis=-1))
+
+    def _nearest(self, x: np.ndarray) -> tuple[int, float, float]:
+        """(plan, τ*, distance) of the library sample nearest to x."""
+        d = self._distance(x, self._sample_states.copy())
+        j = int(np.argmin(d))
+        return int(self._sample_plan[j]), float(self._sample_time[j]), float(d[j])
+
+    def _enter(self, t: float, x: np.ndarray, goal_distance: float, current: float | None) -> tuple[int, float]:
+        """Goal, a library sample, or home (``current``: the distance to beat by ``switch_ratio``; None =
+        nothing to beat)."""
+        sw = self._switching
+        if goal_distance <= sw.enter_radius:
+            return _GOAL, t
+        p, tau, d = self._nearest(x)
+        if d <= sw.entry_radius and (current is None or d < sw.switch_ratio * current):
+            return p, t - tau
+        return _HOME, t
+
+    def choose(self, t: float, x: np.ndarray, plan: int, t_start: float, settled: bool = False) -> tuple[int, float]:
+        """The (plan, clock origin) to follow at a tick, given the previous choice (the rules of the module docstring).
+
+        Parameters
+        ----------
+        t : float
+            The tick's time t_k [s].
+        x : numpy.ndarray
+            (4,) state estimate (q̂, q̂̇) [rad, rad/s].
+        plan : int
+            The previous choice: a plan index, −1 the goal regulator, −2 home (also before the first tick).
+        t_start : float
+            The previous choice's clock origin [s] (plan time τ = t − t_start).
+        settled : bool
+            The first tick with a velocity estimate after a (re)start: a choice made on the first tick's zero
+            velocity is kept only if it still fits, else the library is entered afresh (no hysteresis).
+
+        Returns
+        -------
+        tuple[int, float]
+            (plan, clock origin): a plan index, −1 or −2, and the time its clock reads 0 [s].
+        """
+        sw = self._switching
+        goal_distance = float(self._distance(x, self._goal_state.copy()))
+        if plan == _HOME:
+            return self._enter(t, x, goal_distance, None)
+        if plan >= 0:
+            follower = self._plans[plan]
+            tau = t - t_start
+            if tau >= follower.end_time:
+                return _GOAL, t_start
+            current = float(self._distance(x, follower.interpolate(tau)[0]))
+            if current <= sw.track_radius:
+                return plan, t_start
+        else:
+            current = goal_distance
+            if current <= sw.leave_radius:
+                return plan, t_start
+        if settled:
+            return self._enter(t, x, goal_distance, None)
+        choice = self._enter(t, x, goal_distance, current)
+        if choice[0] == _HOME and current <= sw.abandon_radius:
+            return plan, t_start
+        return choice
+
+    def _calc_tick(self, context: Context, value: AbstractValue) -> None:
+        k = step_index(context.get_time(), self._period)
+        t = k * self._period
+        held = context.get_discrete_state(self._state_index).get_value()
+        x = np.asarray(self._state_port.Eval(context), dtype=float)
+        first = k if held[0] < 0 else int(held[3])
+        if int(held[0]) == k:
+            plan, t_start = int(held[1]), float(held[2])
+        else:
+            plan, t_start = self.choose(t, x, _HOME if held[0] < 0 else int(held[1]), float(held[2]),
+                                        settled=k - first == _SETTLE_TICKS)
+        out = value.get_mutable_value()
+        out[:4] = (k, plan, t_start, first)
+        if plan == _HOME:
+            x_ref, u_ref, gain = self._home_state, np.zeros(1), self._home_gain
+        elif plan >= 0:
+            x_ref, u_ref, gain = self._plans[plan].interpolate(t - t_start)
+        else:
+            x_ref, u_ref, gain = self._goal_state, np.zeros(1), self._goal_gain
+        out[4] = feedback_command(x_ref, u_ref, gain, x)[0]
+        out[5:] = x_ref
+
+    def _update(self, context: Context, state: DiscreteValues) -> None:
+        state.get_mutable_vector(self._state_index).SetFromVector(self._tick.Eval(context)[:4])
+
+    def _calc_command(self, context: Context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self._tick.Eval(context)[4])
+
+    def _calc_reference(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._tick.Eval(context)[5:])
+
+    def _calc_plan(self, context: Context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self._tick.Eval(context)[1])
+
+    def get_estimated_state_input_port(self):
+        """Input ``estimated_state`` (4): (q̂, q̂̇) [rad, rad/s]."""
+        return self._state_port
+
+    def get_acceleration_command_output_port(self):
+        """Output ``acceleration_command`` (1) [rad/s²]."""
+        return self._command_port
+
+    def get_reference_state_output_port(self):
+        """Output ``reference_state`` (4): the followed plan's reference, the goal, or home."""
+        return self._reference_port
+
+    def get_active_plan_output_port(self):
+        """Output ``active_plan`` (1): the index of the plan followed, −1 while balancing."""
+        return self._plan_port

@@ -1,0 +1,157 @@
+"""A library of swing-up plans from many start states: :class:`SwingUpLibrary` and :class:`SwingUpLibraryConfig`.
+
+A robot reset to an arbitrary configuration (the RealAIGym global protocol) cannot wait seconds for a collocation
+solve. The library holds swing-ups planned ahead, with the learned residuals, from a grid of rest states over the
+torus; :class:`~fl_drake.controller.LibraryStabilizer` enters whichever plan passes nearest the current state, at the
+sample where it passes, so every plan's every sample is a start (rest states from the grid, moving states from
+the plans' middles). :func:`~fl_drake.experiments.build_swingup_library` makes one from a learned policy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fl_drake import _validation as v
+from fl_drake.planning.stabilization import FeedbackSchedule
+
+__all__ = ["SwingUpLibrary", "SwingUpLibraryConfig", "library_start_states"]
+
+
+@dataclass(frozen=True)
+class SwingUpLibraryConfig:
+    """Which start states a library plans from, and how (validated: ``ValueError`` naming the field).
+
+    Parameters
+    ----------
+    starts_per_joint : int
+        n >= 1: the rest states ``(q1, q2, 0, 0)`` with ``q1, q2 ∈ {−π + 2πi/n}`` (i = 0 … n−1, n² states, the
+        goal's own grid point skipped) [rad]. 6 gives steps of 60°.
+    max_duration_s : float or None
+        Upper bound of every library plan's duration [s] (None = the learning loop's planner's ``max_duration``).
+    goal_radius : float
+        Grid starts within this distance of the goal (wrapped position error norm [rad]) are not planned: the
+        goal regulator starts there.
+    """
+
+    starts_per_joint: int = 6
+    max_duration_s: float | None = None
+    goal_radius: float = 0.3
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        object.__setattr__(self, "starts_per_joint", v.integer(o, "starts_per_joint", self.starts_per_joint, 1))
+        if self.max_duration_s is not None:
+            object.__setattr__(self, "max_duration_s", v.positive(o, "max_duration_s", self.max_duration_s,
+                                                                  unit="s"))
+        object.__setattr__(self, "goal_radius", v.positive(o, "goal_radius", self.goal_radius, unit="rad"))
+
+
+def library_start_states(config: SwingUpLibraryConfig, goal: np.ndarray) -> np.ndarray:
+    """The grid's rest states in a snake order (neighbours consecutive, for warm starts), the goal's skipped.
+
+    Parameters
+    ----------
+    config : SwingUpLibraryConfig
+        The grid (``starts_per_joint``) and the radius around the goal left out (``goal_radius``).
+    goal : numpy.ndarray
+        (4,) the goal state [rad, rad/s] (positions compared wrapped).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(P, 4)`` start states ``(q1, q2, 0, 0)`` [rad, rad/s].
+    """
+    n = config.starts_per_joint
+    grid = -math.pi + 2.0 * math.pi * np.arange(n) / n
+    starts = []
+    for i, q1 in enumerate(grid):
+        for q2 in (grid if i % 2 == 0 else grid[::-1]):
+            error = np.pi - np.mod(np.pi - (np.array([q1, q2]) - goal[:2]), 2.0 * np.pi)
+            if np.linalg.norm(error) > config.goal_radius:
+                starts.append((q1, q2, 0.0, 0.0))
+    return np.array(starts, dtype=float).reshape(-1, 4)
+
+
+@dataclass(frozen=True, eq=False)
+class SwingUpLibrary:
+    """Swing-up plans with their TVLQR schedules, entered at any sample (numpy arrays only; picklable).
+
+    Attributes
+    ----------
+    schedules : tuple[FeedbackSchedule, ...]
+        P >= 1 schedules; all share the goal state (up to 2π in the positions) and the goal gain of the first.
+    starts : numpy.ndarray
+        ``(P, 4)`` the state each plan starts from [rad, rad/s].
+    planner_times_s : numpy.ndarray
+        ``(P,)`` wall time of each plan's solve and gains [s] (0 for a plan made elsewhere).
+    home_state : numpy.ndarray
+        ``(4,)`` the fall-back's equilibrium (hanging at rest, (0, 0, 0, 0)) [rad, rad/s].
+    home_gain : numpy.ndarray
+        ``(1, 4)`` its LQR gain (on the PFL-linearised model with the learned residuals), u = −K wrap(x − home).
+    failures : tuple[str, ...]
+        One line per grid start that no plan was found from (its start state and the planner's message).
+    """
+
+    schedules: tuple[FeedbackSchedule, ...]
+    starts: np.ndarray
+    planner_times_s: np.ndarray
+    home_state: np.ndarray
+    home_gain: np.ndarray
+    failures: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        schedules = tuple(self.schedules)
+        if not schedules or not all(isinstance(s, FeedbackSchedule) for s in schedules):
+            raise v.fail(o, "schedules", "a non-empty sequence of FeedbackSchedule", self.schedules)
+        starts = np.array(self.starts, dtype=float)
+        if starts.shape != (len(schedules), 4) or not np.isfinite(starts).all():
+            raise v.fail(o, "starts", f"a finite ({len(schedules)}, 4) array", f"shape {starts.shape}")
+        times = np.array(self.planner_times_s, dtype=float)
+        if times.shape != (len(schedules),) or not (times >= 0.0).all():
+            raise v.fail(o, "planner_times_s", f"({len(schedules)},) wall times >= 0 [s]", self.planner_times_s)
+        home, gain = np.array(self.home_state, dtype=float), np.array(self.home_gain, dtype=float)
+        if home.shape != (4,) or not np.isfinite(home).all():
+            raise v.fail(o, "home_state", "a finite (4,) state", self.home_state)
+        if gain.shape != (1, 4) or not np.isfinite(gain).all():
+            raise v.fail(o, "home_gain", "a finite (1, 4) gain", self.home_gain)
+        object.__setattr__(self, "home_state", home)
+        object.__setattr__(self, "home_gain", gain)
+        object.__setattr__(self, "schedules", schedules)
+        object.__setattr__(self, "starts", starts)
+        object.__setattr__(self, "planner_times_s", times)
+        object.__setattr__(self, "failures", tuple(str(f) for f in self.failures))
+
+    @property
+    def size(self) -> int:
+        """Number of plans P."""
+        return len(self.schedules)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Every plan's arrays under ``"<field>_<i>"`` plus ``starts``, ``planner_times_s``, ``failures`` (for
+        ``numpy.savez``; no pickle)."""
+        out = {"starts": self.starts, "planner_times_s": self.planner_times_s, "home_state": self.home_state,
+               "home_gain": self.home_gain, "failures": np.array(self.failures, dtype=str)}
+        for i, schedule in enumerate(self.schedules):
+            out.update({f"{name}_{i}": value for name, value in schedule.to_arrays().items()})
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays) -> SwingUpLibrary:
+        """Rebuild a library written by :meth:`to_arrays`.
+
+        Parameters
+        ----------
+        arrays : Mapping[str, numpy.ndarray]
+            The entries of :meth:`to_arrays`.
+        """
+        starts = np.asarray(arrays["starts"], dtype=float)
+        names = [f for f in FeedbackSchedule.__dataclass_fields__]
+        schedules = tuple(FeedbackSchedule.from_arrays({n: arrays[f"{n}_{i}"] for n in names})
+                          for i in range(starts.shape[0]))
+        return cls(schedules=schedules, starts=starts, planner_times_s=arrays["planner_times_s"],
+                   home_state=arrays["home_state"], home_gain=arrays["home_gain"],
+                   failures=tuple(str(f) for f in np.asarray(arrays["failures"]).ravel()))

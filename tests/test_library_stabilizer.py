@@ -1,0 +1,154 @@
+"""LibraryStabilizer: entering the nearest plan sample, following it, the goal regulator, hysteresis, bad input.
+
+The expected commands are the TVLQR formula u = u_d − K e written out here; the expected choices follow from the
+distances of hand-placed synthetic plans.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fl_drake.controller import LibraryStabilizer, LibrarySwitchingConfig, TrajectoryStabilizer
+from fl_drake.planning import FeedbackSchedule, SwingUpLibrary
+from fl_drake.planning.swingup_library import SwingUpLibraryConfig, library_start_states
+
+GOAL = np.array([np.pi, 0.0, 0.0, 0.0])
+GOAL_GAIN = np.array([[10.0, 20.0, 1.0, 2.0]])
+HOME_GAIN = np.array([[-3.0, 4.0, 0.5, 0.25]])
+TC = 0.01
+
+
+def _schedule(start: np.ndarray, duration: float = 1.0, samples: int = 11, gain_scale: float = 1.0
+              ) -> FeedbackSchedule:
+    """A straight line from ``start`` to the goal copy nearest to it, u_d = 1 + τ, K = gain_scale·(1, 2, 3, 4)."""
+    times = np.linspace(0.0, duration, samples)
+    end = GOAL.copy()
+    end[0] = np.pi if start[0] >= 0 else -np.pi
+    states = start + np.outer(times / duration, end - start)
+    commands = (1.0 + times)[:, None]
+    gains = np.tile(gain_scale * np.array([[[1.0, 2.0, 3.0, 4.0]]]), (samples, 1, 1))
+    return FeedbackSchedule(times=times, states=states, commands=commands, torques=np.zeros((samples, 1)),
+                            gains=gains, goal_state=GOAL, goal_gain=GOAL_GAIN)
+
+
+def _library() -> SwingUpLibrary:
+    starts = np.array([[0.0, 0.0, 0.0, 0.0], [-1.5, 2.0, 0.0, 0.0]])
+    return SwingUpLibrary(schedules=tuple(_schedule(s, gain_scale=1.0 + i) for i, s in enumerate(starts)),
+                          starts=starts, planner_times_s=np.zeros(2), home_state=np.zeros(4), home_gain=HOME_GAIN)
+
+
+def _run(system: LibraryStabilizer, ticks: list[tuple[float, np.ndarray]]) -> list[tuple[float, int, np.ndarray]]:
+    """Tick by tick as a sampled loop does: fix the estimate at t_k, read the outputs, apply the tick's update."""
+    context = system.CreateDefaultContext()
+    port = system.get_estimated_state_input_port()
+    out = []
+    for t, x in ticks:
+        context.SetTime(t)
+        port.FixValue(context, x)
+        out.append((system.get_acceleration_command_output_port().Eval(context)[0],
+                    int(system.get_active_plan_output_port().Eval(context)[0]),
+                    system.get_reference_state_output_port().Eval(context).copy()))
+        # the tick's periodic update, as the simulator applies it after the tick's outputs
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector())
+    return out
+
+
+def test_from_a_plan_start_it_is_the_trajectory_stabilizer():
+    library = _library()
+    s = library.schedules[0]
+    plain = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, GOAL, GOAL_GAIN, period_s=TC)
+    system = LibraryStabilizer(library, period_s=TC)
+    rng = np.random.default_rng(0)
+    ticks = [(k * TC, s.states[0] + k * TC * (s.states[-1] - s.states[0]) + 0.02 * rng.standard_normal(4))
+             for k in range(0, 40, 3)]                     # along the 1-s line, 0.02 off
+    for (t, x), (u, plan, _) in zip(ticks, _run(system, ticks), strict=True):
+        assert plan == 0
+        assert u == pytest.approx(plain.command(t, x), abs=1e-12)
+
+
+def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
+    library = _library()
+    s = library.schedules[1]
+    x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])   # near plan 1 at τ = 0.4
+    t0 = 7.0
+    (u, plan, ref), (u2, plan2, ref2) = _run(LibraryStabilizer(library, period_s=TC), [(t0, x), (t0 + 0.1, x)])
+    assert plan == 1 and plan2 == 1
+    np.testing.assert_allclose(ref, s.states[4], atol=1e-12)
+    K = 2.0 * np.array([1.0, 2.0, 3.0, 4.0])
+    assert u == pytest.approx(1.4 - K @ (x - s.states[4]), abs=1e-12)
+    np.testing.assert_allclose(ref2, s.states[5], atol=1e-9)         # the plan's clock runs from the entry
+    assert u2 == pytest.approx(1.5 - K @ (x - s.states[5]), abs=1e-9)
+
+
+def test_goal_regulator_near_the_goal_wrapped_and_with_hysteresis():
+    system = LibraryStabilizer(_library(), period_s=TC)
+    near = np.array([-np.pi + 0.1, 0.05, 0.2, -0.1])      # 0.11 rad (+ velocity) from the goal, written at −π
+    error = np.array([0.1, 0.05, 0.2, -0.1])
+    between = np.array([np.pi - 0.45, 0.0, 0.0, 0.0])     # beyond enter (0.25) but within leave (0.6)
+    far = np.array([np.pi - 1.3, 0.0, 0.0, 0.0])           # beyond leave: back to the library
+    out = _run(system, [(0.0, near), (TC, between), (2 * TC, far)])
+    assert out[0][1] == -1 and out[0][0] == pytest.approx(-GOAL_GAIN[0] @ error, abs=1e-12)
+    assert out[1][1] == -1                                 # stays balancing inside the leave radius
+    assert out[2][1] == 0                                  # plan 0's line passes through (π − 1.3, 0)
+
+
+def test_plan_end_hands_over_to_the_goal_regulator():
+    library = _library()
+    s = library.schedules[0]
+    ticks = [(0.0, s.states[0]), (0.5, s.states[5]), (1.0 + TC, GOAL + np.array([0.0, 0.0, 0.3, 0.0]))]
+    out = _run(LibraryStabilizer(library, period_s=TC), ticks)
+    assert [o[1] for o in out] == [0, 0, -1]
+    assert out[2][0] == pytest.approx(-GOAL_GAIN[0] @ np.array([0.0, 0.0, 0.3, 0.0]), abs=1e-12)
+
+
+def test_a_stray_from_the_plan_re_enters_only_when_much_nearer():
+    library = _library()
+    a, b = library.schedules
+    drift = a.states[3] + np.array([0.3, 0.3, 0.0, 0.0])     # 0.42 from plan 0's reference: beyond track
+    system = LibraryStabilizer(library, period_s=TC)
+    out = _run(system, [(0.0, a.states[0]), (0.3, drift)])
+    assert out[1][1] == 0                                   # no sample is nearer than half of that: kept
+    jump = b.states[6]
+    out = _run(system, [(0.0, a.states[0]), (0.3, jump)])
+    assert out[1][1] == 1                                   # plan 1 passes right there: re-entered
+    np.testing.assert_allclose(out[1][2], b.states[6], atol=1e-12)
+
+
+def test_grid_starts_skip_the_goal_and_snake():
+    starts = library_start_states(SwingUpLibraryConfig(starts_per_joint=4), GOAL)
+    assert starts.shape == (15, 4)                             # 16 grid points, (−π, 0) is the goal
+    assert not np.any(np.all(np.isclose(starts[:, :2], [-np.pi, 0.0]), axis=1))
+    steps = np.max(np.abs(np.diff(starts[:, :2], axis=0)), axis=1)
+    assert np.sum(steps > np.pi / 2 + 1e-12) == 1          # neighbours follow each other, but across the goal
+    assert np.all(starts[:, 2:] == 0.0)
+
+
+def test_library_round_trips_through_arrays():
+    library = _library()
+    back = SwingUpLibrary.from_arrays(library.to_arrays())
+    assert back.size == 2
+    for a, b in zip(library.schedules, back.schedules, strict=True):
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_array_equal(a.gains, b.gains)
+    np.testing.assert_array_equal(back.starts, library.starts)
+
+
+def test_bad_inputs_are_named():
+    with pytest.raises(ValueError, match="leave_radius"):
+        LibrarySwitchingConfig(enter_radius=0.5, leave_radius=0.4)
+    with pytest.raises(ValueError, match="switch_ratio"):
+        LibrarySwitchingConfig(switch_ratio=0.0)
+    with pytest.raises(ValueError, match="starts"):
+        SwingUpLibrary(schedules=_library().schedules, starts=np.zeros((3, 4)), planner_times_s=np.zeros(2),
+                       home_state=np.zeros(4), home_gain=HOME_GAIN)
+    with pytest.raises(ValueError, match="schedules"):
+        SwingUpLibrary(schedules=(), starts=np.zeros((0, 4)), planner_times_s=np.zeros(0), home_state=np.zeros(4),
+                       home_gain=HOME_GAIN)
+    with pytest.raises(ValueError, match="home_gain"):
+        SwingUpLibrary(schedules=_library().schedules, starts=np.zeros((2, 4)), planner_times_s=np.zeros(2),
+                       home_state=np.zeros(4), home_gain=np.zeros(4))
+    with pytest.raises(ValueError, match="period_s"):
+        LibraryStabilizer(_library(), period_s=0.0)
+    with pytest.raises(ValueError, match="starts_per_joint"):
+        SwingUpLibraryConfig(starts_per_joint=0)
