@@ -56,3 +56,11 @@ def test_paper_flag_and_disturbance_flags_reach_the_config():
     d = config.disturbances
     assert (d.torque_noise_std, d.delay_s, d.damping, d.seed) == (0.2, 0.002, -0.05, 4)
     assert config_from_args(_parse()).offline.trial_data.refit_nominal  # the default loop refits the model
+
+
+def test_global_protocol_flags():
+    args = _parse("--global-protocol", "--library-starts", "4")
+    assert args.global_protocol and args.library_starts == 4
+    assert not _parse().global_protocol and _parse().library_starts == 6
+    acrobot = build_parser().parse_args(["acrobot", "--global-protocol"])
+    assert acrobot.global_protocol and acrobot.robot_kind == "acrobot"

@@ -71,11 +71,10 @@ def gravity_torque(x: np.ndarray, p: PendubotParameters) -> np.ndarray:
 
 def pid_torques(states: np.ndarray, target: np.ndarray, dt: float, p: PendubotParameters) -> np.ndarray:
     """The benchmark's point PID (Kp 10, Ki 0.1, Kd 1, D from the third step) + gravity, over one window."""
-    wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
-    errors = wrap(target[None, :2] - states[:, :2])
+    errors = target[None, :2] - states[:, :2]                   # not wrapped: DFKI's modulo_angles=False
     out = []
     for k, e in enumerate(errors):
-        d = wrap(e - errors[k - 1]) / dt if k >= 2 else 0.0
+        d = (e - errors[k - 1]) / dt if k >= 2 else 0.0
         pid = np.clip(10.0 * e + 0.1 * errors[:k + 1].sum(axis=0) * dt + 1.0 * d, -p.torque_limit, p.torque_limit)
         out.append(np.clip(pid + gravity_torque(states[k], p), -p.torque_limit, p.torque_limit))
     return np.array(out)
@@ -131,8 +130,8 @@ def test_inside_reset_windows_the_pid_drives_both_joints_and_the_controller_is_n
         # The 0.2-s PID does not reach the target: measured (seed-free schedule, from rest / from a free swing)
         # |error| 1.28 -> 0.25 and 2.17 -> 0.24 rad (ratios 0.19, 0.11); over 75 random resets of a zero-torque
         # run the ratio has median 0.37 and exceeds 1 from fast swings. Bound 0.35 leaves a margin on these two.
-        wrap = (resets.states[i, :2] - result.states[[start, end], :2] + np.pi) % (2 * np.pi) - np.pi
-        assert np.linalg.norm(wrap[1]) < 0.35 * np.linalg.norm(wrap[0])
+        error = resets.states[i, :2] - result.states[[start, end], :2]
+        assert np.linalg.norm(error[1]) < 0.35 * np.linalg.norm(error[0])
     assert np.all(result.torques[result.controlled] == 0.0)
 
 

@@ -152,3 +152,27 @@ def test_bad_inputs_are_named():
         LibraryStabilizer(_library(), period_s=0.0)
     with pytest.raises(ValueError, match="starts_per_joint"):
         SwingUpLibraryConfig(starts_per_joint=0)
+
+
+def test_the_tree_finds_the_brute_force_nearest_sample():
+    # random plans and queries, some far out in velocity: the periodic k-d tree against the distance written here
+    rng = np.random.default_rng(3)
+    schedules, starts = [], []
+    for _ in range(4):
+        start = np.r_[rng.uniform(-np.pi, np.pi, 2), 0.0, 0.0]
+        s = _schedule(start, samples=30)
+        s.states[1:-1, 2:] = rng.normal(0.0, 8.0, (28, 2))            # moving samples
+        schedules.append(s)
+        starts.append(start)
+    library = SwingUpLibrary(schedules=tuple(schedules), starts=np.array(starts), planner_times_s=np.zeros(4),
+                             home_state=np.zeros(4), home_gain=HOME_GAIN)
+    system = LibraryStabilizer(library, period_s=TC)
+    samples = np.concatenate([s.states for s in schedules])
+    w = np.array([1.0, 1.0, 0.1, 0.1])
+    for _ in range(200):
+        x = np.r_[rng.uniform(-3 * np.pi, 3 * np.pi, 2), rng.normal(0.0, 10.0, 2)]
+        e = x - samples
+        e[:, :2] = (e[:, :2] + np.pi) % (2 * np.pi) - np.pi
+        d = np.sqrt(((e * w) ** 2).sum(axis=1))
+        plan, tau, distance = system._nearest(x)
+        assert distance == pytest.approx(d.min(), abs=1e-9)

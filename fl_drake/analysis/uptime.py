@@ -20,12 +20,13 @@ geometry ``l1 + l2 = 0.5`` m, origin at the shoulder mount). Every detail the no
   shifted by an independent uniform jitter in ``[−1, 1)`` s; target positions uniform in ``[−π, π)``. It also draws
   target velocities (uniform in ``[−4π, 4π)``), but the point PID that performs the reset uses only the position
   errors, so :class:`GlobalResets` stores zero velocities.
-- How the benchmark resets (for whoever simulates it): it does *not* set the state. From the first control step
-  with ``t >= times[i]`` until its reset timer exceeds 0.2 s, the controller's output is replaced by a point PID
-  (Kp 10, Ki 0.1, Kd 1, angle errors wrapped, gravity compensation) toward the drawn positions on *both* joints, with
-  6 N·m on each (``mpar_nolim``); the plant then starts from wherever the PID left it. The uptime counts the whole
-  run, reset windows included. It seeds numpy's global legacy generator; :func:`draw_global_resets` draws the same
-  distributions from ``numpy.random.default_rng(seed)``, so its numbers are not the benchmark's.
+- How the benchmark resets (for whoever simulates it): it does *not* set the state. From the first control step with
+  ``t >= times[i]`` until its reset timer exceeds 0.2 s, the controller's output is replaced by a point PID (Kp 10,
+  Ki 0.1, Kd 1, angle errors *not* wrapped: ``modulo_angles=False``, gravity compensation) toward the drawn
+  positions on *both* joints, with 6 N·m on each (``mpar_nolim``); the plant then starts from wherever the PID left
+  it. The uptime counts the whole run, reset windows included. It seeds numpy's global legacy generator;
+  :func:`draw_global_resets` draws the same distributions from ``numpy.random.default_rng(seed)``, so its numbers
+  are not the benchmark's.
 """
 
 from __future__ import annotations

@@ -75,6 +75,11 @@ def add_parser(subparsers, robot: str = "pendubot") -> None:
     add_disturbance_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path(f"results/{robot}"), help="output directory")
     parser.add_argument("--html", action="store_true", help="also write a self-contained Meshcat animation")
+    parser.add_argument("--global-protocol", action="store_true",
+                        help="then plan a library of swing-ups from a grid of rest states and run RealAIGym's global "
+                             "protocol (60 s, 15 random resets, seed = --seed)")
+    parser.add_argument("--library-starts", type=int, default=6,
+                        help="the library's starts per joint (with --global-protocol; n*n - 1 plans)")
     parser.set_defaults(func=run, robot_kind=robot)
 
 
@@ -139,11 +144,35 @@ def run(args: argparse.Namespace) -> int:
         files.append(plot_swingup_scores(result, out / "scores.png"))
         if args.html:
             files.append(write_swingup_html(result, out / "swingup.html"))
-    if result.policy is not None:
-        files.append(result.policy.save(out / "policy"))
+    policy = result.policy
+    if args.global_protocol and result.success:
+        policy, summary["global"] = _global_protocol(result, config, args)
+    if policy is not None:
+        files.append(policy.save(out / "policy"))
     metrics = out / "metrics.json"
     metrics.write_text(json.dumps(summary, indent=2))
     files.append(metrics)
     for f in files:
         print(f"wrote {f}", file=sys.stderr)
     return 0
+
+
+def _global_protocol(result, config, args: argparse.Namespace):
+    """The learned policy with a library, and its global-protocol summary (printed)."""
+    from fl_drake.experiments.any_start import build_swingup_library
+    from fl_drake.experiments.global_swingup import run_global_swingup
+    from fl_drake.planning.swingup_library import SwingUpLibraryConfig
+
+    grid = SwingUpLibraryConfig(starts_per_joint=args.library_starts)
+
+    def said(done: int, total: int, seconds: float, feasible: bool) -> None:
+        print(f"library start {done}/{total}: {seconds:.1f} s{'' if feasible else ' (no plan)'}", file=sys.stderr,
+              flush=True)
+
+    library = build_swingup_library(result.policy, config, grid, progress=said)
+    policy = dataclasses.replace(result.policy, library=library)
+    run = run_global_swingup(policy, seed=args.seed)
+    g = run.summary()
+    print(f"global protocol: score_v3={g['score']:.3f} uptime={g['uptime_s']:.1f} s swingups={g['swingups']}/"
+          f"{g['segments']} call p50/p99={g['call_time_p50_ms']:.2f}/{g['call_time_p99_ms']:.2f} ms")
+    return policy, g

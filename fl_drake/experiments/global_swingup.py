@@ -8,11 +8,11 @@ point PID sends both joints to random positions; the score is the fraction of th
 **Resets** mirror ``GlobalPolicyTestingControllerV2`` (``dfki-ric-underactuated-lab/double_pendulum``, see
 :mod:`fl_drake.analysis.uptime`): at the steps ``t_k`` in ``[times[i], times[i] + 0.2 s)`` the controller is not
 called and both joints get ``clip(clip(Kp e + Ki Σe dt + Kd Δe / dt) + g(q))`` toward ``states[i, :2]`` (Kp, Ki,
-Kd = 10, 0.1, 1; ``e`` wrapped to ``[−π, π)`` as DFKI's ``(e + π) mod 2π − π``, ``Δe`` too; D = 0 on a window's
-first two steps; ``g`` the true gravity torque; clips at ±``torque_limit``). Unlike that file the PID's sums
-restart at each reset, the window is the grid steps inside 0.2 s (DFKI's timer runs one step more) and the errors
-are wrapped (the revision read passes ``modulo_angles=False``). 0.2 s does not reach the target: on C.0 from rest
-the error drops to about a fifth, and a fast swing can leave it larger than at the start.
+Kd = 10, 0.1, 1; ``e = states[i, :2] − q`` *not* wrapped, as DFKI's ``PointPIDController(modulo_angles=False)``:
+a robot that has turned over n times is driven back by n turns; D = 0 on a window's first two steps; ``g`` the
+true gravity torque; clips at ±``torque_limit``). Unlike that file the PID's sums restart at each reset and the
+window is the grid steps inside 0.2 s (DFKI's timer runs one step more). 0.2 s does not reach the target: on C.0
+from rest the error drops to about a fifth, and a fast swing can leave it larger than at the start.
 
 **Plant and record.** Fixed-step RK4 at ``dt`` on ``M(q) q̈ + n(q, q̇) = τ`` (:class:`~fl_drake.planning.
 residual_dynamics.PendubotDynamics`, viscous damping included), the torque held over each step, as DFKI's
@@ -45,10 +45,6 @@ SWINGUP_HOLD_S = 0.5
 """A segment is a swing-up when the tip is above the line over its last ``min(SWINGUP_HOLD_S, length)`` [s]."""
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class _ResetPid:
     """The benchmark's point PID toward one target, gravity-compensated with the true model (one reset window)."""
 
@@ -58,10 +54,10 @@ class _ResetPid:
 
     def torque(self, x: np.ndarray) -> np.ndarray:
         kp, ki, kd = RESET_GAINS
-        e = _wrap(self.target - x[:2])
+        e = self.target - x[:2]
         self.error_sum += e
         self.calls += 1
-        d = kd * _wrap(e - self.last_error) / self.dt if self.calls > 2 else np.zeros(2)
+        d = kd * (e - self.last_error) / self.dt if self.calls > 2 else np.zeros(2)
         self.last_error = e
         pid = np.clip(kp * e + ki * self.error_sum * self.dt + d, -self.limit, self.limit)
         gravity = np.array(self.model.bias(x[0], x[1], 0.0, 0.0))

@@ -2,8 +2,9 @@
 
 One function per benchmark output: :func:`planner_table` (``bench_planner.py``), :func:`swingup_seeds_table`
 (``bench_swingup.py``), :func:`sensing_seeds_table` (``bench_sensing.py``), :func:`robustness_tables`
-(``bench_robustness.py`` / ``fl-drake robustness``), :func:`tracking_speed_table` (``bench_tracking.py``) and
-:func:`gp_table` (``bench_gp.py``). Each takes the JSON-ready report the script writes.
+(``bench_robustness.py`` / ``fl-drake robustness``), :func:`tracking_speed_table` (``bench_tracking.py``),
+:func:`gp_table` (``bench_gp.py``) and :func:`boards_table` (``bench_boards.py``). Each takes the JSON-ready
+report the script writes.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from fl_drake.reporting.pendubot import robustness_table as pendubot_robustness_
 from fl_drake.reporting.pendubot import seed_table
 from fl_drake.reporting.tables import markdown_table
 
-__all__ = ["gp_table", "planner_table", "reuse_tables", "robustness_tables", "sensing_seeds_table",
+__all__ = ["boards_table", "gp_table", "planner_table", "reuse_tables", "robustness_tables", "sensing_seeds_table",
            "swingup_seeds_table", "tracking_speed_table"]
 
 
@@ -194,3 +195,43 @@ def reuse_tables(report: Mapping[str, object]) -> str:
         Second-task label → ``ReuseResult.metrics()``.
     """
     return "\n\n".join(f"{label}:\n\n{reuse_table(metrics)}" for label, metrics in report.items())
+
+
+_PUBLISHED_V3 = {"pendubot": "VIMPPI 0.799, AR-EAPO 0.759, AcadosMPC 0.726", "acrobot": "AR-EAPO 0.658, VIMPPI 0.648"}
+"""The best published global-protocol (v3) scores, all with the exact model (``benchmarks.md``)."""
+
+
+def _span(s: Mapping[str, object], keys: tuple[str, ...], fmt: str) -> str | None:
+    if s.get(keys[0]) is None:
+        return None
+    return ", ".join(format(s[k], fmt) for k in keys)
+
+
+def boards_table(report: Mapping[str, object]) -> str:
+    """Per seed, then per robot: trials to learn, v2 and v3 scores, swing-ups after resets, planner and call times.
+
+    Parameters
+    ----------
+    report : Mapping
+        The JSON of ``benchmarks/bench_boards.py``.
+    """
+    seeds = markdown_table(
+        ["robot", "seed", "trials", "v2", "v3 uptime", "swing-ups / segments", "library plans", "call p99 [ms]"],
+        [[r["robot"], r["seed"], r["trials"], r["score_v2"], r.get("score_v3"),
+          None if r.get("swingups") is None else f"{r['swingups']}/{r['segments']}", r.get("library_plans"),
+          r.get("call_p99_ms")] for r in report["rows"]])
+    rows = []
+    for robot, s in report["summary"].items():
+        rows.append([robot, f"{s['within_5']}/{s['runs']}", _span(s["trials"], ("median", "max"), "g"),
+                     _span(s["score_v2"], ("median", "min"), ".3f"),
+                     _span(s["score_v3"], ("median", "min", "mean"), ".3f"),
+                     f"{s['swingups']}/{s['segments']}",
+                     _span(s["learning_planner_s"], ("median", "max"), ".2f"),
+                     _span(s["library_planner_s"], ("median", "max"), ".2f"),
+                     _span(s["library_wall_s"], ("median", "max"), ".0f"),
+                     _span(s["call_p99_ms"], ("median", "max"), ".2f"), _PUBLISHED_V3.get(robot)])
+    total = markdown_table(
+        ["robot", "learned within 5", "trials (median, max)", "v2 (median, min)", "v3 uptime (median, min, mean)",
+         "swing-ups / segments", "learning planner [s] (median, max)", "library planner per start [s]",
+         "library build [s]", "call p99 [ms] (median, max)", "best published v3 (exact model)"], rows)
+    return seeds + "\n\n" + total

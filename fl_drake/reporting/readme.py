@@ -109,7 +109,7 @@ def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callabl
     (``bench_sensing.json``), ``swingup-seeds-<name>`` (``bench_swingup_<name>.json``), ``planner``
     (``bench_planner.json``), ``robustness`` (``robustness/bench_robustness.json``), ``tracking-speed``
     (``bench_tracking.json``), ``gp`` (``bench_gp.json``), ``blas-threads`` (``bench_threads.json``), ``iiwa-reuse``
-    (``reuse/reuse.json``) and ``payload-grid`` (``bench_payload.json``).
+    (``reuse/reuse.json``), ``payload-grid`` (``bench_payload.json``) and ``boards`` (``bench_boards.json``).
 
     Parameters
     ----------
@@ -132,7 +132,8 @@ def readme_renderers(results_dir: str | Path = RESULTS_DIR) -> dict[str, Callabl
               "gp": ("bench_gp.json", benchmarks.gp_table),
               "blas-threads": ("bench_threads.json", benchmarks.threads_table),
               "iiwa-reuse": ("reuse/reuse.json", benchmarks.reuse_tables),
-              "payload-grid": ("bench_payload.json", _payload_grid)}
+              "payload-grid": ("bench_payload.json", _payload_grid),
+              "boards": ("bench_boards.json", benchmarks.boards_table)}
     for name, (file, render) in simple.items():
         if (root / file).is_file():
             renderers[name] = lambda f=root / file, r=render: r(_load(f))
