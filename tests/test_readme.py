@@ -48,3 +48,16 @@ def test_readme_states_no_hand_typed_timings():
     prose = re.sub(r"<!-- fl_drake:table .*?<!-- /fl_drake:table -->", "", README, flags=re.DOTALL)
     assert not re.search(r"\b\d+(\.\d+)?\s*(minutes|min|µs|us)\b", prose)
     assert not re.search(r"\b\d+(\.\d+)?\s*×\s*real time", prose)
+
+
+def test_a_new_empty_block_is_filled_without_touching_the_next(tmp_path):
+    from fl_drake.reporting.readme import readme_blocks, update_readme
+
+    path = tmp_path / "README.md"
+    path.write_text("# x\n\n<!-- fl_drake:table a -->\n<!-- /fl_drake:table -->\n\ntext\n\n"
+                    "<!-- fl_drake:table b -->\nold b\n<!-- /fl_drake:table -->\n")
+    changed = update_readme(path, {"a": lambda: "| A |", "b": lambda: "| B |"})
+    assert sorted(changed) == ["a", "b"]
+    text = path.read_text()
+    assert readme_blocks(text) == {"a": "| A |", "b": "| B |"}
+    assert "text" in text and update_readme(path, {"a": lambda: "| A |", "b": lambda: "| B |"}) == []

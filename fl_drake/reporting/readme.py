@@ -24,8 +24,11 @@ __all__ = ["BLOCK", "RESULTS_DIR", "readme_blocks", "readme_drift", "readme_rend
 RESULTS_DIR = Path(__file__).resolve().parents[2] / "docs" / "results"
 """The committed results files the README's tables are rendered from (a source checkout's ``docs/results``)."""
 
-BLOCK = re.compile(r"(<!-- fl_drake:table (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(\n<!-- /fl_drake:table -->)", re.S)
-"""The marker pattern of a generated README block."""
+BLOCK = re.compile(r"(<!-- fl_drake:table (?P<name>[\w.-]+) -->\n)(?P<body>(?:(?!<!-- fl_drake:table ).)*?)"
+                   r"(\n?<!-- /fl_drake:table -->)", re.S)
+"""The marker pattern of a generated README block. A body never spans another block's opening marker, and may be
+empty (a new block written as its two markers): before, an empty block's match ran on to the *next* block's closing
+marker and :func:`update_readme` replaced both blocks with the first one's table."""
 
 
 def readme_blocks(text: str) -> dict[str, str]:
@@ -84,7 +87,7 @@ def update_readme(readme: str | Path, renderers: Mapping[str, Callable[[], str]]
     changed = [name for name, body in readme_blocks(text).items() if body.strip("\n") != rendered[name]]
 
     def replace(match: re.Match) -> str:
-        return match.group(1) + rendered[match.group("name")] + match.group(4)
+        return match.group(1) + rendered[match.group("name")] + "\n" + match.group(4).lstrip("\n")
 
     path.write_text(BLOCK.sub(replace, text), encoding="utf-8")
     return changed
