@@ -41,7 +41,8 @@ PERIOD_S = {"pendubot": 0.002, "acrobot": None}
 """The controller's period per robot [s]: the benchmark's 2-ms step for the Pendubot; the acrobot's own default
 (1 ms, ``AcrobotSwingUpConfig``), because at 2 ms its loop misses its own arrival criterion (0.05 rad at the plan's
 end: 0.057–0.067 rad on seed 0 in all five trials, although the benchmark's criterion holds from trial 2 with v2
-0.61–0.66; measured 2026-12-21). The global protocol then runs at that period (the plant's RK4 step = the
+0.61–0.66; measured 2026-12-21 with ``run_pendubot_swingup(replace(config_for(0, "dfki_c0", 0.3, 5, None, None,
+acrobot=True), period_s=0.002))``). The global protocol then runs at that period (the plant's RK4 step = the
 controller's)."""
 
 

@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 
 from fl_drake.analysis.uptime import GlobalResets
-from fl_drake.controller import build_pendubot_controller
-from fl_drake.controller._sampled_feedback import wrap_angle
+from fl_drake.controller import build_pendubot_controller, wrap_angle
 from fl_drake.experiments import SwingUpPolicy, build_swingup_library, simulate_global_protocol
 from fl_drake.experiments.pendubot_robustness import dfki_learning_config
 from fl_drake.interfaces import DfkiPendubotController

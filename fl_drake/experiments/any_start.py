@@ -18,6 +18,7 @@ import numpy as np
 from pydrake.systems.controllers import LinearQuadraticRegulator
 
 from fl_drake import _validation as v
+from fl_drake.controller import wrap_angle
 from fl_drake.experiments.pendubot_config import PendubotSwingUpConfig
 from fl_drake.experiments.pendubot_learning import _plan
 from fl_drake.experiments.pendubot_policy import SwingUpPolicy
@@ -32,7 +33,7 @@ __all__ = ["any_start_policy", "build_swingup_library"]
 def _goal_for(start: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """The goal's copy (positions shifted by multiples of 2π) nearest to ``start``: the shorter way up."""
     out = goal.copy()
-    out[:2] = start[:2] + (np.pi - np.mod(np.pi - (goal[:2] - start[:2]), 2.0 * np.pi))
+    out[:2] = start[:2] + wrap_angle(goal[:2] - start[:2])
     return out
 
 
