@@ -86,7 +86,8 @@ def run_one(robot: str, seed: int, starts_per_joint: int) -> dict[str, object]:
     return row | {"score_v3": g["score"], "uptime_s": g["uptime_s"], "swingups": g["swingups"],
                   "segments": g["segments"], "global_wall_s": time.perf_counter() - t0,
                   "call_p50_ms": g["call_time_p50_ms"], "call_p99_ms": g["call_time_p99_ms"],
-                  "call_max_ms": g["call_time_max_ms"]}
+                  "call_max_ms": g["call_time_max_ms"],
+                  "handback_speed_median": float(np.median(np.abs(run.hand_back_states[:, 2:]).max(axis=1)))}
 
 
 def _stats(values: list) -> dict[str, float | None]:

@@ -15,7 +15,12 @@ import pytest
 
 from fl_drake.analysis.uptime import GlobalResets
 from fl_drake.controller import build_pendubot_controller, wrap_angle
-from fl_drake.experiments import SwingUpPolicy, build_swingup_library, simulate_global_protocol
+from fl_drake.experiments import (
+    AcrobotSwingUpConfig,
+    SwingUpPolicy,
+    build_swingup_library,
+    simulate_global_protocol,
+)
 from fl_drake.experiments.pendubot_robustness import dfki_learning_config
 from fl_drake.interfaces import DfkiPendubotController
 from fl_drake.planning import SwingUpLibraryConfig
@@ -79,3 +84,41 @@ def test_after_a_reset_it_swings_up_again(policy):
     result = simulate_global_protocol(controller, true, resets, dt=policy.settings.period_s)
     assert result.swingups == 2, result.summary()
     assert np.isfinite(result.time_to_up_s).all() and result.time_to_up_s[1] < 4.0
+
+
+def test_the_library_plans_with_its_own_cost_and_duration_bounds(monkeypatch):
+    # the planner the library hands to the loop's planning step, captured there (each start then "fails")
+    import fl_drake.experiments.any_start as any_start
+    from fl_drake.choices import PlannerCost
+    from fl_drake.planning import PlanningError
+
+    seen = []
+
+    def capture(dynamics, planner, warm, horizons, seed_cost):
+        seen.append(planner)
+        raise PlanningError("captured", "captured", ())
+
+    def planners(policy, config, library):
+        seen.clear()
+        out = build_swingup_library(policy, config, library)
+        assert out.size == 1 and len(out.failures) == 3 and len(seen) == 3
+        return seen
+
+    monkeypatch.setattr(any_start, "_plan", capture)
+    base = SwingUpPolicy.load(POLICY)
+    config = dfki_learning_config(0)
+    loop = config.resolved().planning.planner
+    # the Pendubot's defaults, then explicit choices
+    grid = SwingUpLibraryConfig(starts_per_joint=2)
+    assert all(p.cost == PlannerCost.MIN_TIME and p.min_duration == 0.7 and p.torque_margin == 0.25
+               for p in planners(base, config, grid))
+    explicit = SwingUpLibraryConfig(starts_per_joint=2, cost=PlannerCost.EFFORT, min_duration_s=0.8, torque_margin=0.3)
+    assert all(p.cost == PlannerCost.EFFORT and p.min_duration == 0.8 and p.torque_margin == 0.3
+               for p in planners(base, config, explicit))
+    # the acrobot has no library defaults: the loop's own planner settings
+    acrobot = replace(base, actuated_joint=1)
+    acrobot_config = AcrobotSwingUpConfig(true_parameters=config.true_parameters, mismatch=config.mismatch)
+    acrobot_loop = acrobot_config.resolved().planning.planner
+    assert all(p.cost == acrobot_loop.cost and p.min_duration == acrobot_loop.min_duration
+               and p.torque_margin == acrobot_loop.torque_margin for p in planners(acrobot, acrobot_config, grid))
+    assert loop.cost != PlannerCost.MIN_TIME

@@ -134,11 +134,37 @@ def test_library_round_trips_through_arrays():
     np.testing.assert_array_equal(back.starts, library.starts)
 
 
+@pytest.mark.parametrize("joint", [0, 1])
+def test_going_home_it_brakes_the_actuated_joint_while_fast(joint):
+    # far from every sample: home. |q̇| = 6.4 > brake_speed 5 → u = −k_b q̇_a; |q̇| = 2.2 → the hanging LQR
+    switching = LibrarySwitchingConfig(brake_speed=5.0, brake_gain=150.0)
+    system = LibraryStabilizer(_library(), period_s=TC, switching=switching, actuated_joint=joint)
+    fast, slow = np.array([2.0, -2.5, 4.0, -5.0]), np.array([2.0, -2.5, 2.0, -1.0])
+    (u_fast, plan_fast, _), = _run(system, [(0.0, fast)])
+    (u_slow, plan_slow, _), = _run(system, [(0.0, slow)])
+    assert plan_fast == plan_slow == -2
+    assert u_fast == pytest.approx(-150.0 * fast[2 + joint], abs=1e-12)
+    error = slow.copy()
+    error[:2] = np.remainder(error[:2] + np.pi, 2 * np.pi) - np.pi
+    assert u_slow == pytest.approx(-(HOME_GAIN @ error)[0], abs=1e-12)
+    never = LibraryStabilizer(_library(), period_s=TC, switching=LibrarySwitchingConfig(brake_speed=np.inf))
+    (u_never, _, _), = _run(never, [(0.0, fast)])
+    error = fast.copy()
+    error[:2] = np.remainder(error[:2] + np.pi, 2 * np.pi) - np.pi
+    assert u_never == pytest.approx(-(HOME_GAIN @ error)[0], abs=1e-12)
+
+
 def test_bad_inputs_are_named():
     with pytest.raises(ValueError, match="leave_radius"):
         LibrarySwitchingConfig(enter_radius=0.5, leave_radius=0.4)
     with pytest.raises(ValueError, match="switch_ratio"):
         LibrarySwitchingConfig(switch_ratio=0.0)
+    with pytest.raises(ValueError, match="brake_speed"):
+        LibrarySwitchingConfig(brake_speed=float("nan"))
+    with pytest.raises(ValueError, match="brake_gain"):
+        LibrarySwitchingConfig(brake_gain=-1.0)
+    with pytest.raises(ValueError, match="actuated_joint"):
+        LibraryStabilizer(_library(), period_s=TC, actuated_joint=2)
     with pytest.raises(ValueError, match="starts"):
         SwingUpLibrary(schedules=_library().schedules, starts=np.zeros((3, 4)), planner_times_s=np.zeros(2),
                        home_state=np.zeros(4), home_gain=HOME_GAIN)
@@ -152,6 +178,14 @@ def test_bad_inputs_are_named():
         LibraryStabilizer(_library(), period_s=0.0)
     with pytest.raises(ValueError, match="starts_per_joint"):
         SwingUpLibraryConfig(starts_per_joint=0)
+    with pytest.raises(ValueError, match="min_duration_s"):
+        SwingUpLibraryConfig(min_duration_s=0.0)
+    with pytest.raises(ValueError, match="min_duration_s.*at most max_duration_s"):
+        SwingUpLibraryConfig(min_duration_s=3.0, max_duration_s=2.0)
+    with pytest.raises(ValueError, match="cost"):
+        SwingUpLibraryConfig(cost="fastest")
+    with pytest.raises(ValueError, match="torque_margin"):
+        SwingUpLibraryConfig(torque_margin=1.0)
 
 
 def test_the_tree_finds_the_brute_force_nearest_sample():

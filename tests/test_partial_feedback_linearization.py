@@ -79,6 +79,23 @@ def test_reduced_terms_match_the_closed_form_of_a_perturbed_model():
         assert n_bar[0] == pytest.approx(n_ref, rel=1e-10, abs=1e-12)
 
 
+def test_reduced_terms_memo_changes_no_result():
+    # more states than the memo holds, each asked twice and out of order: always the closed form's terms, read-only
+    plant = _pendubot()
+    model = ReducedActuatedModel(plant)
+    closed_form = PendubotDynamics(pendubot_parameters_from_plant(plant, plant.CreateDefaultContext()))
+    rng = np.random.default_rng(4)
+    states = rng.uniform(-3.0, 3.0, (ReducedActuatedModel.MEMO_SIZE + 3, 4))
+    for x in [*states, *states[::-1], *states]:
+        M_bar, n_bar = model.terms(x)
+        m_ref, n_ref = closed_form.reduced_actuated_terms(x)
+        assert M_bar[0, 0] == pytest.approx(m_ref, rel=1e-12)
+        assert n_bar[0] == pytest.approx(n_ref, rel=1e-10, abs=1e-12)
+        assert not M_bar.flags.writeable and not n_bar.flags.writeable
+    model.clear_memo()
+    assert model.terms(states[0])[0][0, 0] == pytest.approx(closed_form.reduced_actuated_terms(states[0])[0])
+
+
 def test_ports_are_direct_feedthrough():
     controller = CollocatedPFLController(_pendubot())
     for port in (controller.get_estimated_state_input_port(), controller.get_acceleration_command_input_port(),

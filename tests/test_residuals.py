@@ -76,6 +76,18 @@ def test_collocated_terms_and_passive_prediction_make_the_passive_row_hold():
         assert m_bar @ qdd_a + n_bar == pytest.approx([tau], abs=1e-12)
 
 
+def test_collocated_terms_of_several_passive_joints_are_the_schur_complement():
+    # a random SPD 4 × 4 mass matrix, actuated (0, 2), passive (1, 3): against the inverse written out
+    rng = np.random.default_rng(5)
+    root = rng.standard_normal((4, 4))
+    m, bias = root @ root.T + 4.0 * np.eye(4), rng.standard_normal(4)
+    a, u = np.array([0, 2]), np.array([1, 3])
+    m_bar, n_bar = collocated_terms(m, bias, a, u)
+    inverse_uu = np.linalg.inv(m[np.ix_(u, u)])
+    np.testing.assert_allclose(m_bar, m[np.ix_(a, a)] - m[np.ix_(a, u)] @ inverse_uu @ m[np.ix_(u, a)], rtol=1e-12)
+    np.testing.assert_allclose(n_bar, bias[a] - m[np.ix_(a, u)] @ inverse_uu @ bias[u], rtol=1e-12)
+
+
 def test_actuated_residual_is_zero_for_the_exact_model_and_the_missing_torque_otherwise():
     m_bar, n_bar = np.array([[0.3]]), np.array([0.4])
     qdd = np.array([2.0])

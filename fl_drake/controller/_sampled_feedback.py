@@ -71,7 +71,7 @@ class SampledFeedback:
 
     def _lerp(self, t: float, arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
         times = self.times
-        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
+        i = min(max(int(times.searchsorted(t, side="right")) - 1, 0), times.size - 2)  # (np.clip: 10× the cost)
         s = min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
         return tuple((1.0 - s) * a[i] + s * a[i + 1] for a in arrays)
 

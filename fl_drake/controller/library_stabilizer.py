@@ -13,7 +13,13 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
 * **going home** (the fall-back): u = −K_home wrap(x̂ − x_home), the library's LQR of hanging at rest, until a
   sample comes within ``entry_radius`` (at the latest the first plan's start, hanging at rest). Entering a plan far
   from it makes the high TVLQR gains saturate the torque and spin the robot up (measured on the global protocol
-  before the fall-back existed: shoulder speeds of 20 rad/s within 80 ms, the choice chattering between plans);
+  before the fall-back existed: shoulder speeds of 20 rad/s within 80 ms, the choice chattering between plans).
+  While the joints move faster than ``brake_speed`` (|q̂̇|, both joints) it **brakes** instead:
+  u = −``brake_gain`` q̂̇_a, which the PFL saturates into τ_a ≈ −τ_max sign(q̇_a), the fastest way the actuated
+  joint has to shed the energy (dE/dt = τ_a q̇_a). The hanging LQR far from hanging does not shed it: the global
+  protocol's reset PID, whose errors are not wrapped, then unwinds the turns the robot made and hands it back
+  faster at every reset (measured: hand-back speeds of 50–110 rad/s, 7 swing-ups of 16; braking: 9 rad/s median,
+  13 of 16, the seed-2 policy on reset seed 2);
 * **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
   velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
   beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than
@@ -86,6 +92,10 @@ class LibrarySwitchingConfig:
         controller goes home [rad], >= track_radius.
     switch_ratio : float
         Re-enter only at a sample nearer than this fraction of the current distance, in (0, 1] (hysteresis).
+    brake_speed : float
+        Going home, the controller brakes while |q̇| (both joints) exceeds this [rad/s], > 0 (``math.inf``: never).
+    brake_gain : float
+        k_b [1/s], > 0: the braking command u = −k_b q̇_a [rad/s²] (large: the PFL saturates it).
     """
 
     velocity_weight_s: float = 0.1
@@ -95,10 +105,15 @@ class LibrarySwitchingConfig:
     track_radius: float = 0.4
     abandon_radius: float = 1.0
     switch_ratio: float = 0.5
+    brake_speed: float = 5.0
+    brake_gain: float = 200.0
 
     def __post_init__(self) -> None:
         o = type(self).__name__
-        for name in ("velocity_weight_s", "enter_radius", "entry_radius", "track_radius"):
+        if not (v.is_real(self.brake_speed) and float(self.brake_speed) > 0.0):
+            raise v.fail(o, "brake_speed", "a speed > 0 [rad/s] or math.inf (never brake)", self.brake_speed)
+        object.__setattr__(self, "brake_speed", float(self.brake_speed))
+        for name in ("velocity_weight_s", "enter_radius", "entry_radius", "track_radius", "brake_gain"):
             object.__setattr__(self, name, v.positive(o, name, getattr(self, name)))
         object.__setattr__(self, "leave_radius", v.real(o, "leave_radius", self.leave_radius, self.enter_radius))
         object.__setattr__(self, "abandon_radius", v.real(o, "abandon_radius", self.abandon_radius,
@@ -120,16 +135,20 @@ class LibraryStabilizer(LeafSystem):
         δ >= 0 [s] (keyword): the estimate's velocity lag (:attr:`FiniteDifferenceEstimator.velocity_lag_s`).
     switching : LibrarySwitchingConfig or None
         Radii and weights (keyword; None = the defaults).
+    actuated_joint : int
+        The joint whose acceleration the command is: 0 the shoulder (the Pendubot), 1 the elbow (the acrobot)
+        (keyword; the braking command damps it).
     """
 
     def __init__(self, library: SwingUpLibrary, *, period_s: float, velocity_lag_s: float = 0.0,
-                 switching: LibrarySwitchingConfig | None = None) -> None:
+                 switching: LibrarySwitchingConfig | None = None, actuated_joint: int = 0) -> None:
         super().__init__()
         o = type(self).__name__
         v.instance(o, "library", library, SwingUpLibrary)
         self._home_state, self._home_gain = library.home_state, library.home_gain
         self._period = v.positive(o, "period_s", period_s, unit="s")
         lag = v.positive(o, "velocity_lag_s", velocity_lag_s, allow_zero=True, unit="s")
+        self._actuated_velocity = 2 + v.integer(o, "actuated_joint", actuated_joint, 0, 1)
         self._switching = switching = (LibrarySwitchingConfig() if switching is None
                                        else v.instance(o, "switching", switching, LibrarySwitchingConfig))
         self._plans = []
@@ -278,6 +297,10 @@ class LibraryStabilizer(LeafSystem):
         out[:4] = (k, plan, t_start, first)
         if plan == _HOME:
             x_ref, u_ref, gain = self._home_state, np.zeros(1), self._home_gain
+            if math.hypot(x[2], x[3]) > self._switching.brake_speed:  # shed the energy first
+                out[4] = -self._switching.brake_gain * x[self._actuated_velocity]
+                out[5:] = x_ref
+                return
         elif plan >= 0:
             x_ref, u_ref, gain = self._plans[plan].interpolate(t - t_start)
         else:

@@ -25,7 +25,12 @@ from fl_drake.experiments.pendubot_policy import SwingUpPolicy
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.planning.stabilization import swing_up_feedback
 from fl_drake.planning.swing_up import PlanningError
-from fl_drake.planning.swingup_library import SwingUpLibrary, SwingUpLibraryConfig, library_start_states
+from fl_drake.planning.swingup_library import (
+    LIBRARY_PLAN_DEFAULTS,
+    SwingUpLibrary,
+    SwingUpLibraryConfig,
+    library_start_states,
+)
 
 __all__ = ["any_start_policy", "build_swingup_library"]
 
@@ -44,7 +49,8 @@ def build_swingup_library(policy: SwingUpPolicy, config: PendubotSwingUpConfig,
 
     Plan 0 is the policy's own (from its plan's start, usually hanging at rest; planner time 0). For every grid
     start (:func:`~fl_drake.planning.swingup_library.library_start_states`, in snake order) the loop's planner
-    (``config.planning``: its planner, seed cost, shorter horizons first, feedback weights, trust region) plans to
+    (``config.planning``: its planner, seed cost, shorter horizons first, feedback weights, trust region; the cost,
+    torque margin and minimum duration the library's own, :class:`~fl_drake.planning.SwingUpLibraryConfig`) plans to
     the nearer copy of the goal (q1 = ±π) on ``PendubotDynamics(policy.nominal_parameters, policy.passive_gp,
     policy.actuated_gp)``, warm-started from the previous grid start's plan (its neighbour; cold multi-starts are
     the fallback), and ``swing_up_feedback`` gives its gains. A start without a feasible plan is recorded in
@@ -81,6 +87,16 @@ def build_swingup_library(policy: SwingUpPolicy, config: PendubotSwingUpConfig,
                      f"actuated_joint {config.actuated_joint}")
     planning = config.planning
     base = replace(planning.planner, seed=config.seed, residual_variance_weight=planning.trust_region_weight)
+    defaults = LIBRARY_PLAN_DEFAULTS[policy.actuated_joint]
+    chosen = {name: getattr(library, name) if getattr(library, name) is not None else defaults.get(name)
+              for name in ("cost", "torque_margin", "min_duration_s")}
+    if chosen["cost"] is not None:
+        base = replace(base, cost=chosen["cost"])
+    if chosen["torque_margin"] is not None:
+        base = replace(base, torque_margin=chosen["torque_margin"])
+    if chosen["min_duration_s"] is not None:
+        base = replace(base, min_duration=chosen["min_duration_s"],
+                       max_duration=max(base.max_duration, chosen["min_duration_s"]))
     if library.max_duration_s is not None:
         base = replace(base, max_duration=max(library.max_duration_s, base.min_duration))
     dynamics = PendubotDynamics(policy.nominal_parameters, policy.passive_gp, policy.actuated_gp,

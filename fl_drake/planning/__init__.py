@@ -24,10 +24,16 @@ from fl_drake.planning.swing_up import (
     SwingUpPlanner,
     sampled_plan_torque,
 )
-from fl_drake.planning.swingup_library import SwingUpLibrary, SwingUpLibraryConfig, library_start_states
+from fl_drake.planning.swingup_library import (
+    LIBRARY_PLAN_DEFAULTS,
+    SwingUpLibrary,
+    SwingUpLibraryConfig,
+    library_start_states,
+)
 from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 __all__ = [
+    "LIBRARY_PLAN_DEFAULTS",
     "SwingUpLibrary",
     "SwingUpLibraryConfig",
     "library_start_states",

@@ -15,9 +15,28 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fl_drake import _validation as v
+from fl_drake.choices import PlannerCost
 from fl_drake.planning.stabilization import FeedbackSchedule
 
-__all__ = ["SwingUpLibrary", "SwingUpLibraryConfig", "library_start_states"]
+__all__ = ["LIBRARY_PLAN_DEFAULTS", "SwingUpLibrary", "SwingUpLibraryConfig", "library_start_states"]
+
+LIBRARY_PLAN_DEFAULTS: dict[int, dict[str, object]] = {
+    0: {"cost": PlannerCost.MIN_TIME, "min_duration_s": 0.7, "torque_margin": 0.25},
+    1: {},
+}
+"""How the library plans by default, per actuated joint (0: the Pendubot, 1: the acrobot); a missing entry is the
+learning loop's planner's own value (the v2 leaderboard cost, 1 s at least, 10 % margin on the DFKI robots).
+
+The global protocol scores the time up only. Measured on the DFKI C.0 robots at 30 % mismatch with
+``run_global_swingup`` (uptime score, mean over the reset seeds named; swing-ups in brackets):
+
+* Pendubot, seed-0 policy, reset seeds 1, 3, 5: the loop's leaderboard cost 0.447 (34 of 48), effort + 10·T 0.464
+  (33), min_time 0.500 (41); min_time with ``min_duration_s`` 0.7 0.514 (42), with ``torque_margin`` 0.25 0.544
+  (42), with both **0.582** (41), with margin 0.4 0.474 (38). The seed-2 and seed-4 policies, reset seeds 1, 3:
+  0.415 → 0.552 and 0.441 → 0.495 from the loop's settings to these.
+* acrobot, seed-0 policy, reset seeds 1, 3: the loop's settings 0.458 (24 of 32), the Pendubot's 0.375 (17): the
+  acrobot keeps its loop's.
+"""
 
 
 @dataclass(frozen=True)
@@ -31,6 +50,19 @@ class SwingUpLibraryConfig:
         goal's own grid point skipped) [rad]. 6 gives steps of 60°.
     max_duration_s : float or None
         Upper bound of every library plan's duration [s] (None = the learning loop's planner's ``max_duration``).
+    min_duration_s : float or None
+        Lower bound of every library plan's duration [s] (min-time plans end on it).
+    cost : PlannerCost or None
+        The library plans' cost. The policy's own plan (plan 0) is kept whatever it is.
+    torque_margin : float or None
+        Fraction of the torque limit the library plans leave to the feedback, in [0, 1): a plan entered off its
+        start needs authority to correct.
+
+    Notes
+    -----
+    ``None`` in ``min_duration_s``, ``cost`` or ``torque_margin`` is the robot's default
+    (:data:`LIBRARY_PLAN_DEFAULTS`, by actuated joint), and where the robot has none the learning loop's planner's
+    own value (its ``min_duration``, ``cost``, ``torque_margin``).
     goal_radius : float
         Grid starts within this distance of the goal (wrapped position error norm [rad]) are not planned: the
         goal regulator starts there.
@@ -38,14 +70,26 @@ class SwingUpLibraryConfig:
 
     starts_per_joint: int = 6
     max_duration_s: float | None = None
+    min_duration_s: float | None = None
+    cost: PlannerCost | None = None
+    torque_margin: float | None = None
     goal_radius: float = 0.3
 
     def __post_init__(self) -> None:
         o = type(self).__name__
         object.__setattr__(self, "starts_per_joint", v.integer(o, "starts_per_joint", self.starts_per_joint, 1))
-        if self.max_duration_s is not None:
-            object.__setattr__(self, "max_duration_s", v.positive(o, "max_duration_s", self.max_duration_s,
-                                                                  unit="s"))
+        for name in ("max_duration_s", "min_duration_s"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, v.positive(o, name, getattr(self, name), unit="s"))
+        if self.min_duration_s is not None and self.max_duration_s is not None \
+                and self.min_duration_s > self.max_duration_s:
+            raise v.fail(o, "min_duration_s", f"at most max_duration_s = {self.max_duration_s:g} s",
+                         self.min_duration_s)
+        if self.cost is not None:
+            object.__setattr__(self, "cost", v.choice(o, "cost", self.cost, PlannerCost))
+        if self.torque_margin is not None:
+            object.__setattr__(self, "torque_margin", v.real(o, "torque_margin", self.torque_margin, 0.0, 1.0,
+                                                             high_open=True))
         object.__setattr__(self, "goal_radius", v.positive(o, "goal_radius", self.goal_radius, unit="rad"))
 
 

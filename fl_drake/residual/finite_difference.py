@@ -77,8 +77,10 @@ class FiniteDifferenceEstimator(LeafSystem):
     number of valid samples, then H positions newest first), shifted at every ``period_s``.
 
     Performance: the window, the estimate, the sample and its flag are formed once per tick in one Drake cache
-    entry (prerequisites: time, discrete state, ``measured_position``) that the three outputs and the shift read;
-    it lives in the Context, so there is nothing outside the Context to reset.
+    entry (prerequisites: time, discrete state, ``measured_position``) that the three outputs and the shift read.
+    A tick invalidates that entry more often than its value changes (the clock reaching t_k, this system's own
+    update), so the entry's calculation keeps a memo of its last result, keyed by everything the result depends on
+    (the step index, the memory and the measurement); it changes no value and holds nothing a simulation could see.
 
     Parameters
     ----------
@@ -105,6 +107,7 @@ class FiniteDifferenceEstimator(LeafSystem):
         self._n = n
         self._config = config
         self._window = PositionWindow(n, config, self._period, velocity_weights)
+        self._memo: dict[tuple[int, bytes, bytes], np.ndarray] = {}  # the last tick's result (see Performance)
         self._state_index = self.DeclareDiscreteState(self._window.initial())
         self._measured_position_port = self.DeclareVectorInputPort("measured_position", n)
         # One cache entry per tick holds everything derived from the window: the state after this tick's shift,
@@ -180,9 +183,19 @@ class FiniteDifferenceEstimator(LeafSystem):
         return self._sample_valid_port
 
     def _calc_tick(self, context: Context, value: AbstractValue) -> None:
-        self._window.tick(context.get_discrete_state(self._state_index).get_value(),
-                          step_index(context.get_time(), self._period),
-                          lambda: self._measured_position_port.Eval(context), value.get_mutable_value())
+        k = step_index(context.get_time(), self._period)
+        held = context.get_discrete_state(self._state_index).get_value()
+        # after this system's update at t_k the memory stores step k and the measurement is not read
+        measured = None if held[1] > 0.5 and held[0] == k else self._measured_position_port.Eval(context)
+        key = (k, held.tobytes(), b"" if measured is None else measured.tobytes())
+        out = value.get_mutable_value()
+        known = self._memo.get(key)
+        if known is not None:
+            out[:] = known
+            return
+        self._window.tick(held, k, lambda: measured, out)
+        known = out.copy()  # the same tick seen after the shift: memory = this result's, measurement unread
+        self._memo = {key: known, (k, known[self._window.state_slice].tobytes(), b""): known}
 
     def _calc_estimated_state(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._tick_cache.Eval(context)[self._window.estimate_slice])

@@ -83,11 +83,16 @@ def collocated_terms(mass_matrix: np.ndarray, bias: np.ndarray, actuated: np.nda
     tuple[numpy.ndarray, numpy.ndarray]
         ``M̄ = M_aa − M_au M_uu⁻¹ M_ua`` ``(m, m)`` and ``n̄ = n_a − M_au M_uu⁻¹ n_u`` ``(m,)``.
     """
-    a, p = actuated, passive
-    m_uu = mass_matrix[np.ix_(p, p)]
-    m_au = mass_matrix[np.ix_(a, p)]
-    m_bar = mass_matrix[np.ix_(a, a)] - m_au @ np.linalg.solve(m_uu, mass_matrix[np.ix_(p, a)])
-    n_bar = bias[a] - m_au @ np.linalg.solve(m_uu, bias[p])
+    a, p = np.asarray(actuated), np.asarray(passive)
+    m_au = mass_matrix[a[:, None], p]
+    if p.size == 1:  # one passive joint (the Pendubot, the acrobot): a division, not two solves
+        inverse = 1.0 / mass_matrix[p[0], p[0]]
+        m_bar = mass_matrix[a[:, None], a] - inverse * np.outer(m_au[:, 0], mass_matrix[p[0], a])
+        n_bar = bias[a] - inverse * m_au[:, 0] * bias[p[0]]
+        return m_bar, n_bar
+    solved = np.linalg.solve(mass_matrix[p[:, None], p], np.column_stack([mass_matrix[p[:, None], a], bias[p]]))
+    m_bar = mass_matrix[a[:, None], a] - m_au @ solved[:, :-1]
+    n_bar = bias[a] - m_au @ solved[:, -1]
     return m_bar, n_bar
 
 

@@ -79,7 +79,8 @@ class _TargetNoise:
             self.steps[self.count % _SPREAD_WINDOW] = np.abs(y - self.last)
             self.count += 1
             n = min(self.count, _SPREAD_WINDOW)
-            self.std = (1.4826 / math.sqrt(2.0)) * np.median(self.steps[:n], axis=0)
+            middle = np.partition(self.steps[:n], ((n - 1) // 2, n // 2), axis=0)  # np.median without its wrapper
+            self.std = (1.4826 / math.sqrt(2.0) / 2.0) * (middle[(n - 1) // 2] + middle[n // 2])
         self.last = y.copy()
 
     def copy(self) -> _TargetNoise:

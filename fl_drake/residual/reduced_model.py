@@ -68,7 +68,18 @@ class ReducedActuatedModel:
         Finalized nominal plant, nq == nv, with m actuated and n − m > 0 passive joints.
     context : Context, optional
         Context with the nominal parameters; cloned (a performance cache overwritten at each call).
+
+    Notes
+    -----
+    :meth:`terms` is a pure function of ``x`` (the parameters are fixed at construction) and keeps the terms of
+    the last :data:`MEMO_SIZE` states it was asked for: a controller tick asks for the same state two or three
+    times (its output, then each update phase after the clock reaches the tick), and the ε_a pairing asks again a
+    few ticks later for the state that was applied. The memo changes no result; it is per instance, outside any
+    Context, and holds nothing a simulation could see (:meth:`clear_memo` empties it).
     """
+
+    MEMO_SIZE = 8
+    """States whose (M̄, n̄) are kept."""
 
     def __init__(self, plant: MultibodyPlant, context: Context | None = None) -> None:
         self.actuated, self.passive = actuated_and_passive_indices(plant)
@@ -82,9 +93,14 @@ class ReducedActuatedModel:
         B = plant.MakeActuationMatrix()
         self.num_velocities, self.num_actuators = plant.num_velocities(), B.shape[1]
         self.actuated_rows_of_B = B[self.actuated, :]
+        self._memo: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def clear_memo(self) -> None:
+        """Forget the remembered terms (results are unchanged either way)."""
+        self._memo.clear()
 
     def terms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M̄, n̄): shapes (m, m) [kg·m²] and (m,) [N·m].
+        """(M̄, n̄): shapes (m, m) [kg·m²] and (m,) [N·m], read-only arrays.
 
         Parameters
         ----------
@@ -95,8 +111,18 @@ class ReducedActuatedModel:
         x = np.asarray(x, dtype=float).ravel()
         if x.shape != (2 * n,):
             raise ValueError(f"x: expected shape ({2 * n},), received {x.shape}")
+        key = x.tobytes()
+        terms = self._memo.get(key)
+        if terms is not None:
+            return terms
         self._plant.SetPositionsAndVelocities(self._context, x)
         M = self._plant.CalcMassMatrix(self._context)
         self._plant.CalcForceElementsContribution(self._context, self._forces)
         bias = self._plant.CalcInverseDynamics(self._context, np.zeros(n), self._forces)
-        return collocated_terms(M, bias, self.actuated, self.passive)
+        terms = collocated_terms(M, bias, self.actuated, self.passive)
+        for array in terms:
+            array.setflags(write=False)
+        if len(self._memo) >= self.MEMO_SIZE:
+            del self._memo[next(iter(self._memo))]
+        self._memo[key] = terms
+        return terms
