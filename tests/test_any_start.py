@@ -73,6 +73,9 @@ def test_the_controller_uses_the_library_and_exports_the_active_plan(policy):
     assert controller.diagram.HasOutputPort("active_plan")
     plain = build_pendubot_controller(replace(policy, library=None))
     assert type(plain.systems["stabilizer"]).__name__ == "TrajectoryStabilizer"
+    assert controller.systems["stabilizer"].actuated_joint == 0
+    acrobot = build_pendubot_controller(replace(policy, actuated_joint=1))    # the elbow's policy: its joint brakes
+    assert acrobot.systems["stabilizer"].actuated_joint == 1
 
 
 def test_after_a_reset_it_swings_up_again(policy):
@@ -122,3 +125,8 @@ def test_the_library_plans_with_its_own_cost_and_duration_bounds(monkeypatch):
     assert all(p.cost == acrobot_loop.cost and p.min_duration == acrobot_loop.min_duration
                and p.torque_margin == acrobot_loop.torque_margin for p in planners(acrobot, acrobot_config, grid))
     assert loop.cost != PlannerCost.MIN_TIME
+    # an upper bound is kept as given, and one below the resulting minimum is refused, not raised to it
+    assert all(p.max_duration == 1.5 for p in planners(base, config, SwingUpLibraryConfig(starts_per_joint=2,
+                                                                                          max_duration_s=1.5)))
+    with pytest.raises(ValueError, match=r"library\.max_duration_s.*minimum duration 0\.7"):
+        build_swingup_library(base, config, SwingUpLibraryConfig(starts_per_joint=2, max_duration_s=0.5))

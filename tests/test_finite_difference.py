@@ -75,26 +75,38 @@ def test_central_differences_one_system():
     np.testing.assert_allclose(estimator.get_sample_output_port().Eval(context), sample, rtol=1e-12)
 
 
-def test_two_contexts_evaluated_in_turn_see_only_their_own_history():
-    # the tick's memo is keyed by everything its result depends on: interleaving two contexts (and re-reading
-    # after a change of the measurement) gives each the stencil of its own values
+def test_the_tick_memo_answers_only_for_the_same_inputs():
+    # the tick's memo is keyed by everything its result depends on. Each FixValue / SetDiscreteState invalidates
+    # Drake's cache, so every read below goes through the memo: the same measurement again (a hit), a new one in
+    # the same context, the same tick after the system's own update (the stored window, the input unread), and
+    # another context in turn each get the stencil of their own values
     period = 2e-3
     estimator = FiniteDifferenceEstimator(2, period_s=period)
-    contexts = [estimator.CreateDefaultContext() for _ in range(2)]
     port = estimator.get_measured_position_input_port()
+    contexts = [estimator.CreateDefaultContext() for _ in range(2)]
     histories = [(np.array([0.1, 0.2]), np.array([0.13, 0.19])), (np.array([-0.4, 1.0]), np.array([-0.2, 0.7]))]
     k = 7
     for context, (q0, q1) in zip(contexts, histories, strict=True):
         context.SetTime(k * period)
         context.SetDiscreteState(np.concatenate([[k - 1, 2.0], q1, q0, [0.0, 0.0]]))
-    for q2 in (np.array([0.18, 0.17]), np.array([0.3, -0.1])):
-        for _ in range(2):
-            for context, (q0, q1) in zip(contexts, histories, strict=True):
-                port.FixValue(context, q2)
-                sample = estimator.get_sample_output_port().Eval(context)
-                np.testing.assert_allclose(sample[2:4], (q2 - q0) / (2 * period), rtol=1e-12)
-                np.testing.assert_allclose(estimator.get_estimated_state_output_port().Eval(context)[2:],
-                                           (q2 - q1) / period, rtol=1e-12)
+
+    def check(i, q2, measured=None):
+        context, (q0, q1) = contexts[i], histories[i]
+        port.FixValue(context, q2 if measured is None else measured)
+        np.testing.assert_allclose(estimator.get_sample_output_port().Eval(context)[2:4], (q2 - q0) / (2 * period),
+                                   rtol=1e-12)
+        np.testing.assert_allclose(estimator.get_estimated_state_output_port().Eval(context),
+                                   np.concatenate([q2, (q2 - q1) / period]), rtol=1e-12)
+
+    a, b = np.array([0.18, 0.17]), np.array([0.3, -0.1])
+    check(0, a)
+    check(0, a)                                            # the memo's hit
+    check(0, b)                                            # a new measurement, same tick and memory
+    # context 0's update at t_k stores b: the memory [k, 3, b, q1, q0]; the input is no longer read
+    contexts[0].SetDiscreteState(np.concatenate([[k, 3.0], b, histories[0][1], histories[0][0]]))
+    check(0, b, measured=np.array([5.0, 5.0]))
+    check(1, b)                                            # the other context, its own history
+    check(0, b, measured=np.array([-5.0, 5.0]))
 
 
 def test_backward_sample_velocity_one_system():

@@ -58,7 +58,7 @@ def test_from_a_plan_start_it_is_the_trajectory_stabilizer():
     library = _library()
     s = library.schedules[0]
     plain = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, GOAL, GOAL_GAIN, period_s=TC)
-    system = LibraryStabilizer(library, period_s=TC)
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0)
     rng = np.random.default_rng(0)
     ticks = [(k * TC, s.states[0] + k * TC * (s.states[-1] - s.states[0]) + 0.02 * rng.standard_normal(4))
              for k in range(0, 40, 3)]                     # along the 1-s line, 0.02 off
@@ -72,7 +72,8 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
     s = library.schedules[1]
     x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])   # near plan 1 at τ = 0.4
     t0 = 7.0
-    (u, plan, ref), (u2, plan2, ref2) = _run(LibraryStabilizer(library, period_s=TC), [(t0, x), (t0 + 0.1, x)])
+    (u, plan, ref), (u2, plan2, ref2) = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0),
+                                             [(t0, x), (t0 + 0.1, x)])
     assert plan == 1 and plan2 == 1
     np.testing.assert_allclose(ref, s.states[4], atol=1e-12)
     K = 2.0 * np.array([1.0, 2.0, 3.0, 4.0])
@@ -82,7 +83,7 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
 
 
 def test_goal_regulator_near_the_goal_wrapped_and_with_hysteresis():
-    system = LibraryStabilizer(_library(), period_s=TC)
+    system = LibraryStabilizer(_library(), period_s=TC, actuated_joint=0)
     near = np.array([-np.pi + 0.1, 0.05, 0.2, -0.1])      # 0.11 rad (+ velocity) from the goal, written at −π
     error = np.array([0.1, 0.05, 0.2, -0.1])
     between = np.array([np.pi - 0.45, 0.0, 0.0, 0.0])     # beyond enter (0.25) but within leave (0.6)
@@ -97,7 +98,7 @@ def test_plan_end_hands_over_to_the_goal_regulator():
     library = _library()
     s = library.schedules[0]
     ticks = [(0.0, s.states[0]), (0.5, s.states[5]), (1.0 + TC, GOAL + np.array([0.0, 0.0, 0.3, 0.0]))]
-    out = _run(LibraryStabilizer(library, period_s=TC), ticks)
+    out = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0), ticks)
     assert [o[1] for o in out] == [0, 0, -1]
     assert out[2][0] == pytest.approx(-GOAL_GAIN[0] @ np.array([0.0, 0.0, 0.3, 0.0]), abs=1e-12)
 
@@ -106,7 +107,7 @@ def test_a_stray_from_the_plan_re_enters_only_when_much_nearer():
     library = _library()
     a, b = library.schedules
     drift = a.states[3] + np.array([0.3, 0.3, 0.0, 0.0])     # 0.42 from plan 0's reference: beyond track
-    system = LibraryStabilizer(library, period_s=TC)
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0)
     out = _run(system, [(0.0, a.states[0]), (0.3, drift)])
     assert out[1][1] == 0                                   # no sample is nearer than half of that: kept
     jump = b.states[6]
@@ -147,11 +148,23 @@ def test_going_home_it_brakes_the_actuated_joint_while_fast(joint):
     error = slow.copy()
     error[:2] = np.remainder(error[:2] + np.pi, 2 * np.pi) - np.pi
     assert u_slow == pytest.approx(-(HOME_GAIN @ error)[0], abs=1e-12)
-    never = LibraryStabilizer(_library(), period_s=TC, switching=LibrarySwitchingConfig(brake_speed=np.inf))
+    never = LibraryStabilizer(_library(), period_s=TC, switching=LibrarySwitchingConfig(brake_speed=np.inf),
+                               actuated_joint=0)
     (u_never, _, _), = _run(never, [(0.0, fast)])
     error = fast.copy()
     error[:2] = np.remainder(error[:2] + np.pi, 2 * np.pi) - np.pi
     assert u_never == pytest.approx(-(HOME_GAIN @ error)[0], abs=1e-12)
+
+
+def test_a_fast_state_on_a_plan_follows_it_rather_than_braking():
+    # a plan through a fast state (7 rad/s at its start): entered there, its TVLQR command, not u = −k_b q̇_a
+    start = np.array([0.5, 0.3, 7.0, 1.0])
+    s = _schedule(start)
+    library = SwingUpLibrary(schedules=(s,), starts=start[None], planner_times_s=np.zeros(1), home_state=np.zeros(4),
+                             home_gain=HOME_GAIN)
+    plain = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, GOAL, GOAL_GAIN, period_s=TC)
+    (u, plan, _), = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0), [(0.0, start)])
+    assert plan == 0 and u == pytest.approx(plain.command(0.0, start), abs=1e-12)
 
 
 def test_bad_inputs_are_named():
@@ -175,7 +188,7 @@ def test_bad_inputs_are_named():
         SwingUpLibrary(schedules=_library().schedules, starts=np.zeros((2, 4)), planner_times_s=np.zeros(2),
                        home_state=np.zeros(4), home_gain=np.zeros(4))
     with pytest.raises(ValueError, match="period_s"):
-        LibraryStabilizer(_library(), period_s=0.0)
+        LibraryStabilizer(_library(), period_s=0.0, actuated_joint=0)
     with pytest.raises(ValueError, match="starts_per_joint"):
         SwingUpLibraryConfig(starts_per_joint=0)
     with pytest.raises(ValueError, match="min_duration_s"):
@@ -200,7 +213,7 @@ def test_the_tree_finds_the_brute_force_nearest_sample():
         starts.append(start)
     library = SwingUpLibrary(schedules=tuple(schedules), starts=np.array(starts), planner_times_s=np.zeros(4),
                              home_state=np.zeros(4), home_gain=HOME_GAIN)
-    system = LibraryStabilizer(library, period_s=TC)
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0)
     samples = np.concatenate([s.states for s in schedules])
     w = np.array([1.0, 1.0, 0.1, 0.1])
     for _ in range(200):

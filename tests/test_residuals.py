@@ -86,6 +86,25 @@ def test_collocated_terms_of_several_passive_joints_are_the_schur_complement():
     inverse_uu = np.linalg.inv(m[np.ix_(u, u)])
     np.testing.assert_allclose(m_bar, m[np.ix_(a, a)] - m[np.ix_(a, u)] @ inverse_uu @ m[np.ix_(u, a)], rtol=1e-12)
     np.testing.assert_allclose(n_bar, bias[a] - m[np.ix_(a, u)] @ inverse_uu @ bias[u], rtol=1e-12)
+    # one passive joint among three (the division path) with two actuated
+    m3, b3 = m[:3, :3], bias[:3]
+    a, u = np.array([0, 2]), np.array([1])
+    m_bar, n_bar = collocated_terms(m3, b3, a, u)
+    np.testing.assert_allclose(m_bar, m3[np.ix_(a, a)] - np.outer(m3[a, 1], m3[1, a]) / m3[1, 1], rtol=1e-12)
+    np.testing.assert_allclose(n_bar, b3[a] - m3[a, 1] * b3[1] / m3[1, 1], rtol=1e-12)
+
+
+def test_collocated_terms_of_one_passive_joint_round_as_the_solve():
+    # the division path gives the 1 × 1 solve's result bit for bit (the learning loop's runs stay reproducible)
+    rng = np.random.default_rng(6)
+    for _ in range(500):
+        root = rng.uniform(0.01, 1.0, (2, 2))
+        m, bias = root @ root.T, rng.standard_normal(2)
+        for a, u in ((np.array([0]), np.array([1])), (np.array([1]), np.array([0]))):
+            m_bar, n_bar = collocated_terms(m, bias, a, u)
+            assert m_bar[0, 0] == (m[np.ix_(a, a)] - m[np.ix_(a, u)] @ np.linalg.solve(m[np.ix_(u, u)],
+                                                                                      m[np.ix_(u, a)]))[0, 0]
+            assert n_bar[0] == (bias[a] - m[np.ix_(a, u)] @ np.linalg.solve(m[np.ix_(u, u)], bias[u]))[0]
 
 
 def test_actuated_residual_is_zero_for_the_exact_model_and_the_missing_torque_otherwise():

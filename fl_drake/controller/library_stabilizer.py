@@ -14,9 +14,10 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   sample comes within ``entry_radius`` (at the latest the first plan's start, hanging at rest). Entering a plan far
   from it makes the high TVLQR gains saturate the torque and spin the robot up (measured on the global protocol
   before the fall-back existed: shoulder speeds of 20 rad/s within 80 ms, the choice chattering between plans).
-  While the joints move faster than ``brake_speed`` (|q̂̇|, both joints) it **brakes** instead:
-  u = −``brake_gain`` q̂̇_a, which the PFL saturates into τ_a ≈ −τ_max sign(q̇_a), the fastest way the actuated
-  joint has to shed the energy (dE/dt = τ_a q̇_a). The hanging LQR far from hanging does not shed it: the global
+  While the joints move faster than ``brake_speed`` (|q̂̇|, both joints: the passive joint's energy too leaves
+  through the actuated joint's motion) it **brakes** instead: u = −``brake_gain`` q̂̇_a, which the PFL saturates
+  into τ_a ≈ −τ_max sign(q̇_a) unless q̇_a is small, the fastest way the actuated joint has to shed the energy
+  (dE/dt = τ_a q̇_a). The hanging LQR far from hanging does not shed it: the global
   protocol's reset PID, whose errors are not wrapped, then unwinds the turns the robot made and hands it back
   faster at every reset (measured: hand-back speeds of 50–110 rad/s, 7 swing-ups of 16; braking: 9 rad/s median,
   13 of 16, the seed-2 policy on reset seed 2);
@@ -137,11 +138,11 @@ class LibraryStabilizer(LeafSystem):
         Radii and weights (keyword; None = the defaults).
     actuated_joint : int
         The joint whose acceleration the command is: 0 the shoulder (the Pendubot), 1 the elbow (the acrobot)
-        (keyword; the braking command damps it).
+        (keyword, required: the braking command damps it; a policy's ``actuated_joint``).
     """
 
-    def __init__(self, library: SwingUpLibrary, *, period_s: float, velocity_lag_s: float = 0.0,
-                 switching: LibrarySwitchingConfig | None = None, actuated_joint: int = 0) -> None:
+    def __init__(self, library: SwingUpLibrary, *, period_s: float, actuated_joint: int, velocity_lag_s: float = 0.0,
+                 switching: LibrarySwitchingConfig | None = None) -> None:
         super().__init__()
         o = type(self).__name__
         v.instance(o, "library", library, SwingUpLibrary)
@@ -196,6 +197,11 @@ class LibraryStabilizer(LeafSystem):
     def switching(self) -> LibrarySwitchingConfig:
         """The switching rule's radii and weights."""
         return self._switching
+
+    @property
+    def actuated_joint(self) -> int:
+        """The joint the command accelerates (0 the shoulder, 1 the elbow)."""
+        return self._actuated_velocity - 2
 
     # ------------------------------------------------------------------ the choice
     def _embed(self, states: np.ndarray) -> np.ndarray:

@@ -76,7 +76,8 @@ def build_swingup_library(policy: SwingUpPolicy, config: PendubotSwingUpConfig,
     Raises
     ------
     ValueError
-        For a wrong type of ``policy``, ``config`` or ``library`` (named).
+        For a wrong type of ``policy``, ``config`` or ``library`` (named); a ``library.max_duration_s`` below the
+        plans' minimum duration.
     """
     o = "build_swingup_library"
     v.instance(o, "policy", policy, SwingUpPolicy)
@@ -98,7 +99,10 @@ def build_swingup_library(policy: SwingUpPolicy, config: PendubotSwingUpConfig,
         base = replace(base, min_duration=chosen["min_duration_s"],
                        max_duration=max(base.max_duration, chosen["min_duration_s"]))
     if library.max_duration_s is not None:
-        base = replace(base, max_duration=max(library.max_duration_s, base.min_duration))
+        if library.max_duration_s < base.min_duration:
+            raise v.fail(o, "library.max_duration_s", f"at least the plans' minimum duration {base.min_duration:g} s "
+                         "(SwingUpLibraryConfig.min_duration_s or the robot's default)", library.max_duration_s)
+        base = replace(base, max_duration=library.max_duration_s)
     dynamics = PendubotDynamics(policy.nominal_parameters, policy.passive_gp, policy.actuated_gp,
                                 policy.actuated_joint)
     goal = np.asarray(policy.schedule.goal_state, dtype=float)

@@ -10,7 +10,9 @@ the plans' middles). :func:`~fl_drake.experiments.build_swingup_library` makes o
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -20,10 +22,10 @@ from fl_drake.planning.stabilization import FeedbackSchedule
 
 __all__ = ["LIBRARY_PLAN_DEFAULTS", "SwingUpLibrary", "SwingUpLibraryConfig", "library_start_states"]
 
-LIBRARY_PLAN_DEFAULTS: dict[int, dict[str, object]] = {
-    0: {"cost": PlannerCost.MIN_TIME, "min_duration_s": 0.7, "torque_margin": 0.25},
-    1: {},
-}
+LIBRARY_PLAN_DEFAULTS: Mapping[int, Mapping[str, object]] = MappingProxyType({
+    0: MappingProxyType({"cost": PlannerCost.MIN_TIME, "min_duration_s": 0.7, "torque_margin": 0.25}),
+    1: MappingProxyType({}),
+})
 """How the library plans by default, per actuated joint (0: the Pendubot, 1: the acrobot); a missing entry is the
 learning loop's planner's own value (the v2 leaderboard cost, 1 s at least, 10 % margin on the DFKI robots).
 
@@ -51,21 +53,24 @@ class SwingUpLibraryConfig:
     max_duration_s : float or None
         Upper bound of every library plan's duration [s] (None = the learning loop's planner's ``max_duration``).
     min_duration_s : float or None
-        Lower bound of every library plan's duration [s] (min-time plans end on it).
+        Lower bound of every library plan's duration [s] (a min-time plan ends on it when the robot could swing up
+        faster); above the learning loop's ``max_duration`` it raises that bound to itself.
     cost : PlannerCost or None
         The library plans' cost. The policy's own plan (plan 0) is kept whatever it is.
     torque_margin : float or None
         Fraction of the torque limit the library plans leave to the feedback, in [0, 1): a plan entered off its
         start needs authority to correct.
 
+    goal_radius : float
+        Grid starts within this distance of the goal (wrapped position error norm [rad]) are not planned: the
+        goal regulator starts there.
+
     Notes
     -----
     ``None`` in ``min_duration_s``, ``cost`` or ``torque_margin`` is the robot's default
     (:data:`LIBRARY_PLAN_DEFAULTS`, by actuated joint), and where the robot has none the learning loop's planner's
-    own value (its ``min_duration``, ``cost``, ``torque_margin``).
-    goal_radius : float
-        Grid starts within this distance of the goal (wrapped position error norm [rad]) are not planned: the
-        goal regulator starts there.
+    own value (its ``min_duration``, ``cost``, ``torque_margin``). A ``max_duration_s`` below the minimum duration
+    that results is refused by :func:`~fl_drake.experiments.build_swingup_library` (``ValueError``).
     """
 
     starts_per_joint: int = 6

@@ -186,7 +186,7 @@ class FiniteDifferenceEstimator(LeafSystem):
         k = step_index(context.get_time(), self._period)
         held = context.get_discrete_state(self._state_index).get_value()
         # after this system's update at t_k the memory stores step k and the measurement is not read
-        measured = None if held[1] > 0.5 and held[0] == k else self._measured_position_port.Eval(context)
+        measured = None if int(held[1] + 0.5) > 0 and held[0] == k else self._measured_position_port.Eval(context)
         key = (k, held.tobytes(), b"" if measured is None else measured.tobytes())
         out = value.get_mutable_value()
         known = self._memo.get(key)

@@ -85,10 +85,11 @@ def collocated_terms(mass_matrix: np.ndarray, bias: np.ndarray, actuated: np.nda
     """
     a, p = np.asarray(actuated), np.asarray(passive)
     m_au = mass_matrix[a[:, None], p]
-    if p.size == 1:  # one passive joint (the Pendubot, the acrobot): a division, not two solves
-        inverse = 1.0 / mass_matrix[p[0], p[0]]
-        m_bar = mass_matrix[a[:, None], a] - inverse * np.outer(m_au[:, 0], mass_matrix[p[0], a])
-        n_bar = bias[a] - inverse * m_au[:, 0] * bias[p[0]]
+    if p.size == 1:  # one passive joint (the Pendubot, the acrobot): divisions, not two solves
+        # dividing first rounds as the 1 × 1 solve does (bit for bit), so the results are those of the solves
+        m_uu = mass_matrix[p[0], p[0]]
+        m_bar = mass_matrix[a[:, None], a] - np.outer(m_au[:, 0], mass_matrix[p[0], a] / m_uu)
+        n_bar = bias[a] - m_au[:, 0] * (bias[p[0]] / m_uu)
         return m_bar, n_bar
     solved = np.linalg.solve(mass_matrix[p[:, None], p], np.column_stack([mass_matrix[p[:, None], a], bias[p]]))
     m_bar = mass_matrix[a[:, None], a] - m_au @ solved[:, :-1]

@@ -71,11 +71,11 @@ class ReducedActuatedModel:
 
     Notes
     -----
-    :meth:`terms` is a pure function of ``x`` (the parameters are fixed at construction) and keeps the terms of
-    the last :data:`MEMO_SIZE` states it was asked for: a controller tick asks for the same state two or three
-    times (its output, then each update phase after the clock reaches the tick), and the ε_a pairing asks again a
-    few ticks later for the state that was applied. The memo changes no result; it is per instance, outside any
-    Context, and holds nothing a simulation could see (:meth:`clear_memo` empties it).
+    :meth:`terms` is a pure function of ``x`` (the parameters are fixed at construction) and remembers the terms of
+    the last :data:`MEMO_SIZE` distinct states it computed (first in, first out): a controller tick asks for the
+    same state two or three times (its output, then each update phase after the clock reaches the tick). The memo
+    changes no result; it is per instance, outside any Context, and holds nothing a simulation could see
+    (:meth:`clear_memo` empties it).
     """
 
     MEMO_SIZE = 8
