@@ -17,7 +17,8 @@ from fl_drake.config.sensing import SensingConfig
 from fl_drake.experiments import IiwaTrackingConfig, run_iiwa_tracking
 from fl_drake.models import add_iiwa7
 from fl_drake.residual._lag_search import LagSearch
-from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD, TorquePairingConfig, TorqueResidualTarget
+from fl_drake.residual.residual_targets import RESTART, RESTART_AND_ADD, TorqueResidualTarget
+from fl_drake.residual.torque_pairing import TorquePairingConfig
 from tests.test_gp_residual_learner import build_steps, make_gp, random_steps
 
 N = 7

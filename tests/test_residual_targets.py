@@ -18,7 +18,8 @@ from fl_drake.config import EstimatorConfig, ResidualLearningConfig
 from fl_drake.models import add_iiwa7
 from fl_drake.perturbation import perturb_inertial_parameters
 from fl_drake.residual.inertia_error_estimate import InertiaErrorEstimate
-from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
+from fl_drake.residual.residual_targets import TorqueResidualTarget
+from fl_drake.residual.torque_pairing import TorquePairingConfig
 
 N = 7
 TC = 1e-3

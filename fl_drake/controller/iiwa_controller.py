@@ -46,7 +46,8 @@ from fl_drake.residual._pairing import unsmoothed
 from fl_drake.residual.finite_difference import FiniteDifferenceEstimator
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
-from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
+from fl_drake.residual.residual_targets import TorqueResidualTarget
+from fl_drake.residual.torque_pairing import TorquePairingConfig
 
 __all__ = ["FL_LAWS", "IiwaController", "build_iiwa_controller", "build_tracking_controller", "nominal_model"]
 

@@ -5,8 +5,9 @@ from fl_drake.residual.finite_difference import FiniteDifferenceEstimator, savgo
 from fl_drake.residual.gp_residual_learner import GaussianProcessResidualLearner
 from fl_drake.residual.reduced_model import ReducedActuatedModel, actuated_and_passive_indices
 from fl_drake.residual.residual_gp import load_residual_gp, residual_gp_for_task, residual_gp_metadata
-from fl_drake.residual.residual_targets import TorquePairingConfig, TorqueResidualTarget
+from fl_drake.residual.residual_targets import TorqueResidualTarget
 from fl_drake.residual.step_records import StepRecords, step_index
+from fl_drake.residual.torque_pairing import TorquePairingConfig
 
 __all__ = [
     "ActuatedResidualTarget",

@@ -1,6 +1,6 @@
 """What the two pairing configs share (private): the checks of their common fields and their ``for_estimator``.
 
-:class:`~fl_drake.residual.residual_targets.TorquePairingConfig` (fully actuated, ε) and
+:class:`~fl_drake.residual.torque_pairing.TorquePairingConfig` (fully actuated, ε) and
 :class:`~fl_drake.residual.actuated_residual_target.ActuatedPairingConfig` (collocated PFL, ε_a) both hold
 ``period_s``, ``lag``, ``acceleration_input``, ``state_source`` and ``skip_saturated``, and both take them from the
 estimator's lag, a stated delay and the learning choices of a :class:`~fl_drake.config.ResidualLearningConfig`.
@@ -106,7 +106,7 @@ def pairing_for_estimator(cls: type, estimator: EstimatorConfig, period_s: float
     cls : type
         The pairing config class.
     estimator, period_s, learning, delay_steps
-        As for :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator`.
+        As for :meth:`~fl_drake.residual.torque_pairing.TorquePairingConfig.for_estimator`.
     extra : callable, optional
         The class's further fields, as keyword arguments (called once ``estimator`` and ``learning`` are checked).
     """

@@ -75,7 +75,7 @@ class ActuatedPairingConfig:
         trial 2 (v2 ≥ 0.665 on 9 seeds) against 3 (v2 min 0.44) with τ_s alone.
     max_extra_lag, lag_memory_s, lag_margin
         The online search of an unannounced delay, as for
-        :class:`~fl_drake.residual.residual_targets.TorquePairingConfig` (on the actuated joints' q̈_a and τ_a).
+        :class:`~fl_drake.residual.torque_pairing.TorquePairingConfig` (on the actuated joints' q̈_a and τ_a).
     """
 
     period_s: float = 1e-3
@@ -97,12 +97,12 @@ class ActuatedPairingConfig:
     def for_estimator(cls, estimator: EstimatorConfig, period_s: float, learning: ResidualLearningConfig,
                       delay_steps: int = 0, discrete_plant: bool = False) -> ActuatedPairingConfig:
         """The target that pairs the samples of ``estimator`` (as
-        :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator` for the fully actuated one).
+        :meth:`~fl_drake.residual.torque_pairing.TorquePairingConfig.for_estimator` for the fully actuated one).
 
         Parameters
         ----------
         estimator, period_s, learning, delay_steps
-            As for :meth:`~fl_drake.residual.residual_targets.TorquePairingConfig.for_estimator`.
+            As for :meth:`~fl_drake.residual.torque_pairing.TorquePairingConfig.for_estimator`.
         discrete_plant : bool
             See the class's field.
         """
