@@ -19,8 +19,8 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   into τ_a ≈ −τ_max sign(q̇_a) unless q̇_a is small, the fastest way the actuated joint has to shed the energy
   (dE/dt = τ_a q̇_a). The hanging LQR far from hanging does not shed it: the global
   protocol's reset PID, whose errors are not wrapped, then unwinds the turns the robot made and hands it back
-  faster at every reset (measured: hand-back speeds of 50–110 rad/s, 7 swing-ups of 16; braking: 9 rad/s median,
-  13 of 16, the seed-2 policy on reset seed 2);
+  faster at every reset (measured, the seed-2 policy on reset seed 2: hand-back speeds median 47, up to 110 rad/s,
+  7 swing-ups of 16, uptime 0.246; braking above 5 rad/s: median 15.5 rad/s, 11 of 16, 0.455);
 * **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
   velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
   beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than
