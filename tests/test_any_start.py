@@ -32,7 +32,7 @@ POLICY = Path(__file__).resolve().parent / "data" / "pendubot_policy_v1"  # DFKI
 @pytest.fixture(scope="module")
 def policy() -> SwingUpPolicy:
     base = SwingUpPolicy.load(POLICY)
-    library = build_swingup_library(base, dfki_learning_config(0), SwingUpLibraryConfig(starts_per_joint=2))
+    library = build_swingup_library(base, dfki_learning_config(0), SwingUpLibraryConfig(starts_per_joint=2, growth_plans=0))
     return replace(base, library=library)
 
 
@@ -112,10 +112,11 @@ def test_the_library_plans_with_its_own_cost_and_duration_bounds(monkeypatch):
     config = dfki_learning_config(0)
     loop = config.resolved().planning.planner
     # the Pendubot's defaults, then explicit choices
-    grid = SwingUpLibraryConfig(starts_per_joint=2)
+    grid = SwingUpLibraryConfig(starts_per_joint=2, growth_plans=0)
     assert all(p.cost == PlannerCost.MIN_TIME and p.min_duration == 0.7 and p.torque_margin == 0.25
                for p in planners(base, config, grid))
-    explicit = SwingUpLibraryConfig(starts_per_joint=2, cost=PlannerCost.EFFORT, min_duration_s=0.8, torque_margin=0.3)
+    explicit = SwingUpLibraryConfig(starts_per_joint=2, cost=PlannerCost.EFFORT, min_duration_s=0.8, torque_margin=0.3,
+                                    growth_plans=0)
     assert all(p.cost == PlannerCost.EFFORT and p.min_duration == 0.8 and p.torque_margin == 0.3
                for p in planners(base, config, explicit))
     # the acrobot has no library defaults: the loop's own planner settings
@@ -127,6 +128,64 @@ def test_the_library_plans_with_its_own_cost_and_duration_bounds(monkeypatch):
     assert loop.cost != PlannerCost.MIN_TIME
     # an upper bound is kept as given, and one below the resulting minimum is refused, not raised to it
     assert all(p.max_duration == 1.5 for p in planners(base, config, SwingUpLibraryConfig(starts_per_joint=2,
-                                                                                          max_duration_s=1.5)))
+                                                                                          max_duration_s=1.5,
+                                                                                          growth_plans=0)))
     with pytest.raises(ValueError, match=r"library\.max_duration_s.*minimum duration 0\.7"):
         build_swingup_library(base, config, SwingUpLibraryConfig(starts_per_joint=2, max_duration_s=0.5))
+
+
+def test_the_library_grows_where_simulated_resets_leave_it_uncovered(monkeypatch):
+    # every plan "fails" (captured), so the grid's library is the policy's own plan; the simulated runs (faked
+    # here) visit two clusters far from it, one given with turned-over positions, and states on the plan
+    import fl_drake.experiments.any_start as any_start
+    import fl_drake.experiments.global_swingup as global_swingup
+    from fl_drake.planning import GROWTH_SEED, PlanningError
+
+    base = SwingUpPolicy.load(POLICY)
+    on_plan = base.schedule.states[::40][:5]
+    a, b = np.array([0.5 + 2 * np.pi, 1.0, 9.0, -12.0]), np.array([-2.0, 2.5, -6.0, 15.0])
+    visited = np.concatenate([on_plan, np.tile(a, (10, 1)), np.tile(b, (5, 1))])
+    runs, starts = [], []
+
+    class _Record:
+        states, controlled = visited, np.ones(len(visited), bool)
+
+    def protocol(policy, *, true_parameters, seed, resets, duration_s):
+        runs.append((policy.library.size, true_parameters, seed, resets, duration_s))
+        return _Record()
+
+    def capture(dynamics, planner, warm, horizons, seed_cost):
+        starts.append((np.array(planner.x_start), warm))
+        raise PlanningError("captured", "captured", ())
+
+    monkeypatch.setattr(global_swingup, "run_global_swingup", protocol)
+    monkeypatch.setattr(any_start, "_plan", capture)
+    progress = []
+    library = build_swingup_library(
+        base, dfki_learning_config(0),
+        SwingUpLibraryConfig(starts_per_joint=2, growth_plans=3, growth_runs=2, growth_resets=4, growth_duration_s=8.0),
+        progress=lambda done, total, seconds, feasible: progress.append((done, total)))
+    assert runs == [(1, base.nominal_parameters, GROWTH_SEED, 4, 8.0), (1, base.nominal_parameters, GROWTH_SEED + 1,
+                                                                         4, 8.0)]
+    grown = starts[3:]                        # after the three grid starts: the two clusters, most visited first
+    assert len(grown) == 2 and all(warm is None for _, warm in grown)
+    np.testing.assert_allclose(grown[0][0], a - np.array([2 * np.pi, 0, 0, 0]), atol=1e-12)
+    np.testing.assert_allclose(grown[1][0], b, atol=1e-12)
+    assert library.size == 1 and len(library.failures) == 5
+    assert progress[-1] == (5, 6)             # 3 grid + 3 growth announced, 2 grown: the cover ran out
+
+
+def test_cover_states_picks_the_densest_first_and_wraps_positions():
+    from fl_drake.planning import cover_states
+
+    a, b = np.array([3.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 20.0, 0.0])
+    near_a = a + np.array([0.2, 0.0, 1.0, 0.0])                          # d = sqrt(0.04 + 0.01) < 0.3
+    states = np.array([b, a, near_a, a - np.array([2 * np.pi, 0, 0, 0]), b + np.array([0, 0, 2.0, 0])])
+    chosen = cover_states(states, 0.3, 0.1, 5, stride=1)
+    np.testing.assert_allclose(chosen, [a, b])                            # a covers 3 (its 2π copy too), b 2
+    assert cover_states(states, 0.3, 0.1, 1, stride=1).shape == (1, 4)
+    assert cover_states(np.zeros((0, 4)), 0.3, 0.1, 3).shape == (0, 4)
+    with pytest.raises(ValueError, match="radius"):
+        cover_states(states, 0.0, 0.1, 3)
+    with pytest.raises(ValueError, match="count"):
+        cover_states(states, 0.3, 0.1, -1)

@@ -62,5 +62,6 @@ def test_global_protocol_flags():
     args = _parse("--global-protocol", "--library-starts", "4")
     assert args.global_protocol and args.library_starts == 4
     assert not _parse().global_protocol and _parse().library_starts == 6
+    assert _parse().library_growth is None and _parse("--library-growth", "3").library_growth == 3
     acrobot = build_parser().parse_args(["acrobot", "--global-protocol"])
     assert acrobot.global_protocol and acrobot.robot_kind == "acrobot"

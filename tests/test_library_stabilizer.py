@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from fl_drake.controller import LibraryStabilizer, LibrarySwitchingConfig, TrajectoryStabilizer
+from fl_drake.models import PendubotParameters
 from fl_drake.planning import FeedbackSchedule, SwingUpLibrary
 from fl_drake.planning.swingup_library import SwingUpLibraryConfig, library_start_states
 
@@ -17,6 +18,7 @@ GOAL = np.array([np.pi, 0.0, 0.0, 0.0])
 GOAL_GAIN = np.array([[10.0, 20.0, 1.0, 2.0]])
 HOME_GAIN = np.array([[-3.0, 4.0, 0.5, 0.25]])
 TC = 0.01
+NOMINAL = PendubotParameters()
 
 
 def _schedule(start: np.ndarray, duration: float = 1.0, samples: int = 11, gain_scale: float = 1.0
@@ -58,7 +60,7 @@ def test_from_a_plan_start_it_is_the_trajectory_stabilizer():
     library = _library()
     s = library.schedules[0]
     plain = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, GOAL, GOAL_GAIN, period_s=TC)
-    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0)
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
     rng = np.random.default_rng(0)
     ticks = [(k * TC, s.states[0] + k * TC * (s.states[-1] - s.states[0]) + 0.02 * rng.standard_normal(4))
              for k in range(0, 40, 3)]                     # along the 1-s line, 0.02 off
@@ -72,7 +74,7 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
     s = library.schedules[1]
     x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])   # near plan 1 at τ = 0.4
     t0 = 7.0
-    (u, plan, ref), (u2, plan2, ref2) = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0),
+    (u, plan, ref), (u2, plan2, ref2) = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL),
                                              [(t0, x), (t0 + 0.1, x)])
     assert plan == 1 and plan2 == 1
     np.testing.assert_allclose(ref, s.states[4], atol=1e-12)
@@ -83,7 +85,7 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
 
 
 def test_goal_regulator_near_the_goal_wrapped_and_with_hysteresis():
-    system = LibraryStabilizer(_library(), period_s=TC, actuated_joint=0)
+    system = LibraryStabilizer(_library(), period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
     near = np.array([-np.pi + 0.1, 0.05, 0.2, -0.1])      # 0.11 rad (+ velocity) from the goal, written at −π
     error = np.array([0.1, 0.05, 0.2, -0.1])
     between = np.array([np.pi - 0.45, 0.0, 0.0, 0.0])     # beyond enter (0.25) but within leave (0.6)
@@ -98,7 +100,7 @@ def test_plan_end_hands_over_to_the_goal_regulator():
     library = _library()
     s = library.schedules[0]
     ticks = [(0.0, s.states[0]), (0.5, s.states[5]), (1.0 + TC, GOAL + np.array([0.0, 0.0, 0.3, 0.0]))]
-    out = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0), ticks)
+    out = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL), ticks)
     assert [o[1] for o in out] == [0, 0, -1]
     assert out[2][0] == pytest.approx(-GOAL_GAIN[0] @ np.array([0.0, 0.0, 0.3, 0.0]), abs=1e-12)
 
@@ -107,7 +109,7 @@ def test_a_stray_from_the_plan_re_enters_only_when_much_nearer():
     library = _library()
     a, b = library.schedules
     drift = a.states[3] + np.array([0.3, 0.3, 0.0, 0.0])     # 0.42 from plan 0's reference: beyond track
-    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0)
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
     out = _run(system, [(0.0, a.states[0]), (0.3, drift)])
     assert out[1][1] == 0                                   # no sample is nearer than half of that: kept
     jump = b.states[6]
@@ -137,10 +139,10 @@ def test_library_round_trips_through_arrays():
 
 @pytest.mark.parametrize("joint", [0, 1])
 def test_going_home_it_brakes_the_actuated_joint_while_fast(joint):
-    # far from every sample: home. |q̇| = 6.4 > brake_speed 5 → u = −k_b q̇_a; |q̇| = 2.2 → the hanging LQR
+    # far from every sample: home. |q̇_a| = 6 > brake_speed 5 → u = −k_b q̇_a; |q̇| = 2.2 → the hanging LQR
     switching = LibrarySwitchingConfig(brake_speed=5.0, brake_gain=150.0)
-    system = LibraryStabilizer(_library(), period_s=TC, switching=switching, actuated_joint=joint)
-    fast, slow = np.array([2.0, -2.5, 4.0, -5.0]), np.array([2.0, -2.5, 2.0, -1.0])
+    system = LibraryStabilizer(_library(), period_s=TC, switching=switching, actuated_joint=joint, nominal_parameters=NOMINAL)
+    fast, slow = np.array([2.0, -2.5, 6.0, -6.0]), np.array([2.0, -2.5, 2.0, -1.0])
     (u_fast, plan_fast, _), = _run(system, [(0.0, fast)])
     (u_slow, plan_slow, _), = _run(system, [(0.0, slow)])
     assert plan_fast == plan_slow == -2
@@ -149,11 +151,52 @@ def test_going_home_it_brakes_the_actuated_joint_while_fast(joint):
     error[:2] = np.remainder(error[:2] + np.pi, 2 * np.pi) - np.pi
     assert u_slow == pytest.approx(-(HOME_GAIN @ error)[0], abs=1e-12)
     never = LibraryStabilizer(_library(), period_s=TC, switching=LibrarySwitchingConfig(brake_speed=np.inf),
-                               actuated_joint=0)
+                               actuated_joint=0, nominal_parameters=NOMINAL)
     (u_never, _, _), = _run(never, [(0.0, fast)])
     error = fast.copy()
     error[:2] = np.remainder(error[:2] + np.pi, 2 * np.pi) - np.pi
     assert u_never == pytest.approx(-(HOME_GAIN @ error)[0], abs=1e-12)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_with_the_actuated_joint_slow_it_sheds_through_the_coupling(joint):
+    # home, |q̇| > 5 but |q̇_a| <= 5: u = −c q̇_a + κ (M_ap / M_pp) q̇_p with the double pendulum's mass matrix
+    # written out here: M12 = J2 + h cos q2; M_pp = J2 (Pendubot, passive elbow) or J1 + J2 + m2 l1² + 2 h cos q2
+    switching = LibrarySwitchingConfig(shed_gain=30.0, shed_damping=7.0)
+    system = LibraryStabilizer(_library(), period_s=TC, switching=switching, actuated_joint=joint,
+                               nominal_parameters=NOMINAL)
+    x = np.array([2.0, -2.5, 0.0, 0.0])
+    x[2 + joint], x[3 - joint] = 1.5, -11.0
+    (u, plan, _), = _run(system, [(0.0, x)])
+    p = NOMINAL
+    j1, j2, h = p.I1 + p.m1 * p.lc1 ** 2, p.I2 + p.m2 * p.lc2 ** 2, p.m2 * p.l1 * p.lc2
+    m12 = j2 + h * np.cos(x[1])
+    m_pp = j2 if joint == 0 else j1 + j2 + p.m2 * p.l1 ** 2 + 2.0 * h * np.cos(x[1])
+    assert plan == -2
+    assert u == pytest.approx(-7.0 * 1.5 + 30.0 * m12 / m_pp * -11.0, rel=1e-12)
+    # it draws the passive joint's energy out: −M_pa u q̇_p < 0 with the actuated joint at rest
+    x[2 + joint] = 0.0
+    (u0, _, _), = _run(system, [(0.0, x)])
+    assert -m12 * u0 * x[3 - joint] < 0.0
+    # shed_gain 0: the braking command as before
+    off = LibraryStabilizer(_library(), period_s=TC, switching=LibrarySwitchingConfig(shed_gain=0.0),
+                            actuated_joint=joint, nominal_parameters=NOMINAL)
+    x[2 + joint] = 1.5
+    (u_off, _, _), = _run(off, [(0.0, x)])
+    assert u_off == pytest.approx(-200.0 * 1.5, abs=1e-12)
+
+
+def test_uncovered_states_are_those_beyond_the_entry_radius():
+    system = LibraryStabilizer(_library(), period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
+    s = _library().schedules[0]
+    near = s.states[3] + np.array([0.3, 0.0, 2.0, 0.0])          # d = sqrt(0.09 + 0.04) = 0.36 < 0.6
+    far = s.states[3] + np.array([0.0, 0.0, 0.0, 7.0])           # d >= 0.7 from this plan; the other plan farther
+    wrapped = near + np.array([2.0 * np.pi, -2.0 * np.pi, 0.0, 0.0])
+    np.testing.assert_array_equal(system.uncovered(np.array([near, far, wrapped])), [False, True, False])
+    # a position a rounding error below a multiple of 2π (np.mod gives 2π, outside the tree's periodic box)
+    tiny = np.array([-1e-17, -2.0 * np.pi - 1e-16, 0.0, 0.0])
+    assert np.mod(tiny[0], 2.0 * np.pi) == 2.0 * np.pi
+    assert not system.uncovered(tiny[None])[0]                   # plan 0's start, hanging at rest
 
 
 def test_a_fast_state_on_a_plan_follows_it_rather_than_braking():
@@ -163,7 +206,7 @@ def test_a_fast_state_on_a_plan_follows_it_rather_than_braking():
     library = SwingUpLibrary(schedules=(s,), starts=start[None], planner_times_s=np.zeros(1), home_state=np.zeros(4),
                              home_gain=HOME_GAIN)
     plain = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, GOAL, GOAL_GAIN, period_s=TC)
-    (u, plan, _), = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0), [(0.0, start)])
+    (u, plan, _), = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL), [(0.0, start)])
     assert plan == 0 and u == pytest.approx(plain.command(0.0, start), abs=1e-12)
 
 
@@ -176,8 +219,18 @@ def test_bad_inputs_are_named():
         LibrarySwitchingConfig(brake_speed=float("nan"))
     with pytest.raises(ValueError, match="brake_gain"):
         LibrarySwitchingConfig(brake_gain=-1.0)
+    with pytest.raises(ValueError, match="shed_gain"):
+        LibrarySwitchingConfig(shed_gain=-1.0)
+    with pytest.raises(ValueError, match="shed_damping"):
+        LibrarySwitchingConfig(shed_damping=float("nan"))
+    with pytest.raises(ValueError, match="nominal_parameters"):
+        LibraryStabilizer(_library(), period_s=TC, actuated_joint=0, nominal_parameters=None)
+    with pytest.raises(ValueError, match="growth_plans"):
+        SwingUpLibraryConfig(growth_plans=-1)
+    with pytest.raises(ValueError, match="growth_runs"):
+        SwingUpLibraryConfig(growth_runs=0)
     with pytest.raises(ValueError, match="actuated_joint"):
-        LibraryStabilizer(_library(), period_s=TC, actuated_joint=2)
+        LibraryStabilizer(_library(), period_s=TC, actuated_joint=2, nominal_parameters=NOMINAL)
     with pytest.raises(ValueError, match="starts"):
         SwingUpLibrary(schedules=_library().schedules, starts=np.zeros((3, 4)), planner_times_s=np.zeros(2),
                        home_state=np.zeros(4), home_gain=HOME_GAIN)
@@ -188,7 +241,7 @@ def test_bad_inputs_are_named():
         SwingUpLibrary(schedules=_library().schedules, starts=np.zeros((2, 4)), planner_times_s=np.zeros(2),
                        home_state=np.zeros(4), home_gain=np.zeros(4))
     with pytest.raises(ValueError, match="period_s"):
-        LibraryStabilizer(_library(), period_s=0.0, actuated_joint=0)
+        LibraryStabilizer(_library(), period_s=0.0, actuated_joint=0, nominal_parameters=NOMINAL)
     with pytest.raises(ValueError, match="starts_per_joint"):
         SwingUpLibraryConfig(starts_per_joint=0)
     with pytest.raises(ValueError, match="min_duration_s"):
@@ -213,7 +266,7 @@ def test_the_tree_finds_the_brute_force_nearest_sample():
         starts.append(start)
     library = SwingUpLibrary(schedules=tuple(schedules), starts=np.array(starts), planner_times_s=np.zeros(4),
                              home_state=np.zeros(4), home_gain=HOME_GAIN)
-    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0)
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
     samples = np.concatenate([s.states for s in schedules])
     w = np.array([1.0, 1.0, 0.1, 0.1])
     for _ in range(200):

@@ -80,6 +80,9 @@ def add_parser(subparsers, robot: str = "pendubot") -> None:
                              "protocol (60 s, 15 random resets, seed = --seed)")
     parser.add_argument("--library-starts", type=int, default=6,
                         help="the library's starts per joint (with --global-protocol; n*n - 1 plans)")
+    parser.add_argument("--library-growth", type=int, default=None, metavar="G",
+                        help="plans added where simulated resets leave the grid's library uncovered (with "
+                             "--global-protocol; default: the robot's, fl_drake.planning.LIBRARY_PLAN_DEFAULTS)")
     parser.set_defaults(func=run, robot_kind=robot)
 
 
@@ -163,7 +166,7 @@ def _global_protocol(result, config, args: argparse.Namespace):
     from fl_drake.experiments.global_swingup import run_global_swingup
     from fl_drake.planning.swingup_library import SwingUpLibraryConfig
 
-    grid = SwingUpLibraryConfig(starts_per_joint=args.library_starts)
+    grid = SwingUpLibraryConfig(starts_per_joint=args.library_starts, growth_plans=args.library_growth)
 
     def said(done: int, total: int, seconds: float, feasible: bool) -> None:
         print(f"library start {done}/{total}: {seconds:.1f} s{'' if feasible else ' (no plan)'}", file=sys.stderr,

@@ -20,7 +20,14 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   (dE/dt = τ_a q̇_a). The hanging LQR far from hanging does not shed it: the global
   protocol's reset PID, whose errors are not wrapped, then unwinds the turns the robot made and hands it back
   faster at every reset (measured, the seed-2 policy on reset seed 2: hand-back speeds median 47, up to 110 rad/s,
-  7 swing-ups of 16, uptime 0.246; braking above 5 rad/s: median 15.5 rad/s, 11 of 16, 0.455);
+  7 swing-ups of 16, uptime 0.246; braking above 5 rad/s: median 15.5 rad/s, 11 of 16, 0.455). Once the actuated
+  joint is slow (|q̂̇_a| <= ``brake_speed``) while the passive one still spins, braking would lock the actuated joint
+  and shed nothing (no power flows through a joint at rest: measured, the passive elbow spinning at 9–14 rad/s
+  for the rest of a 5-s segment). It then **sheds through the coupling**: u = −``shed_damping`` q̂̇_a +
+  ``shed_gain`` (M_ap / M_pp) q̂̇_p, with the nominal mass matrix at q̂. The passive joint obeys
+  M_pp q̈_p = −M_pa u − n_p, so its energy changes at −M_pa u q̇_p (+ the terms of the actuated joint's motion) and
+  this command draws it out at ``shed_gain`` M_pa² / M_pp q̇_p² (measured on the global protocol, Pendubot policies
+  of seeds 0, 2, 4 on reset seeds 1, 3, 5, 7: segments stuck going home 16 of 192 → 10, mean uptime 0.554 → 0.584);
 * **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
   velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
   beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than
@@ -56,6 +63,8 @@ from scipy.spatial import cKDTree
 from fl_drake import _validation as v
 from fl_drake._sampling import step_index
 from fl_drake.controller._sampled_feedback import SampledFeedback, check_schedule_arrays, feedback_command
+from fl_drake.models import PendubotParameters
+from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.planning.swingup_library import SwingUpLibrary
 
 __all__ = ["LibraryStabilizer", "LibrarySwitchingConfig"]
@@ -97,6 +106,11 @@ class LibrarySwitchingConfig:
         Going home, the controller brakes while |q̇| (both joints) exceeds this [rad/s], > 0 (``math.inf``: never).
     brake_gain : float
         k_b [1/s], > 0: the braking command u = −k_b q̇_a [rad/s²] (large: the PFL saturates it).
+    shed_gain : float
+        κ [1/s], >= 0: with the actuated joint slower than ``brake_speed`` and the passive joint faster, the command
+        is u = −c q̇_a + κ (M_ap / M_pp) q̇_p [rad/s²] (0: the braking command instead).
+    shed_damping : float
+        c [1/s], >= 0: the actuated joint's damping in that command.
     """
 
     velocity_weight_s: float = 0.1
@@ -108,9 +122,13 @@ class LibrarySwitchingConfig:
     switch_ratio: float = 0.5
     brake_speed: float = 5.0
     brake_gain: float = 200.0
+    shed_gain: float = 20.0
+    shed_damping: float = 20.0
 
     def __post_init__(self) -> None:
         o = type(self).__name__
+        for name in ("shed_gain", "shed_damping"):
+            object.__setattr__(self, name, v.positive(o, name, getattr(self, name), allow_zero=True))
         if not (v.is_real(self.brake_speed) and float(self.brake_speed) > 0.0):
             raise v.fail(o, "brake_speed", "a speed > 0 [rad/s] or math.inf (never brake)", self.brake_speed)
         object.__setattr__(self, "brake_speed", float(self.brake_speed))
@@ -139,17 +157,23 @@ class LibraryStabilizer(LeafSystem):
     actuated_joint : int
         The joint whose acceleration the command is: 0 the shoulder (the Pendubot), 1 the elbow (the acrobot)
         (keyword, required: the braking command damps it; a policy's ``actuated_joint``).
+    nominal_parameters : PendubotParameters
+        The controller's nominal model (keyword, required): its mass matrix gives the shedding command's
+        M_ap / M_pp (a policy's ``nominal_parameters``).
     """
 
-    def __init__(self, library: SwingUpLibrary, *, period_s: float, actuated_joint: int, velocity_lag_s: float = 0.0,
+    def __init__(self, library: SwingUpLibrary, *, period_s: float, actuated_joint: int,
+                 nominal_parameters: PendubotParameters, velocity_lag_s: float = 0.0,
                  switching: LibrarySwitchingConfig | None = None) -> None:
         super().__init__()
         o = type(self).__name__
         v.instance(o, "library", library, SwingUpLibrary)
+        v.instance(o, "nominal_parameters", nominal_parameters, PendubotParameters)
         self._home_state, self._home_gain = library.home_state, library.home_gain
         self._period = v.positive(o, "period_s", period_s, unit="s")
         lag = v.positive(o, "velocity_lag_s", velocity_lag_s, allow_zero=True, unit="s")
         self._actuated_velocity = 2 + v.integer(o, "actuated_joint", actuated_joint, 0, 1)
+        self._mass_matrix = PendubotDynamics(nominal_parameters, actuated_joint=actuated_joint).mass_matrix_entries
         self._switching = switching = (LibrarySwitchingConfig() if switching is None
                                        else v.instance(o, "switching", switching, LibrarySwitchingConfig))
         self._plans = []
@@ -206,7 +230,9 @@ class LibraryStabilizer(LeafSystem):
     # ------------------------------------------------------------------ the choice
     def _embed(self, states: np.ndarray) -> np.ndarray:
         out = np.empty(np.shape(states))
-        out[..., :2] = np.mod(states[..., :2], 2.0 * np.pi)
+        positions = np.mod(states[..., :2], 2.0 * np.pi)
+        positions[positions >= 2.0 * np.pi] = 0.0  # np.mod(−1e−17, 2π) rounds to 2π: outside the periodic box
+        out[..., :2] = positions
         v = np.clip(states[..., 2:] * self._weights[2:], -self._half_box, self._half_box * (1.0 - 1e-12))
         out[..., 2:] = v + self._half_box
         return out
@@ -304,7 +330,7 @@ class LibraryStabilizer(LeafSystem):
         if plan == _HOME:
             x_ref, u_ref, gain = self._home_state, np.zeros(1), self._home_gain
             if math.hypot(x[2], x[3]) > self._switching.brake_speed:  # shed the energy first
-                out[4] = -self._switching.brake_gain * x[self._actuated_velocity]
+                out[4] = self._shedding_command(x)
                 out[5:] = x_ref
                 return
         elif plan >= 0:
@@ -313,6 +339,32 @@ class LibraryStabilizer(LeafSystem):
             x_ref, u_ref, gain = self._goal_state, np.zeros(1), self._goal_gain
         out[4] = feedback_command(x_ref, u_ref, gain, x)[0]
         out[5:] = x_ref
+
+    def _shedding_command(self, x: np.ndarray) -> float:
+        """Going home too fast: brake the actuated joint, or (it slow, the passive joint not) shed through the
+        coupling (module docstring)."""
+        sw, a = self._switching, self._actuated_velocity
+        if abs(x[a]) > sw.brake_speed or sw.shed_gain == 0.0:
+            return -sw.brake_gain * x[a]
+        _, m_ap, m_pp = self._mass_matrix(x[1])
+        return -sw.shed_damping * x[a] + sw.shed_gain * float(m_ap / m_pp) * x[5 - a]
+
+    def uncovered(self, states: np.ndarray) -> np.ndarray:
+        """Which states no library sample is within ``entry_radius`` of (where the controller would go home).
+
+        Parameters
+        ----------
+        states : numpy.ndarray
+            ``(N, 4)`` states (q, q̇) [rad, rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)`` bool.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, 4)
+        distances, _ = self._tree.query(self._embed(states))
+        return np.asarray(distances) > self._switching.entry_radius
 
     def _update(self, context: Context, state: DiscreteValues) -> None:
         state.get_mutable_vector(self._state_index).SetFromVector(self._tick.Eval(context)[:4])

@@ -155,7 +155,8 @@ def build_pendubot_controller(policy: object, learn_online: bool = True, *,
                                           period_s=tc, velocity_lag_s=estimator.velocity_lag_s)
     else:
         stabilizer = LibraryStabilizer(parts.library, period_s=tc, velocity_lag_s=estimator.velocity_lag_s,
-                                       switching=switching, actuated_joint=parts.actuated_joint)
+                                       switching=switching, actuated_joint=parts.actuated_joint,
+                                       nominal_parameters=parts.nominal_parameters)
     systems["stabilizer"] = builder.AddNamedSystem("stabilizer", stabilizer)
     law = systems["law"] = builder.AddNamedSystem("law", CollocatedPFLController(nominal, context))
     builder.Connect(estimate, stabilizer.get_estimated_state_input_port())

@@ -25,17 +25,21 @@ from fl_drake.planning.swing_up import (
     sampled_plan_torque,
 )
 from fl_drake.planning.swingup_library import (
+    GROWTH_SEED,
     LIBRARY_PLAN_DEFAULTS,
     SwingUpLibrary,
     SwingUpLibraryConfig,
+    cover_states,
     library_start_states,
 )
 from fl_drake.planning.transcription import HermiteSimpsonTranscription
 
 __all__ = [
+    "GROWTH_SEED",
     "LIBRARY_PLAN_DEFAULTS",
     "SwingUpLibrary",
     "SwingUpLibraryConfig",
+    "cover_states",
     "library_start_states",
     "ACROBOT",
     "CollocationProgram",

@@ -20,14 +20,17 @@ from fl_drake import _validation as v
 from fl_drake.choices import PlannerCost
 from fl_drake.planning.stabilization import FeedbackSchedule
 
-__all__ = ["LIBRARY_PLAN_DEFAULTS", "SwingUpLibrary", "SwingUpLibraryConfig", "library_start_states"]
+__all__ = ["GROWTH_SEED", "LIBRARY_PLAN_DEFAULTS", "SwingUpLibrary", "SwingUpLibraryConfig", "cover_states",
+           "library_start_states"]
 
 LIBRARY_PLAN_DEFAULTS: Mapping[int, Mapping[str, object]] = MappingProxyType({
-    0: MappingProxyType({"cost": PlannerCost.MIN_TIME, "min_duration_s": 0.7, "torque_margin": 0.25}),
+    0: MappingProxyType({"cost": PlannerCost.MIN_TIME, "min_duration_s": 0.7, "torque_margin": 0.25,
+                         "growth_plans": 12}),
     1: MappingProxyType({}),
 })
 """How the library plans by default, per actuated joint (0: the Pendubot, 1: the acrobot); a missing entry is the
-learning loop's planner's own value (the v2 leaderboard cost, 1 s at least, 10 % margin on the DFKI robots).
+learning loop's planner's own value (the v2 leaderboard cost, 1 s at least, 10 % margin on the DFKI robots) and no
+growth plans.
 
 The global protocol scores the time up only. Measured on the DFKI C.0 robots at 30 % mismatch with
 ``run_global_swingup`` (uptime score, mean over the reset seeds named; swing-ups in brackets):
@@ -38,7 +41,15 @@ The global protocol scores the time up only. Measured on the DFKI C.0 robots at 
   0.415 → 0.552 and 0.441 → 0.495 from the loop's settings to these.
 * acrobot, seed-0 policy, reset seeds 1, 3: the loop's settings 0.458 (24 of 32), the Pendubot's 0.375 (17): the
   acrobot keeps its loop's.
+* Growth (``growth_plans``), Pendubot, seed-0, -2 and -4 policies, reset seeds 1, 3, 5, 7 (192 segments), with
+  the shedding command of :class:`~fl_drake.controller.LibraryStabilizer`: the grid alone 0.584 (21 segments
+  without a swing-up, 10 of them stuck going home), with 12 growth plans 0.602 (8, none stuck). The acrobot's
+  growth is not measured: it has none by default.
 """
+
+
+GROWTH_SEED = 1_000_000
+"""The first reset seed of a library's growth runs (:class:`SwingUpLibraryConfig`)."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +75,20 @@ class SwingUpLibraryConfig:
     goal_radius : float
         Grid starts within this distance of the goal (wrapped position error norm [rad]) are not planned: the
         goal regulator starts there.
+    growth_plans : int or None
+        G >= 0: plans added from the states the grid's library leaves uncovered (0 = none; None = the robot's
+        default, :data:`LIBRARY_PLAN_DEFAULTS`, else 0). :func:`~fl_drake.experiments.build_swingup_library`
+        simulates ``growth_runs`` global-protocol runs of the grid's library on the policy's *nominal* model
+        (never the true robot), collects the controlled states no library sample is within the controller's
+        ``entry_radius`` of, and plans from the G states that cover most of them (greedy: the state with most
+        uncovered states within ``entry_radius``, those removed, again). In the manner of LQR-trees: plans where
+        the robot goes and the library does not.
+    growth_runs : int
+        R >= 1: the simulated runs (reset seeds :data:`GROWTH_SEED` + i, i < R: never a benchmark's 0–9).
+    growth_resets : int
+        Resets per simulated run, >= 1 (the benchmark's 15).
+    growth_duration_s : float
+        Duration of each simulated run [s], > 0 (the benchmark's 60), a whole number of the policy's periods.
 
     Notes
     -----
@@ -79,6 +104,10 @@ class SwingUpLibraryConfig:
     cost: PlannerCost | None = None
     torque_margin: float | None = None
     goal_radius: float = 0.3
+    growth_plans: int | None = None
+    growth_runs: int = 2
+    growth_resets: int = 15
+    growth_duration_s: float = 60.0
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -96,6 +125,12 @@ class SwingUpLibraryConfig:
             object.__setattr__(self, "torque_margin", v.real(o, "torque_margin", self.torque_margin, 0.0, 1.0,
                                                              high_open=True))
         object.__setattr__(self, "goal_radius", v.positive(o, "goal_radius", self.goal_radius, unit="rad"))
+        if self.growth_plans is not None:
+            object.__setattr__(self, "growth_plans", v.integer(o, "growth_plans", self.growth_plans, 0))
+        object.__setattr__(self, "growth_runs", v.integer(o, "growth_runs", self.growth_runs, 1))
+        object.__setattr__(self, "growth_resets", v.integer(o, "growth_resets", self.growth_resets, 1))
+        object.__setattr__(self, "growth_duration_s", v.positive(o, "growth_duration_s", self.growth_duration_s,
+                                                                 unit="s"))
 
 
 def library_start_states(config: SwingUpLibraryConfig, goal: np.ndarray) -> np.ndarray:
@@ -122,6 +157,51 @@ def library_start_states(config: SwingUpLibraryConfig, goal: np.ndarray) -> np.n
             if np.linalg.norm(error) > config.goal_radius:
                 starts.append((q1, q2, 0.0, 0.0))
     return np.array(starts, dtype=float).reshape(-1, 4)
+
+
+def cover_states(states: np.ndarray, radius: float, velocity_weight_s: float, count: int,
+                 stride: int = 5) -> np.ndarray:
+    """Up to ``count`` states that cover most of ``states``, greedily: the candidate with the most states within
+    ``radius``, those removed, again, until none is left.
+
+    Distances are the library's, d(x, y) = sqrt(|wrap(q_x − q_y)|² + w_v²|q̇_x − q̇_y|²) [rad].
+
+    Parameters
+    ----------
+    states : numpy.ndarray
+        ``(N, 4)`` states (q, q̇) [rad, rad/s].
+    radius : float
+        A state covers those within this distance [rad], > 0.
+    velocity_weight_s : float
+        w_v [s], > 0.
+    count : int
+        Most states returned, >= 0.
+    stride : int
+        Every ``stride``-th remaining state is a candidate, >= 1 (all are counted).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(M, 4)`` chosen states, M <= count, in the order chosen (most covered first).
+    """
+    o = "cover_states"
+    remaining = np.asarray(states, dtype=float).reshape(-1, 4)
+    radius = v.positive(o, "radius", radius, unit="rad")
+    w = v.positive(o, "velocity_weight_s", velocity_weight_s, unit="s")
+    count, stride = v.integer(o, "count", count, 0), v.integer(o, "stride", stride, 1)
+
+    def distances(x: np.ndarray) -> np.ndarray:
+        e = np.remainder(remaining[:, :2] - x[:2] + np.pi, 2.0 * np.pi) - np.pi
+        return np.sqrt((e ** 2).sum(axis=1) + (w ** 2) * ((remaining[:, 2:] - x[2:]) ** 2).sum(axis=1))
+
+    chosen = []
+    while remaining.shape[0] and len(chosen) < count:
+        candidates = remaining[::stride]
+        covered = [int((distances(x) <= radius).sum()) for x in candidates]
+        best = candidates[int(np.argmax(covered))].copy()
+        chosen.append(best)
+        remaining = remaining[distances(best) > radius]
+    return np.array(chosen, dtype=float).reshape(-1, 4)
 
 
 @dataclass(frozen=True, eq=False)
