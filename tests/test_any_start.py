@@ -32,7 +32,8 @@ POLICY = Path(__file__).resolve().parent / "data" / "pendubot_policy_v1"  # DFKI
 @pytest.fixture(scope="module")
 def policy() -> SwingUpPolicy:
     base = SwingUpPolicy.load(POLICY)
-    library = build_swingup_library(base, dfki_learning_config(0), SwingUpLibraryConfig(starts_per_joint=2, growth_plans=0))
+    library = build_swingup_library(base, dfki_learning_config(0),
+                                    SwingUpLibraryConfig(starts_per_joint=2, growth_plans=0))
     return replace(base, library=library)
 
 

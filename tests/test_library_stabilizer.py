@@ -74,8 +74,8 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
     s = library.schedules[1]
     x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])   # near plan 1 at τ = 0.4
     t0 = 7.0
-    (u, plan, ref), (u2, plan2, ref2) = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL),
-                                             [(t0, x), (t0 + 0.1, x)])
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
+    (u, plan, ref), (u2, plan2, ref2) = _run(system, [(t0, x), (t0 + 0.1, x)])
     assert plan == 1 and plan2 == 1
     np.testing.assert_allclose(ref, s.states[4], atol=1e-12)
     K = 2.0 * np.array([1.0, 2.0, 3.0, 4.0])
@@ -141,7 +141,8 @@ def test_library_round_trips_through_arrays():
 def test_going_home_it_brakes_the_actuated_joint_while_fast(joint):
     # far from every sample: home. |q̇_a| = 6 > brake_speed 5 → u = −k_b q̇_a; |q̇| = 2.2 → the hanging LQR
     switching = LibrarySwitchingConfig(brake_speed=5.0, brake_gain=150.0)
-    system = LibraryStabilizer(_library(), period_s=TC, switching=switching, actuated_joint=joint, nominal_parameters=NOMINAL)
+    system = LibraryStabilizer(_library(), period_s=TC, switching=switching, actuated_joint=joint,
+                               nominal_parameters=NOMINAL)
     fast, slow = np.array([2.0, -2.5, 6.0, -6.0]), np.array([2.0, -2.5, 2.0, -1.0])
     (u_fast, plan_fast, _), = _run(system, [(0.0, fast)])
     (u_slow, plan_slow, _), = _run(system, [(0.0, slow)])
@@ -206,7 +207,8 @@ def test_a_fast_state_on_a_plan_follows_it_rather_than_braking():
     library = SwingUpLibrary(schedules=(s,), starts=start[None], planner_times_s=np.zeros(1), home_state=np.zeros(4),
                              home_gain=HOME_GAIN)
     plain = TrajectoryStabilizer(s.times, s.states, s.commands, s.gains, GOAL, GOAL_GAIN, period_s=TC)
-    (u, plan, _), = _run(LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL), [(0.0, start)])
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
+    (u, plan, _), = _run(system, [(0.0, start)])
     assert plan == 0 and u == pytest.approx(plain.command(0.0, start), abs=1e-12)
 
 
