@@ -27,7 +27,8 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   ``shed_gain`` (M_ap / M_pp) q̂̇_p, with the nominal mass matrix at q̂. The passive joint obeys
   M_pp q̈_p = −M_pa u − n_p, so its energy changes at −M_pa u q̇_p (+ the terms of the actuated joint's motion) and
   this command draws it out at ``shed_gain`` M_pa² / M_pp q̇_p² (measured on the global protocol, Pendubot policies
-  of seeds 0, 2, 4 on reset seeds 1, 3, 5, 7: segments stuck going home 16 of 192 → 10, mean uptime 0.554 → 0.584);
+  of seeds 0, 2, 4 on reset seeds 1, 3, 5, 7, with κ = 21.6 and c = 20 in a scratch variant of this command:
+  segments stuck going home 16 of 192 → 10, mean uptime 0.554 → 0.584; the defaults κ = c = 20 are that rounded);
 * **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
   velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
   beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than

@@ -154,11 +154,11 @@ class _Plans:
         """Plan from ``start`` (warm-started from the previous plan when ``warm`` and the goal copy agrees)."""
         target = _goal_for(start, self.goal)
         planner = replace(self.base, x_start=tuple(start), x_goal=tuple(target))
-        seed = self.previous if warm and self.previous_goal is not None and np.allclose(self.previous_goal, target) \
-            else None
+        warm_plan = self.previous if warm and self.previous_goal is not None \
+            and np.allclose(self.previous_goal, target) else None
         t0 = time.perf_counter()
         try:
-            plan, _ = _plan(self.dynamics, planner, seed, self.planning.horizons_s, self.planning.seed_cost)
+            plan, _ = _plan(self.dynamics, planner, warm_plan, self.planning.horizons_s, self.planning.seed_cost)
             schedule = swing_up_feedback(self.dynamics, plan, self.planning.feedback)
         except (PlanningError, ValueError) as error:
             self.failures.append(f"start {np.round(start, 3).tolist()}: {str(error)[:300]}")

@@ -42,9 +42,10 @@ The global protocol scores the time up only. Measured on the DFKI C.0 robots at 
 * acrobot, seed-0 policy, reset seeds 1, 3: the loop's settings 0.458 (24 of 32), the Pendubot's 0.375 (17): the
   acrobot keeps its loop's.
 * Growth (``growth_plans``), Pendubot, seed-0, -2 and -4 policies, reset seeds 1, 3, 5, 7 (192 segments), with
-  the shedding command of :class:`~fl_drake.controller.LibraryStabilizer`: the grid alone 0.584 (21 segments
-  without a swing-up, 10 of them stuck going home), with 12 growth plans 0.602 (8, none stuck). The acrobot's
-  growth is not measured: it has none by default.
+  the shedding command of :class:`~fl_drake.controller.LibraryStabilizer` at κ = 21.6 (its measurement): the grid
+  alone 0.584 (21 segments without a swing-up, 10 of them stuck going home), with 12 growth plans 0.602 (8, none
+  stuck); the same grown libraries with the default κ = 20: 0.587 (13, none stuck) — one run's spread is about
+  ±0.04. The acrobot's growth is not measured: it has none by default.
 """
 
 
