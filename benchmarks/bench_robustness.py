@@ -12,7 +12,9 @@ Every sweep streams to a JSON-lines file under ``--out``; the Pendubot variants 
 unless ``--resume`` (an interrupted run then resumes); the iiwa and speed-up directories are always emptied first.
 A robot left out of ``--robots`` keeps its entry of the existing ``bench_robustness.json`` (same ``--quick``), so
 one robot can be re-measured alone; so does a Pendubot variant left out of ``--variants`` (its summary, curve, run
-count and wall time). ``--relearn-policy`` learns the online / frozen variants' policy afresh.
+count and wall time). ``--relearn-policy`` learns the online / frozen variants' policy afresh. The any-start
+variants (``online_any_start``, ``frozen_any_start``) need the policy's plan library: built once (about 10 min) and
+saved with the policy when it has none.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from _common import add_out_argument, write_json  # noqa: E402
 
+from fl_drake.experiments.pendubot_robustness import VARIANTS  # noqa: E402
 from fl_drake.experiments.robustness_runs import run_iiwa_robustness, run_pendubot_robustness  # noqa: E402
 from fl_drake.reporting.iiwa import robustness_table as iiwa_table  # noqa: E402
 from fl_drake.reporting.pendubot import robustness_table as pendubot_table  # noqa: E402
@@ -67,8 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", choices=("pendubot", "iiwa"), default=["pendubot", "iiwa"])
-    parser.add_argument("--variants", nargs="+", choices=("online", "frozen", "relearn"),
-                        default=["online", "frozen", "relearn"], help="Pendubot variants to re-run")
+    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS),
+                        help="Pendubot variants to re-run")
     parser.add_argument("--relearn-policy", action="store_true", help="learn the Pendubot policy afresh")
     parser.add_argument("--resume", action="store_true", help="keep the Pendubot sweep files (an interrupted run)")
     parser.add_argument("--quick", action="store_true", help="reduced grids (a check, not the figures)")

@@ -172,11 +172,14 @@ class PendubotModel(StrEnum):
 
 class RobustnessVariant(StrEnum):
     """How the learned Pendubot controller meets a perturbed robot: its policy with the online ε_a on, frozen, or the
-    whole learning loop re-run on the perturbed robot."""
+    whole learning loop re-run on the perturbed robot; the policy's plan alone, or its any-start controller (the
+    plan library)."""
 
     ONLINE = "online"
     FROZEN = "frozen"
     RELEARN = "relearn"
+    ONLINE_ANY_START = "online_any_start"
+    FROZEN_ANY_START = "frozen_any_start"
 
 
 class RobustnessCondition(StrEnum):

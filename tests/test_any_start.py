@@ -190,3 +190,64 @@ def test_cover_states_picks_the_densest_first_and_wraps_positions():
         cover_states(states, 0.0, 0.1, 3)
     with pytest.raises(ValueError, match="count"):
         cover_states(states, 0.3, 0.1, -1)
+
+
+def test_a_policy_trial_with_a_library_runs_the_any_start_controller(policy):
+    from fl_drake.diagrams import build_swingup_diagram
+
+    trial = policy.trial_config(learn_online=False, any_start=True)
+    assert trial.library is policy.library
+    assert type(build_swingup_diagram(trial).stabilizer).__name__ == "LibraryStabilizer"
+    plain = policy.trial_config(learn_online=False)                   # the plan alone unless asked
+    assert plain.library is None
+    assert type(build_swingup_diagram(plain).stabilizer).__name__ == "TrajectoryStabilizer"
+    with pytest.raises(ValueError, match="library"):
+        replace(trial, library=policy.schedule)
+    with pytest.raises(ValueError, match="any_start"):
+        replace(policy, library=None).trial_config(any_start=True)
+
+
+def test_knocked_off_balance_the_any_start_trial_swings_up_again(policy, tmp_path):
+    # a −4 N·m, 0.1-s pulse on the shoulder at 3 s, while the frozen policy balances: the plan alone (its goal
+    # LQR under the 6-N·m limit) loses the robot for good, the any-start controller swings it up again
+    from fl_drake.config.disturbances import Disturbances, TorquePulse
+    from fl_drake.experiments import PolicyTrialConfig
+    from fl_drake.experiments.pendubot_policy import run_policy_trial_config
+
+    push = Disturbances(pulses=(TorquePulse(joint=0, time_s=3.0, width_s=0.1, amplitude=-4.0),))
+    folder = str(policy.save(tmp_path / "policy"))
+    plain = run_policy_trial_config(PolicyTrialConfig(policy_path=folder, disturbances=push, learn_online=False))
+    assert plain["any_start"] is False and not plain["benchmark_success"]   # the library is there, not used
+    summary = run_policy_trial_config(PolicyTrialConfig(policy_path=folder, disturbances=push, learn_online=False,
+                                                        any_start=True))
+    assert summary["any_start"] is True
+    assert summary["benchmark_success"], summary["final_state"]
+    bare = str(replace(policy, library=None).save(tmp_path / "bare"))
+    with pytest.raises(ValueError, match="policy_path.*plan library"):
+        run_policy_trial_config(PolicyTrialConfig(policy_path=bare, any_start=True))
+
+
+def test_the_robustness_sweep_gives_a_plain_policy_a_library_without_writing_to_its_folder(policy, tmp_path,
+                                                                                          monkeypatch):
+    import fl_drake.experiments.any_start as any_start
+    from fl_drake.experiments import robustness_runs
+
+    built = []
+
+    def fake(loaded, config, library=None):
+        built.append((config, library))
+        return replace(loaded, library=policy.library)
+
+    monkeypatch.setattr(any_start, "any_start_policy", fake)
+    given = replace(policy, library=None).save(tmp_path / "given")
+    target = tmp_path / "out" / "policy_any_start"
+    learning = dfki_learning_config(0)
+    path, seconds = robustness_runs._any_start(given, target, learning, None, None)
+    assert path == target and seconds is not None and built == [(learning, None)]
+    assert SwingUpPolicy.load(path).library.size == policy.library.size
+    assert SwingUpPolicy.load(given).library is None                       # the given folder is left as it was
+    assert robustness_runs._any_start(given, target, learning, None, None) == (target, None)  # reused, not rebuilt
+    assert robustness_runs._any_start(target, tmp_path / "other", learning, None, None) == (target, None)
+    assert len(built) == 1
+    with pytest.raises(ValueError, match="library"):
+        robustness_runs._any_start(given, target, learning, "6 x 6", None)

@@ -45,6 +45,11 @@ def test_grid_has_the_benchmarks_conditions_and_values():
     frozen = robustness_points("frozen", policy_path="policy", conditions=("damping",), num_values=3)
     assert [p.trial.learn_online for p in frozen] == [False] * 3
     assert [p.trial.disturbances.damping for p in frozen] == pytest.approx([-0.1, 0.0, 0.1])
+    assert not any(p.trial.any_start for p in (*points, *frozen))           # the plan alone
+    for variant, online in (("online_any_start", True), ("frozen_any_start", False)):
+        twins = robustness_points(variant, policy_path="policy", conditions=("damping",), num_values=3)
+        assert [(p.trial.learn_online, p.trial.any_start) for p in twins] == [(online, True)] * 3
+        assert [p.trial.disturbances for p in twins] == [p.trial.disturbances for p in frozen]
 
 
 def test_relearn_points_carry_the_learning_config_and_pickle():

@@ -1,8 +1,9 @@
 """``fl-drake robustness``: what the loops survive -- the benchmark's robustness protocol (Pendubot) and the iiwa grid.
 
 Pendubot (DFKI C.0 robot, 30 % mismatch): learn a policy (or take ``--policy``), then run the robustness v2 grid for
-the variants *online* (learned policy, online ε_a on), *frozen* and *relearn* (the full learning loop on every
-perturbed plant), each a resumable sweep (``robustness_<variant>.jsonl`` in ``--out``). iiwa: the grid of
+the variants *online* (learned policy, online ε_a on), *frozen*, their any-start twins *online_any_start* and
+*frozen_any_start* (the policy's plan library) and *relearn* (the full learning loop on every perturbed plant),
+each a resumable sweep (``robustness_<variant>.jsonl`` in ``--out``). iiwa: the grid of
 :mod:`fl_drake.experiments.iiwa_robustness`. Writes the markdown table (``robustness.md``), ``robustness.json`` and
 the figures; the sweeps run on a local process pool (``--workers``) or a Dask scheduler (``--scheduler``).
 """

@@ -57,6 +57,7 @@ from fl_drake.experiments.pendubot_settings import TrialSettings
 from fl_drake.learning import OnlineGaussianProcess
 from fl_drake.models import PendubotParameters, add_pendubot
 from fl_drake.planning.stabilization import FeedbackSchedule
+from fl_drake.planning.swingup_library import SwingUpLibrary
 from fl_drake.world.joint_encoder import JointEncoder
 from fl_drake.world.plant_disturbances import add_rotor_actuators, apply_rotor_inertia, scaled_pendubot_parameters
 
@@ -98,6 +99,11 @@ class SwingUpTrialConfig:
     actuated_joint : int
         The robot of both plants (the true one and the controller's): 0 = the shoulder carries the torque (the
         Pendubot, default), 1 = the elbow (the acrobot).
+    library : SwingUpLibrary or None
+        Swing-ups planned ahead from many start states (:func:`~fl_drake.experiments.build_swingup_library`): the
+        controller's stabilizer is then the any-start :class:`~fl_drake.controller.LibraryStabilizer` (it enters
+        the nearest plan and re-enters another when the robot leaves its plan); None (default): the
+        :class:`~fl_drake.controller.TrajectoryStabilizer` of ``schedule`` alone.
     """
 
     true_parameters: PendubotParameters
@@ -110,6 +116,7 @@ class SwingUpTrialConfig:
     disturbances: Disturbances = field(default_factory=Disturbances)
     seed: int = 0
     actuated_joint: int = 0
+    library: SwingUpLibrary | None = None
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -128,6 +135,7 @@ class SwingUpTrialConfig:
         v.instance(o, "disturbances", self.disturbances, Disturbances)
         object.__setattr__(self, "seed", v.integer(o, "seed", self.seed, 0))
         self.disturbances.delay_steps(self.period_s)
+        v.instance(o, "library", self.library, SwingUpLibrary, optional=True)
 
     # What build_swingup_diagram reads of the settings.
     period_s = property(lambda self: self.settings.period_s, doc="Control and plant period Tc [s] (``settings``).")

@@ -123,7 +123,8 @@ class SwingUpPolicy:
 
     def trial_config(self, *, true_parameters: PendubotParameters | None = None,
                      disturbances: Disturbances | None = None, learn_online: bool = True,
-                     seed: int = 0, plant_time_step_s: float | None = None) -> SwingUpTrialConfig:
+                     seed: int = 0, plant_time_step_s: float | None = None,
+                     any_start: bool = False) -> SwingUpTrialConfig:
         """The :class:`~fl_drake.diagrams.SwingUpTrialConfig` of one trial of this policy, from rest hanging down.
 
         Parameters
@@ -138,13 +139,26 @@ class SwingUpPolicy:
             Seed of the encoder noise (>= 0).
         plant_time_step_s : float or None
             Time step of the simulated true plant [s] (None = the period; 0 = continuous).
+        any_start : bool
+            True: the any-start controller of the policy's plan library (``library``, required): it enters the
+            nearest plan and, when the robot leaves it (a push, an effect the plan does not know), re-enters
+            another or goes home (:class:`~fl_drake.controller.LibraryStabilizer`). False (default): the plan alone
+            (:class:`~fl_drake.controller.TrajectoryStabilizer`), library or not.
+
+        Raises
+        ------
+        ValueError
+            For ``any_start`` without a library.
         """
+        if v.boolean("SwingUpPolicy.trial_config", "any_start", any_start) and self.library is None:
+            raise v.fail("SwingUpPolicy.trial_config", "any_start", "False for a policy without a plan library "
+                         "(fl_drake.experiments.any_start_policy makes one)", any_start)
         true = true_parameters or self.learned_on or self.nominal_parameters
         return SwingUpTrialConfig(true_parameters=true, nominal_parameters=self.nominal_parameters,
                                   schedule=self.schedule, settings=self.settings, actuated_gp=self.actuated_gp,
                                   learn_online=learn_online, plant_time_step_s=plant_time_step_s,
                                   disturbances=Disturbances() if disturbances is None else disturbances, seed=seed,
-                                  actuated_joint=self.actuated_joint)
+                                  actuated_joint=self.actuated_joint, library=self.library if any_start else None)
 
     def save(self, path: str | Path) -> Path:
         """Write the policy to the directory ``path`` (created; files in it are replaced).
@@ -282,15 +296,16 @@ class PolicyTrialRecord:
 
 def run_policy_trial(policy: SwingUpPolicy, *, true_parameters: PendubotParameters | None = None,
                      disturbances: Disturbances | None = None, learn_online: bool = True, duration_s: float = 10.0,
-                     seed: int = 0) -> PolicyTrialRecord:
+                     seed: int = 0, any_start: bool = False) -> PolicyTrialRecord:
     """Run one trial of ``policy`` on a true Pendubot, from rest hanging down.
 
     Parameters
     ----------
     policy : SwingUpPolicy
         The policy.
-    true_parameters, disturbances, learn_online, seed
-        As for :meth:`SwingUpPolicy.trial_config`.
+    true_parameters, disturbances, learn_online, seed, any_start
+        As for :meth:`SwingUpPolicy.trial_config` (``any_start``: the plan library's controller, not the plan
+        alone).
     duration_s : float
         Simulated time [s], > 0 (the benchmark: 10; a shorter trial warns that it has no ``benchmark_success``).
 
@@ -302,7 +317,8 @@ def run_policy_trial(policy: SwingUpPolicy, *, true_parameters: PendubotParamete
     v.instance(o, "policy", policy, SwingUpPolicy)
     v.instance(o, "true_parameters", true_parameters, PendubotParameters, optional=True)
     trial = policy.trial_config(true_parameters=true_parameters, disturbances=disturbances,
-                                learn_online=v.boolean(o, "learn_online", learn_online), seed=seed)
+                                learn_online=v.boolean(o, "learn_online", learn_online), seed=seed,
+                                any_start=any_start)
     duration = v.positive(o, "duration_s", duration_s, unit="s")
     record, _ = run_swingup_trial(trial, duration)
     outcome = evaluate_trial(record, policy.plan.duration, planned_end=duration,
@@ -331,6 +347,9 @@ class PolicyTrialConfig:
         [s], > 0.
     seed : int
         Encoder-noise seed (>= 0).
+    any_start : bool
+        True: the any-start controller of the policy's plan library (the policy must hold one); False (default):
+        its plan alone, even when it holds a library.
     """
 
     policy_path: str
@@ -339,9 +358,11 @@ class PolicyTrialConfig:
     learn_online: bool = True
     duration_s: float = 10.0
     seed: int = 0
+    any_start: bool = False
 
     def __post_init__(self) -> None:
         o = type(self).__name__
+        object.__setattr__(self, "any_start", v.boolean(o, "any_start", self.any_start))
         if not isinstance(self.policy_path, str | Path) or not str(self.policy_path):
             raise v.fail(o, "policy_path", "a directory path", self.policy_path)
         object.__setattr__(self, "policy_path", str(self.policy_path))
@@ -365,13 +386,25 @@ class PolicyTrialConfig:
 def run_policy_trial_config(config: PolicyTrialConfig) -> dict[str, object]:
     """Runner of :class:`PolicyTrialConfig` for sweeps: load the policy, run the trial, return its summary.
 
+    The summary's ``any_start`` says which controller ran: the plan library's any-start one, or the plan alone.
+
     Parameters
     ----------
     config : PolicyTrialConfig
         The trial.
+
+    Raises
+    ------
+    ValueError
+        For ``any_start`` with a policy that holds no plan library.
     """
-    v.instance("run_policy_trial_config", "config", config, PolicyTrialConfig)
+    o = "run_policy_trial_config"
+    v.instance(o, "config", config, PolicyTrialConfig)
     policy = SwingUpPolicy.load(config.policy_path)
-    return run_policy_trial(policy, true_parameters=config.true_parameters, disturbances=config.disturbances,
-                            learn_online=config.learn_online, duration_s=config.duration_s,
-                            seed=config.seed).summary()
+    if config.any_start and policy.library is None:
+        raise v.fail(o, "config.policy_path", "a policy with a plan library for any_start=True "
+                     "(fl_drake.experiments.any_start_policy)", config.policy_path)
+    summary = run_policy_trial(policy, true_parameters=config.true_parameters, disturbances=config.disturbances,
+                               learn_online=config.learn_online, duration_s=config.duration_s,
+                               seed=config.seed, any_start=config.any_start).summary()
+    return {**summary, "any_start": config.any_start}

@@ -7,10 +7,13 @@ response k 0.1 → 2.0, delay 0 → 0.04 s (whole control periods: each value is
 runs of 3 Gaussian torque pulses per joint (σ ∈ [0.05, 0.1] s, |a| ∈ [0.5, 5] N·m; the elbow's are dropped, as
 DFKI's pendubot plant multiplies them by B = diag(1, 0): see :mod:`fl_drake.config.disturbances`). A run succeeds
 when its final state is within (0.35, 0.35, 1, 1) of the goal; a condition's score is its success fraction, the
-overall score their mean. Three variants:
+overall score their mean. Five variants:
 
-* ``"online"`` -- the learned policy with the online ε_a on (:class:`~fl_drake.experiments.PolicyTrialConfig`);
-* ``"frozen"`` -- the same policy with ε_a frozen;
+* ``"online"`` -- the learned policy's plan with the online ε_a on (:class:`~fl_drake.experiments.PolicyTrialConfig`);
+* ``"frozen"`` -- the same with ε_a frozen;
+* ``"online_any_start"``, ``"frozen_any_start"`` -- the same two with the policy's any-start controller (its plan
+  library, :class:`~fl_drake.controller.LibraryStabilizer`: it swings the robot up again from where a pulse or an
+  unmodelled effect threw it; ``PolicyTrialConfig(any_start=True)``);
 * ``"relearn"`` -- the full learning loop on each perturbed plant (success within ``max_iterations`` trials, and how
   many it needed), from a :class:`~fl_drake.experiments.PendubotSwingUpConfig`.
 
@@ -162,10 +165,11 @@ def robustness_points(variant: RobustnessVariant | str, *, policy_path: str | No
     Parameters
     ----------
     variant : RobustnessVariant
-        ``"online"`` or ``"frozen"`` (need ``policy_path``) or ``"relearn"``.
+        ``"online"``, ``"frozen"``, ``"online_any_start"`` or ``"frozen_any_start"`` (need ``policy_path``) or
+        ``"relearn"``.
     policy_path : str, optional
         A saved :class:`~fl_drake.experiments.SwingUpPolicy` (learned on the DFKI C.0 robot at 30 % mismatch for the
-        benchmark's protocol); it is run on each perturbed plant.
+        benchmark's protocol; with a plan library for the any-start variants); it is run on each perturbed plant.
     learning : PendubotSwingUpConfig, optional
         The learning run repeated on each perturbed plant (its ``disturbances`` are replaced per point); default
         :func:`dfki_learning_config`.
@@ -186,8 +190,12 @@ def robustness_points(variant: RobustnessVariant | str, *, policy_path: str | No
         period = learning.period_s
     else:
         if policy_path is None:
-            raise v.fail(o, "policy_path", "a saved policy directory for the online / frozen variants", None)
-        base = PolicyTrialConfig(policy_path=str(policy_path), learn_online=variant == RobustnessVariant.ONLINE)
+            raise v.fail(o, "policy_path", "a saved policy directory for the online / frozen / any-start variants",
+                     None)
+        base = PolicyTrialConfig(policy_path=str(policy_path),
+                                 learn_online=variant in (RobustnessVariant.ONLINE, RobustnessVariant.ONLINE_ANY_START),
+                                 any_start=variant in (RobustnessVariant.ONLINE_ANY_START,
+                                                       RobustnessVariant.FROZEN_ANY_START))
         period = 1e-3
     points = []
     for condition in conditions:
