@@ -90,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         folder = args.out / "pendubot"
         if args.relearn_policy:
             shutil.rmtree(folder / "policy", ignore_errors=True)
+            shutil.rmtree(folder / "policy_any_start", ignore_errors=True)
         for variant in [] if args.resume else args.variants:  # re-measured from scratch
             (folder / f"robustness_{variant}.jsonl").unlink(missing_ok=True)
         full = run_pendubot_robustness(folder, variants=args.variants, quick=args.quick, max_workers=2,

@@ -249,5 +249,8 @@ def test_the_robustness_sweep_gives_a_plain_policy_a_library_without_writing_to_
     assert robustness_runs._any_start(given, target, learning, None, None) == (target, None)  # reused, not rebuilt
     assert robustness_runs._any_start(target, tmp_path / "other", learning, None, None) == (target, None)
     assert len(built) == 1
+    other = replace(policy, library=None, schedule=policy.library.schedules[1]).save(tmp_path / "other_policy")
+    assert robustness_runs._any_start(other, target, learning, None, None)[1] is not None  # another plan: rebuilt
+    assert len(built) == 2
     with pytest.raises(ValueError, match="library"):
         robustness_runs._any_start(given, target, learning, "6 x 6", None)

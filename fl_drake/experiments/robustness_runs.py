@@ -64,7 +64,8 @@ def run_pendubot_robustness(out: str | Path, *, variants: Sequence[str] = values
         The grid of the plan library the any-start variants need (None = the defaults): a policy without one gets
         it (:func:`~fl_drake.experiments.any_start_policy` with the learning run's config, about 10 min of planning
         on this machine, once), saved with it in ``out/policy_any_start`` (``out/policy_any_start_quick`` in a
-        quick run; the policy's own directory is never written to) and reused from there.
+        quick run; the policy's own directory is never written to) and reused from there while it holds the same
+        plan (a re-learned policy gets a new one).
     progress : callable, optional
         Called with status lines.
 
@@ -141,7 +142,10 @@ def run_pendubot_robustness(out: str | Path, *, variants: Sequence[str] = values
 
 def _any_start(policy: Path, target: Path, learning, library, progress) -> tuple[Path, float | None]:
     """The directory of ``policy`` with a plan library (itself when it holds one, else ``target``, built there
-    unless a library is there already), and the seconds spent building it here (None: none built)."""
+    unless the same policy's library is there already), and the seconds spent building it here (None: none
+    built)."""
+    import numpy as np
+
     from fl_drake.experiments import any_start as _library_of
     from fl_drake.experiments.pendubot_policy import SwingUpPolicy
     from fl_drake.planning.swingup_library import SwingUpLibraryConfig
@@ -152,7 +156,9 @@ def _any_start(policy: Path, target: Path, learning, library, progress) -> tuple
         return policy, None
     if (target / "policy.json").is_file():
         kept = SwingUpPolicy.load(target)
-        if kept.library is not None:
+        same = all(np.array_equal(a, b) for a, b in zip(kept.schedule.to_arrays().values(),
+                                                         loaded.schedule.to_arrays().values(), strict=True))
+        if kept.library is not None and same:
             return target, None
     _say(progress, "building the any-start plan library of the policy (once)")
     start = time.perf_counter()
