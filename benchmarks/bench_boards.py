@@ -10,7 +10,11 @@ uptime score, the swing-ups after resets and the wall time of each controller ca
 table; writes JSON (``--out``)::
 
     python benchmarks/bench_boards.py [--seeds 10] [--first-seed 0] [--robots pendubot acrobot]
-        [--starts-per-joint 6] [--workers 2] [--out docs/results/bench_boards.json]
+        [--starts-per-joint 6] [--workers 2] [--policies DIR] [--out docs/results/bench_boards.json]
+
+``--policies DIR`` keeps each learned policy with its library (``SwingUpPolicy.save`` into ``DIR/<robot>_<seed>``),
+so that a global-protocol run can be studied again without re-learning and re-planning the library (minutes per
+seed).
 
 Runs are independent processes (``--workers``, default 2: the machine's cores); the controller-call times are
 measured under that load (both workers busy), which is what the p99 column reports.
@@ -24,6 +28,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -46,7 +51,7 @@ acrobot=True), period_s=0.002))``). The global protocol then runs at that period
 controller's)."""
 
 
-def run_one(robot: str, seed: int, starts_per_joint: int) -> dict[str, object]:
+def run_one(robot: str, seed: int, starts_per_joint: int, policies: Path | None = None) -> dict[str, object]:
     """Learn, build the library, run the global protocol; the JSON-ready row.
 
     Parameters
@@ -57,6 +62,8 @@ def run_one(robot: str, seed: int, starts_per_joint: int) -> dict[str, object]:
         Mismatch / planner seed, and the seed of the reset schedule.
     starts_per_joint : int
         The library's grid (:class:`~fl_drake.planning.SwingUpLibraryConfig`).
+    policies : pathlib.Path or None
+        Where to save the policy with its library (``<robot>_<seed>`` inside it); None: not saved.
     """
     config = config_for(seed, "dfki_c0", 0.3, 5, None, None, acrobot=robot == "acrobot")
     if PERIOD_S[robot] is not None:
@@ -80,6 +87,8 @@ def run_one(robot: str, seed: int, starts_per_joint: int) -> dict[str, object]:
             "library_planner_median_s": float(np.median(library.planner_times_s[1:]))
             if library.size > 1 else None}
     policy = dataclasses.replace(result.policy, library=library)
+    if policies is not None:
+        policy.save(policies / f"{robot}_{seed}")
     t0 = time.perf_counter()
     run = run_global_swingup(policy, seed=seed)
     g = run.summary()
@@ -125,9 +134,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", nargs="+", choices=("pendubot", "acrobot"), default=["pendubot", "acrobot"])
     parser.add_argument("--starts-per-joint", type=int, default=6)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--policies", type=Path, default=None, help="keep each policy with its library here")
     add_out_argument(parser, "bench_boards.json")
     args = parser.parse_args(argv)
-    jobs = [(robot, seed, args.starts_per_joint) for robot in args.robots
+    jobs = [(robot, seed, args.starts_per_joint, args.policies) for robot in args.robots
             for seed in range(args.first_seed, args.first_seed + args.seeds)]
     start = time.perf_counter()
     rows = []

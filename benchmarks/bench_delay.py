@@ -85,13 +85,14 @@ def _ratios(runs: list[dict], delays: list[float], seeds: list[int]) -> list[dic
     rows = []
     for delay in delays:
         for seed in seeds:
-            get = lambda variant: table[(variant, delay, seed)]  # noqa: E731
-            learned = get("learned")
+            learned, oracle, nominal, stated, no_search = (
+                table[(variant, delay, seed)]
+                for variant in ("learned", "oracle", "nominal", "learned_stated", "learned_no_search"))
             rows.append({"delay_s": delay, "seed": seed,
-                         "learned_over_oracle_max": float(np.max(learned / get("oracle"))),
-                         "nominal_over_learned_min": float(np.min(get("nominal") / learned)),
-                         "found_over_stated_max": float(np.max(learned / get("learned_stated"))),
-                         "no_search_over_learned_min": float(np.min(get("learned_no_search") / learned))})
+                         "learned_over_oracle_max": float(np.max(learned / oracle)),
+                         "nominal_over_learned_min": float(np.min(nominal / learned)),
+                         "found_over_stated_max": float(np.max(learned / stated)),
+                         "no_search_over_learned_min": float(np.min(no_search / learned))})
     return rows
 
 

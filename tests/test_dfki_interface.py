@@ -8,7 +8,6 @@ that time would, and learns nothing from what it refuses.
 from __future__ import annotations
 
 from dataclasses import replace
-
 from pathlib import Path
 
 import numpy as np

@@ -88,7 +88,9 @@ def test_goal_regulator_near_the_goal_wrapped_and_with_hysteresis():
     system = LibraryStabilizer(_library(), period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
     near = np.array([-np.pi + 0.1, 0.05, 0.2, -0.1])      # 0.11 rad (+ velocity) from the goal, written at −π
     error = np.array([0.1, 0.05, 0.2, -0.1])
-    between = np.array([np.pi - 0.45, 0.0, 0.0, 0.0])     # beyond enter (0.25) but within leave (0.6)
+    sw = system.switching
+    assert sw.enter_radius < 0.45 < sw.leave_radius - 0.05 and sw.leave_radius < 1.3
+    between = np.array([np.pi - (sw.leave_radius - 0.05), 0.0, 0.0, 0.0])  # beyond enter, within leave
     far = np.array([np.pi - 1.3, 0.0, 0.0, 0.0])           # beyond leave: back to the library
     out = _run(system, [(0.0, near), (TC, between), (2 * TC, far)])
     assert out[0][1] == -1 and out[0][0] == pytest.approx(-GOAL_GAIN[0] @ error, abs=1e-12)

@@ -94,6 +94,10 @@ class LibrarySwitchingConfig:
         Entering within this distance of the goal starts the goal regulator [rad], > 0.
     leave_radius : float
         The goal regulator hands back to the library beyond this distance from the goal [rad], >= enter_radius.
+        The default 1.1 is about the farthest the goal LQR was seen to come back from (0.29–1.00 in plan-only
+        trials of the committed robustness policy at m2, I2 and m2r2 × {0.85, 0.95, 1.1}); at 0.6 the library
+        took over from an LQR that would have balanced (any-start, online, DFKI C.0 at 30 %: m2 5 → 11 of 21,
+        I2 5 → 12, frozen pulses 37 → 40 of 50, measured with scratch patches of this default).
     entry_radius : float
         A plan is entered only at a sample within this distance [rad], > 0; farther, it goes home.
     track_radius : float
@@ -116,7 +120,7 @@ class LibrarySwitchingConfig:
 
     velocity_weight_s: float = 0.1
     enter_radius: float = 0.25
-    leave_radius: float = 0.6
+    leave_radius: float = 1.1
     entry_radius: float = 0.6
     track_radius: float = 0.4
     abandon_radius: float = 1.0
