@@ -208,13 +208,16 @@ def test_a_policy_trial_with_a_library_runs_the_any_start_controller(policy):
 
 
 def test_knocked_off_balance_the_any_start_trial_swings_up_again(policy, tmp_path):
-    # a −4 N·m, 0.1-s pulse on the shoulder at 3 s, while the frozen policy balances: the plan alone (its goal
-    # LQR under the 6-N·m limit) loses the robot for good, the any-start controller swings it up again
+    # a −4 N·m, 0.2-s pulse on the shoulder at 3 s, while the frozen policy balances: the plan alone (its goal
+    # LQR under the 6-N·m limit) loses the robot for good, the any-start controller swings it up again. The pulse
+    # throws the robot far from the top: a 0.1-s one leaves it about 1 from the goal, where whether this 2 × 2
+    # library catches it flips with the switching radii (measured: −4 N·m × 0.1 s swung up again with the goal
+    # regulator's leave radius 0.6, not with 1.1; −6 N·m × 0.15 s the reverse; −4 N·m × 0.2 s with both)
     from fl_drake.config.disturbances import Disturbances, TorquePulse
     from fl_drake.experiments import PolicyTrialConfig
     from fl_drake.experiments.pendubot_policy import run_policy_trial_config
 
-    push = Disturbances(pulses=(TorquePulse(joint=0, time_s=3.0, width_s=0.1, amplitude=-4.0),))
+    push = Disturbances(pulses=(TorquePulse(joint=0, time_s=3.0, width_s=0.2, amplitude=-4.0),))
     folder = str(policy.save(tmp_path / "policy"))
     plain = run_policy_trial_config(PolicyTrialConfig(policy_path=folder, disturbances=push, learn_online=False))
     assert plain["any_start"] is False and not plain["benchmark_success"]   # the library is there, not used
