@@ -96,8 +96,11 @@ class LibrarySwitchingConfig:
         The goal regulator hands back to the library beyond this distance from the goal [rad], >= enter_radius.
         The default 1.1 is about the farthest the goal LQR was seen to come back from (0.29–1.00 in plan-only
         trials of the committed robustness policy at m2, I2 and m2r2 × {0.85, 0.95, 1.1}); at 0.6 the library
-        took over from an LQR that would have balanced (any-start, online, DFKI C.0 at 30 %: m2 5 → 11 of 21,
-        I2 5 → 12, frozen pulses 37 → 40 of 50, measured with scratch patches of this default).
+        took over from an LQR that would have balanced. Measured with ``bench_robustness.py --robots pendubot
+        --variants online_any_start frozen_any_start`` (DFKI C.0, 30 %), 0.6 → 1.1: online m2r2 / m2 / I2
+        9 / 5 / 5 → 10 / 9 / 11 of 21, frozen 6 / 7 / 6 → 10 / 12 / 11, frozen pulses 37 → 41 of 50, score
+        0.696 → 0.729 (online) and 0.687 → 0.759 (frozen); ``bench_boards.py`` Pendubot v3 median 0.548 → 0.575
+        (min 0.519 → 0.455), acrobot 0.478 → 0.478.
     entry_radius : float
         A plan is entered only at a sample within this distance [rad], > 0; farther, it goes home.
     track_radius : float
