@@ -34,7 +34,9 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than
   ``switch_ratio`` times the current distance (hysteresis), and beyond ``abandon_radius`` with none it goes home;
 * **balancing**: u = −K_goal wrap(x̂ − x_goal); beyond ``leave_radius`` from the goal (a push, a reset out of the
-  LQR's basin) it re-enters or goes home as when following.
+  LQR's basin) it re-enters or goes home as when following. With the defaults (leave 1.1 > abandon 1.0) a
+  regulator that hands back with no sample to enter goes home at once, to the hanging LQR, even from near the top
+  (seen after a −4 N·m, 0.1-s shoulder pulse: whether the robot is swung up again from there is chance).
 
 No plan is made on line: every call costs one interpolation, and the ticks that look for a sample to enter one query
 of a k-d tree over the library's samples (``scipy.spatial.cKDTree`` with the positions' periodic boundaries, about
