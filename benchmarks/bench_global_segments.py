@@ -30,6 +30,12 @@ from fl_drake.experiments.pendubot_policy import SwingUpPolicy  # noqa: E402
 
 SPEED_BINS = (5.0, 15.0)
 """Hand-back speed bin edges [rad/s]: at most 5 (the any-start controller does not brake), 5–15, beyond 15."""
+_BINS = tuple(zip((-math.inf, *SPEED_BINS), (*SPEED_BINS, math.inf), strict=True))
+"""(low, high] of each bin."""
+
+
+def _bin_key(low: float, high: float) -> str:
+    return f"speed_{low:g}_{high:g}"
 
 
 def run_segments(folder: Path) -> dict[str, object]:
@@ -57,11 +63,10 @@ def summarize(runs: list[dict[str, object]], robot: str) -> dict[str, object]:
     """Lost time (segment length − uptime) of one robot's segments after resets, split as the module says."""
     segs = [s for r in runs if r["robot"] == robot for s in r["segments"]]
     out: dict[str, object] = {"runs": sum(1 for r in runs if r["robot"] == robot), "segments": len(segs)}
-    edges = (-math.inf, *SPEED_BINS, math.inf)
-    for low, high in zip(edges[:-1], edges[1:], strict=True):
+    for low, high in _BINS:
         part = [s for s in segs if low < s["hand_back_speed"] <= high]
         done = [s for s in part if s["time_to_up_s"] is not None]
-        out[f"speed_{low:g}_{high:g}"] = {
+        out[_bin_key(low, high)] = {
             "segments": len(part), "swingups": len(done),
             "lost_s": float(sum(s["length_s"] - s["up_s"] for s in part)),
             "time_to_up_median_s": float(np.median([s["time_to_up_s"] for s in done])) if done else None}
@@ -79,8 +84,7 @@ def table(summary: dict[str, dict[str, object]]) -> str:
              "hand-back ≤ 5 / 5–15 / > 15 rad/s: segments, lost [s], median time to up [s] |",
              "| --- | --- | --- | --- | --- |"]
     for robot, s in summary.items():
-        bins = [s[f"speed_{a:g}_{b:g}"] for a, b in zip((-math.inf, *SPEED_BINS), (*SPEED_BINS, math.inf),
-                                                          strict=True)]
+        bins = [s[_bin_key(low, high)] for low, high in _BINS]
         cells = " / ".join(f"{b['segments']}, {b['lost_s']:.0f}, "
                            f"{'–' if b['time_to_up_median_s'] is None else format(b['time_to_up_median_s'], '.2f')}"
                            for b in bins)
