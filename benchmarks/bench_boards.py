@@ -11,10 +11,14 @@ table; writes JSON (``--out``)::
 
     python benchmarks/bench_boards.py [--seeds 10] [--first-seed 0] [--robots pendubot acrobot]
         [--starts-per-joint 6] [--workers 2] [--policies DIR] [--out docs/results/bench_boards.json]
+    python benchmarks/bench_boards.py --rescore DIR [--robots ...] --out docs/results/bench_boards.json
 
 ``--policies DIR`` keeps each learned policy with its library (``SwingUpPolicy.save`` into ``DIR/<robot>_<seed>``),
 so that a global-protocol run can be studied again without re-learning and re-planning the library (minutes per
-seed).
+seed). ``--rescore DIR`` then measures the global-protocol columns again on those kept policies, after a change to
+the any-start controller's rules: the learning and library columns of the ``--out`` report are kept as they are,
+and so are the kept libraries, although a full run would grow them anew under the new rules (the growth simulates
+the controller); the report's rows, summary and ``rescored_wall_s`` are rewritten.
 
 Runs are independent processes (``--workers``, default 2: the machine's cores); the controller-call times are
 measured under that load (both workers busy), which is what the p99 column reports.
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import sys
 import time
@@ -39,6 +44,7 @@ from bench_swingup import config_for  # noqa: E402
 from fl_drake.experiments.any_start import build_swingup_library  # noqa: E402
 from fl_drake.experiments.global_swingup import run_global_swingup  # noqa: E402
 from fl_drake.experiments.pendubot_learning import run_pendubot_swingup  # noqa: E402
+from fl_drake.experiments.pendubot_policy import SwingUpPolicy  # noqa: E402
 from fl_drake.planning.swingup_library import SwingUpLibraryConfig  # noqa: E402
 from fl_drake.reporting.benchmarks import boards_table  # noqa: E402
 
@@ -89,14 +95,30 @@ def run_one(robot: str, seed: int, starts_per_joint: int, policies: Path | None 
     policy = dataclasses.replace(result.policy, library=library)
     if policies is not None:
         policy.save(policies / f"{robot}_{seed}")
+    return row | score_v3(policy, seed)
+
+
+def score_v3(policy: SwingUpPolicy, seed: int) -> dict[str, object]:
+    """The global protocol's columns of a row: one run with reset seed ``seed`` (the policy's own seed)."""
     t0 = time.perf_counter()
     run = run_global_swingup(policy, seed=seed)
     g = run.summary()
-    return row | {"score_v3": g["score"], "uptime_s": g["uptime_s"], "swingups": g["swingups"],
-                  "segments": g["segments"], "global_wall_s": time.perf_counter() - t0,
-                  "call_p50_ms": g["call_time_p50_ms"], "call_p99_ms": g["call_time_p99_ms"],
-                  "call_max_ms": g["call_time_max_ms"],
-                  "handback_speed_median": float(np.median(np.abs(run.hand_back_states[:, 2:]).max(axis=1)))}
+    return {"score_v3": g["score"], "uptime_s": g["uptime_s"], "swingups": g["swingups"],
+            "segments": g["segments"], "global_wall_s": time.perf_counter() - t0,
+            "call_p50_ms": g["call_time_p50_ms"], "call_p99_ms": g["call_time_p99_ms"],
+            "call_max_ms": g["call_time_max_ms"],
+            "handback_speed_median": float(np.median(np.abs(run.hand_back_states[:, 2:]).max(axis=1)))}
+
+
+def rescore_one(row: dict[str, object], policies: Path) -> dict[str, object]:
+    """A row of an earlier report with its global-protocol columns measured again on its kept policy."""
+    if row.get("score_v3") is None:
+        return row
+    folder = policies / f"{row['robot']}_{row['seed']}"
+    if not folder.is_dir():
+        raise FileNotFoundError(f"--rescore: no kept policy {folder} for the report's row "
+                                f"{row['robot']} seed {row['seed']} (run with --policies {policies} first)")
+    return row | score_v3(SwingUpPolicy.load(folder), int(row["seed"]))
 
 
 def _stats(values: list) -> dict[str, float | None]:
@@ -135,26 +157,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--starts-per-joint", type=int, default=6)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--policies", type=Path, default=None, help="keep each policy with its library here")
+    parser.add_argument("--rescore", type=Path, default=None, metavar="DIR",
+                        help="keep the learning and library columns of the --out report and run the global "
+                             "protocol again on the policies kept in DIR (--policies of the run that wrote it)")
     add_out_argument(parser, "bench_boards.json")
     args = parser.parse_args(argv)
-    jobs = [(robot, seed, args.starts_per_joint, args.policies) for robot in args.robots
-            for seed in range(args.first_seed, args.first_seed + args.seeds)]
     start = time.perf_counter()
-    rows = []
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for row in pool.map(run_one, *zip(*jobs, strict=True)):
-            rows.append(row)
-            print(f"{row['robot']} seed {row['seed']}: trials {row['trials']} v2 {row['score_v2']} "
-                  f"v3 {row.get('score_v3')} swing-ups {row.get('swingups')}/{row.get('segments')} "
-                  f"call p99 {row.get('call_p99_ms')} ms", file=sys.stderr, flush=True)
-    report = {"robot": "dfki_c0", "mismatch": 0.3, "max_iterations": 5,
-              "starts_per_joint": args.starts_per_joint, "workers": args.workers,
-              "seeds": list(range(args.first_seed, args.first_seed + args.seeds)),
-              "wall_s": time.perf_counter() - start, "summary": summarize(rows, args.robots), "rows": rows}
+    if args.rescore is not None:
+        report = json.loads(args.out.read_text())
+        robots = [r for r in dict.fromkeys(x["robot"] for x in report["rows"]) if r in args.robots]
+        todo = [x for x in report["rows"] if x["robot"] in robots]
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            rows = [_say(row) for row in pool.map(rescore_one, todo, [args.rescore] * len(todo))]
+        rows += [x for x in report["rows"] if x["robot"] not in robots]
+        report |= {"rescored_wall_s": time.perf_counter() - start, "rows": rows,
+                   "summary": summarize(rows, list(dict.fromkeys(x["robot"] for x in rows)))}
+    else:
+        jobs = [(robot, seed, args.starts_per_joint, args.policies) for robot in args.robots
+                for seed in range(args.first_seed, args.first_seed + args.seeds)]
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            rows = [_say(row) for row in pool.map(run_one, *zip(*jobs, strict=True))]
+        report = {"robot": "dfki_c0", "mismatch": 0.3, "max_iterations": 5,
+                  "starts_per_joint": args.starts_per_joint, "workers": args.workers,
+                  "seeds": list(range(args.first_seed, args.first_seed + args.seeds)),
+                  "wall_s": time.perf_counter() - start, "summary": summarize(rows, args.robots), "rows": rows}
     print(boards_table(report))
     write_json(args.out, report)
     return 0
 
+
+def _say(row: dict[str, object]) -> dict[str, object]:
+    print(f"{row['robot']} seed {row['seed']}: trials {row['trials']} v2 {row['score_v2']} "
+          f"v3 {row.get('score_v3')} swing-ups {row.get('swingups')}/{row.get('segments')} "
+          f"call p99 {row.get('call_p99_ms')} ms", file=sys.stderr, flush=True)
+    return row
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,10 +1,12 @@
-"""LibraryStabilizer: entering the nearest plan sample, following it, the goal regulator, hysteresis, bad input.
+"""LibraryStabilizer: entering the plan sample that leaves least to do, following it, the goal regulator, bad input.
 
 The expected commands are the TVLQR formula u = u_d − K e written out here; the expected choices follow from the
 distances of hand-placed synthetic plans.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -82,6 +84,21 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
     assert u == pytest.approx(1.4 - K @ (x - s.states[4]), abs=1e-12)
     np.testing.assert_allclose(ref2, s.states[5], atol=1e-9)         # the plan's clock runs from the entry
     assert u2 == pytest.approx(1.5 - K @ (x - s.states[5]), abs=1e-9)
+
+
+@pytest.mark.parametrize(("beta", "tau"), [(0.0, 0.6), (1.0, 0.4), (math.inf, 0.4)])
+def test_enters_the_sample_that_leaves_least_to_do(beta, tau):
+    # plan 1's samples are 0.1 s and 0.26 rad apart: x sits at τ = 0.4; within the entry radius 0.6 lie τ = 0.2 … 0.6
+    library = _library()
+    s = library.schedules[1]
+    x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])
+    assert np.linalg.norm(x[:2] - s.states[6, :2]) < LibrarySwitchingConfig().entry_radius
+    system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL,
+                               switching=LibrarySwitchingConfig(entry_time_per_rad=beta))
+    (_, plan, ref), = _run(system, [(0.0, x)])
+    # β = 0: the least time left (1 − 0.6 s); β = 1: 0.26 rad farther saves 0.1 s, not worth it; ∞: the nearest
+    assert plan == 1
+    np.testing.assert_allclose(ref, s.states[round(10 * tau)], atol=1e-12)
 
 
 def test_goal_regulator_near_the_goal_wrapped_and_with_hysteresis():
@@ -223,6 +240,10 @@ def test_bad_inputs_are_named():
         LibrarySwitchingConfig(brake_speed=float("nan"))
     with pytest.raises(ValueError, match="brake_gain"):
         LibrarySwitchingConfig(brake_gain=-1.0)
+    with pytest.raises(ValueError, match="entry_time_per_rad.*>= 0"):
+        LibrarySwitchingConfig(entry_time_per_rad=-1.0)
+    with pytest.raises(ValueError, match="entry_time_per_rad"):
+        LibrarySwitchingConfig(entry_time_per_rad=float("nan"))
     with pytest.raises(ValueError, match="shed_gain"):
         LibrarySwitchingConfig(shed_gain=-1.0)
     with pytest.raises(ValueError, match="shed_damping"):
@@ -258,7 +279,7 @@ def test_bad_inputs_are_named():
         SwingUpLibraryConfig(torque_margin=1.0)
 
 
-def test_the_tree_finds_the_brute_force_nearest_sample():
+def test_the_tree_finds_the_brute_force_nearest_and_entry_samples():
     # random plans and queries, some far out in velocity: the periodic k-d tree against the distance written here
     rng = np.random.default_rng(3)
     schedules, starts = [], []
@@ -278,5 +299,12 @@ def test_the_tree_finds_the_brute_force_nearest_sample():
         e = x - samples
         e[:, :2] = (e[:, :2] + np.pi) % (2 * np.pi) - np.pi
         d = np.sqrt(((e * w) ** 2).sum(axis=1))
-        plan, tau, distance = system._nearest(x)
+        j, distance = system._nearest(x)
         assert distance == pytest.approx(d.min(), abs=1e-9)
+        # entering within a radius: least time left + β·distance over the samples within it, written out here
+        radius = d.min() + 0.5
+        inside = np.flatnonzero(d <= radius)
+        left = np.concatenate([s.times[-1] - s.times for s in schedules])
+        best = inside[np.argmin(left[inside] + system.switching.entry_time_per_rad * d[inside])]
+        assert system._entry_sample(x, radius) == best
+        assert system._entry_sample(x, 0.999 * d.min()) is None

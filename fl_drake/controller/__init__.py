@@ -7,7 +7,8 @@ from fl_drake.controller.drake_idc import make_drake_idc
 from fl_drake.controller.feedback_linearization import FLGains
 from fl_drake.controller.fl_law import FeedbackLinearizationLaw
 from fl_drake.controller.iiwa_controller import IiwaController, build_iiwa_controller, build_tracking_controller
-from fl_drake.controller.library_stabilizer import LibraryStabilizer, LibrarySwitchingConfig
+from fl_drake.controller.library_stabilizer import LibraryStabilizer
+from fl_drake.controller.library_switching import LibrarySwitchingConfig
 from fl_drake.controller.model_change_correction import ModelChangeCorrection
 from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
 from fl_drake.controller.pendubot_controller import build_pendubot_controller

@@ -6,10 +6,10 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
 
 * **entering** (the first tick after a start or a restart, checked again two ticks later when the velocity
   estimate exists; or after leaving):
-  the goal regulator if x̂ is within ``enter_radius`` of the goal, else the sample (plan p, time τ*) of the whole
-  library nearest to x̂ in the distance d(x, y)² = |wrap(q_x − q_y)|² + w_v² |q̇_x − q̇_y|², if it is within
-  ``entry_radius``; the plan's clock is then set so that it reads τ* now. With no sample that near, it **goes
-  home**;
+  the goal regulator if x̂ is within ``enter_radius`` of the goal, else, of the library's samples (plan p, time τ)
+  within ``entry_radius`` of x̂ in the distance d(x, y)² = |wrap(q_x − q_y)|² + w_v² |q̇_x − q̇_y|², the one
+  that leaves least to do: least (T_p − τ) + β d (``entry_time_per_rad`` β; ``math.inf``: the nearest); the
+  plan's clock is then set so that it reads that τ now. With no sample that near, it **goes home**;
 * **going home** (the fall-back): u = −K_home wrap(x̂ − x_home), the library's LQR of hanging at rest, until a
   sample comes within ``entry_radius`` (at the latest the first plan's start, hanging at rest). Entering a plan far
   from it makes the high TVLQR gains saturate the torque and spin the robot up (measured on the global protocol
@@ -31,8 +31,9 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   segments stuck going home 16 of 192 → 10, mean uptime 0.554 → 0.584; the defaults κ = c = 20 are that rounded);
 * **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
   velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
-  beyond ``track_radius`` from x_d(τ) it re-enters at a library sample within ``entry_radius`` that is nearer than
-  ``switch_ratio`` times the current distance (hysteresis), and beyond ``abandon_radius`` with none it goes home;
+  beyond ``track_radius`` from x_d(τ) it re-enters at the sample it would enter (as above) if that sample is
+  nearer than ``switch_ratio`` times the current distance (hysteresis), and beyond ``abandon_radius`` without
+  one it goes home;
 * **balancing**: u = −K_goal wrap(x̂ − x_goal); beyond ``leave_radius`` from the goal (a push, a reset out of the
   LQR's basin) it re-enters or goes home as when following. With the defaults (leave 1.1 > abandon 1.0) a
   regulator that hands back with no sample to enter goes home at once, to the hanging LQR, even from near the top
@@ -40,8 +41,9 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
 
 No plan is made on line: every call costs one interpolation, and the ticks that look for a sample to enter one query
 of a k-d tree over the library's samples (``scipy.spatial.cKDTree`` with the positions' periodic boundaries, about
-20,000 samples for 36 plans: ~30 µs, against ~1.8 ms for a vectorised brute-force distance, measured on this
-2-core machine under load). Starting from the
+20,000 samples for 36 plans: ~30 µs for the nearest, against ~1.8 ms for a vectorised brute-force distance; about
+11,000 samples for 48 plans: ~70 µs for all those within 0.6, a median 14 and at most 190 of them over random
+states; measured on this 2-core machine under load). Starting from the
 first plan's start (the policy's own swing-up from hanging at rest), the command is the
 :class:`TrajectoryStabilizer`'s along that plan.
 
@@ -56,7 +58,6 @@ held state and the estimate (outside the Context, but a pure function's: nothing
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -66,11 +67,12 @@ from scipy.spatial import cKDTree
 from fl_drake import _validation as v
 from fl_drake._sampling import step_index
 from fl_drake.controller._sampled_feedback import SampledFeedback, check_schedule_arrays, feedback_command
+from fl_drake.controller.library_switching import LibrarySwitchingConfig
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
 from fl_drake.planning.swingup_library import SwingUpLibrary
 
-__all__ = ["LibraryStabilizer", "LibrarySwitchingConfig"]
+__all__ = ["LibraryStabilizer"]
 
 _GOAL = -1
 _HOME = -2
@@ -80,75 +82,6 @@ _TREE_MARGIN = 10.0
 _SETTLE_TICKS = 2
 """Ticks after a (re)start at which the choice is checked again: the first tick's velocity estimate is 0 (the
 estimator has one sample), not the robot's, so a choice made on it is re-examined once the velocity exists."""
-
-
-@dataclass(frozen=True)
-class LibrarySwitchingConfig:
-    """When :class:`LibraryStabilizer` enters, leaves or changes a plan (validated: ``ValueError`` naming the field).
-
-    Distances are d(x, y) = sqrt(|wrap(q_x − q_y)|² + w_v²|q̇_x − q̇_y|²) [rad].
-
-    Parameters
-    ----------
-    velocity_weight_s : float
-        w_v [s], > 0: 1 rad/s of velocity error counts as w_v rad.
-    enter_radius : float
-        Entering within this distance of the goal starts the goal regulator [rad], > 0.
-    leave_radius : float
-        The goal regulator hands back to the library beyond this distance from the goal [rad], >= enter_radius.
-        The default 1.1 is about the farthest the goal LQR was seen to come back from (0.29–1.00 in plan-only
-        trials of the committed robustness policy at m2, I2 and m2r2 × {0.85, 0.95, 1.1}); at 0.6 the library
-        took over from an LQR that would have balanced. Measured with ``bench_robustness.py --robots pendubot
-        --variants online_any_start frozen_any_start`` (DFKI C.0, 30 %), 0.6 → 1.1: online m2r2 / m2 / I2
-        9 / 5 / 5 → 10 / 9 / 11 of 21, frozen 6 / 7 / 6 → 10 / 12 / 11, frozen pulses 37 → 41 of 50, score
-        0.696 → 0.729 (online) and 0.687 → 0.759 (frozen); ``bench_boards.py`` Pendubot v3 median 0.548 → 0.575
-        (min 0.519 → 0.455), acrobot 0.478 → 0.478.
-    entry_radius : float
-        A plan is entered only at a sample within this distance [rad], > 0; farther, it goes home.
-    track_radius : float
-        A followed plan is reconsidered beyond this distance from its reference [rad], > 0.
-    abandon_radius : float
-        Beyond this distance from the reference (or from the goal while balancing) with no sample to enter, the
-        controller goes home [rad], >= track_radius.
-    switch_ratio : float
-        Re-enter only at a sample nearer than this fraction of the current distance, in (0, 1] (hysteresis).
-    brake_speed : float
-        Going home, the controller brakes while |q̇| (both joints) exceeds this [rad/s], > 0 (``math.inf``: never).
-    brake_gain : float
-        k_b [1/s], > 0: the braking command u = −k_b q̇_a [rad/s²] (large: the PFL saturates it).
-    shed_gain : float
-        κ [1/s], >= 0: with the actuated joint slower than ``brake_speed`` and the passive joint faster, the command
-        is u = −c q̇_a + κ (M_ap / M_pp) q̇_p [rad/s²] (0: the braking command instead).
-    shed_damping : float
-        c [1/s], >= 0: the actuated joint's damping in that command.
-    """
-
-    velocity_weight_s: float = 0.1
-    enter_radius: float = 0.25
-    leave_radius: float = 1.1
-    entry_radius: float = 0.6
-    track_radius: float = 0.4
-    abandon_radius: float = 1.0
-    switch_ratio: float = 0.5
-    brake_speed: float = 5.0
-    brake_gain: float = 200.0
-    shed_gain: float = 20.0
-    shed_damping: float = 20.0
-
-    def __post_init__(self) -> None:
-        o = type(self).__name__
-        for name in ("shed_gain", "shed_damping"):
-            object.__setattr__(self, name, v.positive(o, name, getattr(self, name), allow_zero=True))
-        if not (v.is_real(self.brake_speed) and float(self.brake_speed) > 0.0):
-            raise v.fail(o, "brake_speed", "a speed > 0 [rad/s] or math.inf (never brake)", self.brake_speed)
-        object.__setattr__(self, "brake_speed", float(self.brake_speed))
-        for name in ("velocity_weight_s", "enter_radius", "entry_radius", "track_radius", "brake_gain"):
-            object.__setattr__(self, name, v.positive(o, name, getattr(self, name)))
-        object.__setattr__(self, "leave_radius", v.real(o, "leave_radius", self.leave_radius, self.enter_radius))
-        object.__setattr__(self, "abandon_radius", v.real(o, "abandon_radius", self.abandon_radius,
-                                                          self.track_radius))
-        object.__setattr__(self, "switch_ratio", v.real(o, "switch_ratio", self.switch_ratio, 0.0, 1.0,
-                                                        low_open=True))
 
 
 class LibraryStabilizer(LeafSystem):
@@ -200,6 +133,7 @@ class LibraryStabilizer(LeafSystem):
         self._sample_states = np.concatenate(refs)
         self._sample_plan = np.concatenate([np.full(len(r), i) for i, r in enumerate(refs)])
         self._sample_time = np.concatenate([p.times for p in self._plans])
+        self._sample_left = np.array([p.end_time for p in self._plans])[self._sample_plan] - self._sample_time
         self._weights = np.array([1.0, 1.0, switching.velocity_weight_s, switching.velocity_weight_s])
         # the tree's space: positions in [0, 2π) (periodic), weighted velocities shifted into [0, 2V) with V beyond
         # every sample by a margin, so that the velocity boxes never wrap; queries are clipped into them
@@ -247,12 +181,29 @@ class LibraryStabilizer(LeafSystem):
         out[..., 2:] = v + self._half_box
         return out
 
-    def _nearest(self, x: np.ndarray) -> tuple[int, float, float]:
-        """(plan, τ*, distance) of the library sample nearest to x."""
+    def _nearest(self, x: np.ndarray) -> tuple[int, float]:
+        """(index, distance) of the library sample nearest to x."""
         _, j = self._tree.query(self._embed(x))
-        j = int(j)
-        return (int(self._sample_plan[j]), float(self._sample_time[j]),
-                self._point_distance(x, self._sample_states[j]))
+        return int(j), self._point_distance(x, self._sample_states[int(j)])
+
+    def _entry_sample(self, x: np.ndarray, radius: float) -> int | None:
+        """The sample to enter within ``radius`` of x (least time left + β·distance), or None."""
+        beta = self._switching.entry_time_per_rad
+        if math.isinf(beta):
+            j, d = self._nearest(x)
+            return j if d <= radius else None
+        # the tree's ball holds every sample within radius (clipping a fast query's velocity only brings it nearer)
+        found = np.asarray(self._tree.query_ball_point(self._embed(x), radius), dtype=int)
+        if found.size == 0:
+            return None
+        e = x - self._sample_states[found]
+        e[:, :2] = np.remainder(e[:, :2] + math.pi, _TWO_PI) - math.pi
+        d = np.sqrt(((e * self._weights) ** 2).sum(axis=1))
+        inside = d <= radius
+        if not inside.any():
+            return None
+        found, d = found[inside], d[inside]
+        return int(found[np.argmin(self._sample_left[found] + beta * d)])
 
     def _enter(self, t: float, x: np.ndarray, goal_distance: float, current: float | None) -> tuple[int, float]:
         """Goal, a library sample, or home (``current``: the distance to beat by ``switch_ratio``; None =
@@ -260,10 +211,11 @@ class LibraryStabilizer(LeafSystem):
         sw = self._switching
         if goal_distance <= sw.enter_radius:
             return _GOAL, t
-        p, tau, d = self._nearest(x)
-        if d <= sw.entry_radius and (current is None or d < sw.switch_ratio * current):
-            return p, t - tau
-        return _HOME, t
+        j = self._entry_sample(x, sw.entry_radius)
+        if j is None or (current is not None
+                         and not self._point_distance(x, self._sample_states[j]) < sw.switch_ratio * current):
+            return _HOME, t
+        return int(self._sample_plan[j]), t - float(self._sample_time[j])
 
     def choose(self, t: float, x: np.ndarray, plan: int, t_start: float, settled: bool = False) -> tuple[int, float]:
         """The (plan, clock origin) to follow at a tick, given the previous choice (the rules of the module docstring).

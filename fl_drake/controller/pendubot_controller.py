@@ -33,7 +33,8 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, 
 from fl_drake import _validation as v
 from fl_drake.config import EstimatorConfig, ResidualLearningConfig, SensingConfig
 from fl_drake.controller.controller_diagram import ControllerDiagram
-from fl_drake.controller.library_stabilizer import LibraryStabilizer, LibrarySwitchingConfig
+from fl_drake.controller.library_stabilizer import LibraryStabilizer
+from fl_drake.controller.library_switching import LibrarySwitchingConfig
 from fl_drake.controller.partial_feedback_linearization import CollocatedPFLController
 from fl_drake.controller.trajectory_stabilizer import TrajectoryStabilizer
 from fl_drake.learning import OnlineGaussianProcess

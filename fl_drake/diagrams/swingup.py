@@ -102,7 +102,7 @@ class SwingUpTrialConfig:
     library : SwingUpLibrary or None
         Swing-ups planned ahead from many start states (:func:`~fl_drake.experiments.build_swingup_library`): the
         controller's stabilizer is then the any-start :class:`~fl_drake.controller.LibraryStabilizer` (it enters
-        the nearest plan and re-enters another when the robot leaves its plan); None (default): the
+        a plan that passes near and re-enters another when the robot leaves its plan); None (default): the
         :class:`~fl_drake.controller.TrajectoryStabilizer` of ``schedule`` alone.
     """
 

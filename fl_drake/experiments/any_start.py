@@ -4,7 +4,7 @@ The learning loop's policy swings up from hanging at rest. For a robot that may 
 global protocol resets it 15 times to random configurations), the same planner -- the loop's collocation on the
 policy's nominal model with its learned ε_u (and ε_a in the torque bound) -- plans ahead from a grid of rest states
 (:class:`~fl_drake.planning.SwingUpLibraryConfig`), each with its TVLQR, and the controller
-(:class:`~fl_drake.controller.LibraryStabilizer`) enters whichever plan passes nearest. Then it grows where the
+(:class:`~fl_drake.controller.LibraryStabilizer`) enters a plan that passes near. Then it grows where the
 robot goes and the grid does not reach (``growth_plans``): global-protocol runs of the grid's library simulated on
 the policy's nominal model give the states no plan passes near (the hand-backs of the reset PID, moving at up to
 30 rad/s; the states it sheds energy through), and the states covering most of them are planned from too, in the

@@ -294,8 +294,8 @@ def run_global_swingup(policy: SwingUpPolicy, true_parameters: PendubotParameter
 
     A :class:`~fl_drake.interfaces.DfkiPendubotController` at the policy's period (the plan starts at t = 0 from
     hanging; after a reset it restarts from the measured state: with a plan library,
-    :func:`~fl_drake.experiments.any_start_policy`, it enters the nearest library plan or goes home first; without
-    one the plan's clock runs on and the goal LQR is all it has) in
+    :func:`~fl_drake.experiments.any_start_policy`, it enters a library plan that passes near or goes home first;
+    without one the plan's clock runs on and the goal LQR is all it has) in
     :func:`simulate_global_protocol`, resets :func:`~fl_drake.analysis.uptime.draw_global_resets` ``(seed, resets,
     duration_s)``: ``GlobalPolicyTestingControllerV2``'s model (module docstring: a 0.2-s gravity-compensated point
     PID on both joints toward random positions). The interface outputs an acrobot policy's torque as ``(0, τ2)``.

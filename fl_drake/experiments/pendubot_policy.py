@@ -140,8 +140,8 @@ class SwingUpPolicy:
         plant_time_step_s : float or None
             Time step of the simulated true plant [s] (None = the period; 0 = continuous).
         any_start : bool
-            True: the any-start controller of the policy's plan library (``library``, required): it enters the
-            nearest plan and, when the robot leaves it (a push, an effect the plan does not know), re-enters
+            True: the any-start controller of the policy's plan library (``library``, required): it enters a
+            plan that passes near and, when the robot leaves it (a push, an effect the plan does not know), re-enters
             another or goes home (:class:`~fl_drake.controller.LibraryStabilizer`). False (default): the plan alone
             (:class:`~fl_drake.controller.TrajectoryStabilizer`), library or not.
 

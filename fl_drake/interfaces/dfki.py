@@ -19,10 +19,10 @@ plan then the goal LQR, collocated PFL, online ε_a).
   the measured position at that point (the plan's clock keeps running), and no training pair spans the gap. A ``t``
   behind the next grid point or off the grid is refused with a ``ValueError`` naming it, before anything is learned.
 * **Any start.** A policy with a plan library (:func:`~fl_drake.experiments.any_start_policy`) runs the
-  :class:`~fl_drake.controller.LibraryStabilizer`: after a gap it takes over from wherever the robot is (the nearest
-  library plan, or home first), so DFKI's reset wrapper ``GlobalPolicyTestingControllerV2`` can drive it through
-  the global protocol (:func:`~fl_drake.experiments.run_global_swingup` simulates that protocol). Without a library
-  the plan's clock keeps running across a gap.
+  :class:`~fl_drake.controller.LibraryStabilizer`: after a gap it takes over from wherever the robot is (a library
+  plan that passes near, or home first), so DFKI's reset wrapper ``GlobalPolicyTestingControllerV2`` can drive it
+  through the global protocol (:func:`~fl_drake.experiments.run_global_swingup` simulates that protocol). Without a
+  library the plan's clock keeps running across a gap.
 """
 
 from __future__ import annotations

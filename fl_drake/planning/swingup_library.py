@@ -2,9 +2,10 @@
 
 A robot reset to an arbitrary configuration (the RealAIGym global protocol) cannot wait seconds for a collocation
 solve. The library holds swing-ups planned ahead, with the learned residuals, from a grid of rest states over the
-torus; :class:`~fl_drake.controller.LibraryStabilizer` enters whichever plan passes nearest the current state, at the
-sample where it passes, so every plan's every sample is a start (rest states from the grid, moving states from
-the plans' middles). :func:`~fl_drake.experiments.build_swingup_library` makes one from a learned policy.
+torus; :class:`~fl_drake.controller.LibraryStabilizer` enters a plan that passes near the current state (of those
+samples, the one that leaves least to do), at that sample, so every plan's every sample is a start (rest states
+from the grid, moving states from the plans' middles). :func:`~fl_drake.experiments.build_swingup_library` makes
+one from a learned policy.
 """
 
 from __future__ import annotations
