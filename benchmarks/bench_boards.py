@@ -112,13 +112,7 @@ def score_v3(policy: SwingUpPolicy, seed: int) -> dict[str, object]:
 
 def rescore_one(row: dict[str, object], policies: Path) -> dict[str, object]:
     """A row of an earlier report with its global-protocol columns measured again on its kept policy."""
-    if row.get("score_v3") is None:
-        return row
-    folder = policies / f"{row['robot']}_{row['seed']}"
-    if not folder.is_dir():
-        raise FileNotFoundError(f"--rescore: no kept policy {folder} for the report's row "
-                                f"{row['robot']} seed {row['seed']} (run with --policies {policies} first)")
-    return row | score_v3(SwingUpPolicy.load(folder), int(row["seed"]))
+    return row | score_v3(SwingUpPolicy.load(policies / f"{row['robot']}_{row['seed']}"), int(row["seed"]))
 
 
 def _stats(values: list) -> dict[str, float | None]:
@@ -159,18 +153,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies", type=Path, default=None, help="keep each policy with its library here")
     parser.add_argument("--rescore", type=Path, default=None, metavar="DIR",
                         help="keep the learning and library columns of the --out report and run the global "
-                             "protocol again on the policies kept in DIR (--policies of the run that wrote it)")
+                             "protocol again on the policies kept in DIR (--policies of the run that wrote it), "
+                             "for the report's rows of --robots (--seeds, --first-seed, --starts-per-joint: the "
+                             "report's)")
     add_out_argument(parser, "bench_boards.json")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     if args.rescore is not None:
-        report = json.loads(args.out.read_text())
-        robots = [r for r in dict.fromkeys(x["robot"] for x in report["rows"]) if r in args.robots]
-        todo = [x for x in report["rows"] if x["robot"] in robots]
+        report, todo = _rescore_plan(parser, args)
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            rows = [_say(row) for row in pool.map(rescore_one, todo, [args.rescore] * len(todo))]
-        rows += [x for x in report["rows"] if x["robot"] not in robots]
-        report |= {"rescored_wall_s": time.perf_counter() - start, "rows": rows,
+            done = {(r["robot"], r["seed"]): _say(r) for r in pool.map(rescore_one, todo, [args.rescore] * len(todo))}
+        rows = [done.get((x["robot"], x["seed"]), x) for x in report["rows"]]   # the report's order
+        report |= {"rescored_wall_s": time.perf_counter() - start, "rescore_workers": args.workers,
+                   "rescored_robots": sorted({x["robot"] for x in todo}), "rows": rows,
                    "summary": summarize(rows, list(dict.fromkeys(x["robot"] for x in rows)))}
     else:
         jobs = [(robot, seed, args.starts_per_joint, args.policies) for robot in args.robots
@@ -186,11 +181,28 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _rescore_plan(parser: argparse.ArgumentParser, args: argparse.Namespace
+                  ) -> tuple[dict[str, object], list[dict[str, object]]]:
+    """The report to rescore and its rows of ``--robots``, every kept policy checked before anything runs."""
+    if args.policies is not None:
+        parser.error("--rescore DIR reads the policies kept in DIR; --policies writes them (a full run): not both")
+    if not args.out.is_file():
+        parser.error(f"--rescore: no report {args.out} to rescore (--out names the report a full run wrote)")
+    report = json.loads(args.out.read_text())
+    todo = [x for x in report["rows"] if x["robot"] in args.robots and x.get("score_v3") is not None]
+    missing = [f"{x['robot']}_{x['seed']}" for x in todo if not (args.rescore / f"{x['robot']}_{x['seed']}").is_dir()]
+    if missing:
+        parser.error(f"--rescore: no kept policy {', '.join(missing)} in {args.rescore} (run with --policies "
+                     f"{args.rescore} first)")
+    return report, todo
+
+
 def _say(row: dict[str, object]) -> dict[str, object]:
     print(f"{row['robot']} seed {row['seed']}: trials {row['trials']} v2 {row['score_v2']} "
           f"v3 {row.get('score_v3')} swing-ups {row.get('swingups')}/{row.get('segments')} "
           f"call p99 {row.get('call_p99_ms')} ms", file=sys.stderr, flush=True)
     return row
+
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,4 +1,4 @@
-"""LibraryStabilizer: entering the plan sample that leaves least to do, following it, the goal regulator, bad input.
+"""LibraryStabilizer: entering the sample that leaves least to do, following, goal regulator, hysteresis, bad input.
 
 The expected commands are the TVLQR formula u = u_d − K e written out here; the expected choices follow from the
 distances of hand-placed synthetic plans.
@@ -71,7 +71,7 @@ def test_from_a_plan_start_it_is_the_trajectory_stabilizer():
         assert u == pytest.approx(plain.command(t, x), abs=1e-12)
 
 
-def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
+def test_enters_a_sample_of_any_plan_and_keeps_its_clock():
     library = _library()
     s = library.schedules[1]
     x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])   # near plan 1 at τ = 0.4
@@ -86,17 +86,18 @@ def test_enters_the_nearest_sample_of_any_plan_and_keeps_its_clock():
     assert u2 == pytest.approx(1.5 - K @ (x - s.states[5]), abs=1e-9)
 
 
-@pytest.mark.parametrize(("beta", "tau"), [(0.0, 0.6), (1.0, 0.4), (math.inf, 0.4)])
+@pytest.mark.parametrize(("beta", "tau"), [(0.0, 0.6), (1.0, 0.5), (math.inf, 0.4)])
 def test_enters_the_sample_that_leaves_least_to_do(beta, tau):
-    # plan 1's samples are 0.1 s and 0.26 rad apart: x sits at τ = 0.4; within the entry radius 0.6 lie τ = 0.2 … 0.6
+    # plan 1's samples are 0.1 s and 0.259 rad apart; x sits 0.45 of the way from τ = 0.4 to 0.5, so within the entry
+    # radius 0.6 lie τ = 0.2 … 0.6. Time left + β·distance: β = 0 takes τ = 0.6 (0.4 s left); β = 1 takes
+    # τ = 0.5 (0.5 + 0.142 against 0.6 + 0.117 at the nearest, τ = 0.4); β = ∞ the nearest
     library = _library()
     s = library.schedules[1]
-    x = s.states[4] + np.array([0.01, -0.01, 0.05, 0.0])
-    assert np.linalg.norm(x[:2] - s.states[6, :2]) < LibrarySwitchingConfig().entry_radius
+    x = s.states[4] + 0.45 * (s.states[5] - s.states[4])
+    assert np.linalg.norm(x - s.states[6]) < LibrarySwitchingConfig().entry_radius
     system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL,
                                switching=LibrarySwitchingConfig(entry_time_per_rad=beta))
     (_, plan, ref), = _run(system, [(0.0, x)])
-    # β = 0: the least time left (1 − 0.6 s); β = 1: 0.26 rad farther saves 0.1 s, not worth it; ∞: the nearest
     assert plan == 1
     np.testing.assert_allclose(ref, s.states[round(10 * tau)], atol=1e-12)
 
@@ -280,7 +281,10 @@ def test_bad_inputs_are_named():
 
 
 def test_the_tree_finds_the_brute_force_nearest_and_entry_samples():
-    # random plans and queries, some far out in velocity: the periodic k-d tree against the distance written here
+    # random plans and queries: the periodic k-d tree against the distance written here. The last 50 queries move
+    # at ~300 rad/s, beyond the tree's velocity box (the fastest sample + 100 rad/s), where the query is clipped
+    # into it: the ball of entry candidates stays exact there (clipping only brings the query nearer), the
+    # nearest sample is exact inside the box only
     rng = np.random.default_rng(3)
     schedules, starts = [], []
     for _ in range(4):
@@ -294,15 +298,16 @@ def test_the_tree_finds_the_brute_force_nearest_and_entry_samples():
     system = LibraryStabilizer(library, period_s=TC, actuated_joint=0, nominal_parameters=NOMINAL)
     samples = np.concatenate([s.states for s in schedules])
     w = np.array([1.0, 1.0, 0.1, 0.1])
-    for _ in range(200):
-        x = np.r_[rng.uniform(-3 * np.pi, 3 * np.pi, 2), rng.normal(0.0, 10.0, 2)]
+    for i in range(200):
+        x = np.r_[rng.uniform(-3 * np.pi, 3 * np.pi, 2), rng.normal(0.0, 10.0 if i < 150 else 300.0, 2)]
         e = x - samples
         e[:, :2] = (e[:, :2] + np.pi) % (2 * np.pi) - np.pi
         d = np.sqrt(((e * w) ** 2).sum(axis=1))
-        j, distance = system._nearest(x)
-        assert distance == pytest.approx(d.min(), abs=1e-9)
+        if i < 150:
+            j, distance = system._nearest(x)
+            assert distance == pytest.approx(d.min(), abs=1e-9)
         # entering within a radius: least time left + β·distance over the samples within it, written out here
-        radius = d.min() + 0.5
+        radius = d.min() + (0.5 if i < 150 else 30.0)          # the last 50: beyond the tree's velocity box
         inside = np.flatnonzero(d <= radius)
         left = np.concatenate([s.times[-1] - s.times for s in schedules])
         best = inside[np.argmin(left[inside] + system.switching.entry_time_per_rad * d[inside])]

@@ -1,4 +1,4 @@
-"""Swing-up from any state: follow the library plan that passes nearest, then balance (:class:`LibraryStabilizer`).
+"""Swing-up from any state: follow a library plan that passes near, then balance (:class:`LibraryStabilizer`).
 
 The any-start outer loop of the Pendubot / acrobot controller. It holds a :class:`~fl_drake.planning.SwingUpLibrary`
 (plans made ahead with the learned residuals, their TVLQR gains) and the goal LQR, and at every tick t_k chooses
@@ -9,7 +9,9 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
   the goal regulator if x̂ is within ``enter_radius`` of the goal, else, of the library's samples (plan p, time τ)
   within ``entry_radius`` of x̂ in the distance d(x, y)² = |wrap(q_x − q_y)|² + w_v² |q̇_x − q̇_y|², the one
   that leaves least to do: least (T_p − τ) + β d (``entry_time_per_rad`` β; ``math.inf``: the nearest); the
-  plan's clock is then set so that it reads that τ now. With no sample that near, it **goes home**;
+  plan's clock is then set so that it reads that τ now (a plan's last sample scores β d alone: entered there,
+  the goal regulator takes over at the next tick, up to ``entry_radius`` from the goal). With no sample that
+  near, it **goes home**;
 * **going home** (the fall-back): u = −K_home wrap(x̂ − x_home), the library's LQR of hanging at rest, until a
   sample comes within ``entry_radius`` (at the latest the first plan's start, hanging at rest). Entering a plan far
   from it makes the high TVLQR gains saturate the torque and spin the robot up (measured on the global protocol
@@ -32,8 +34,11 @@ what to follow from the state estimate x̂_k, with the choice kept in the Contex
 * **following** plan p: u = u_d(τ) − K(τ)(x̂ − x_d(τ)) (the TVLQR of :class:`TrajectoryStabilizer`, the same
   velocity lag), τ = t − t_start; at τ >= T_p the goal regulator takes over (as in :class:`TrajectoryStabilizer`);
   beyond ``track_radius`` from x_d(τ) it re-enters at the sample it would enter (as above) if that sample is
-  nearer than ``switch_ratio`` times the current distance (hysteresis), and beyond ``abandon_radius`` without
-  one it goes home;
+  nearer than ``switch_ratio`` times the current distance (hysteresis; a nearer sample that leaves more to do
+  does not count: choosing only among the samples within ``switch_ratio`` times the distance did less well in
+  the measurement of ``entry_time_per_rad``, β = 1 on reset seeds 100–109: +0.012 ± 0.013 mean uptime over the
+  nearest rule, against +0.037 ± 0.018 for this one), and
+  beyond ``abandon_radius`` without one it goes home;
 * **balancing**: u = −K_goal wrap(x̂ − x_goal); beyond ``leave_radius`` from the goal (a push, a reset out of the
   LQR's basin) it re-enters or goes home as when following. With the defaults (leave 1.1 > abandon 1.0) a
   regulator that hands back with no sample to enter goes home at once, to the hanging LQR, even from near the top
@@ -182,7 +187,8 @@ class LibraryStabilizer(LeafSystem):
         return out
 
     def _nearest(self, x: np.ndarray) -> tuple[int, float]:
-        """(index, distance) of the library sample nearest to x."""
+        """(index, distance) of the library sample nearest to x (exact inside the tree's velocity box: up to
+        ``_TREE_MARGIN`` / w_v beyond the fastest sample; beyond it the query is clipped into the box)."""
         _, j = self._tree.query(self._embed(x))
         return int(j), self._point_distance(x, self._sample_states[int(j)])
 
