@@ -48,9 +48,10 @@ No plan is made on line: every call costs one interpolation, and the ticks that 
 of a k-d tree over the library's samples (``scipy.spatial.cKDTree`` with the positions' periodic boundaries, about
 20,000 samples for 36 plans: ~30 µs for the nearest, against ~1.8 ms for a vectorised brute-force distance; about
 11,000 samples for 48 plans: ~70 µs for all those within 0.6, a median 14 and at most 190 of them over random
-states; measured on this 2-core machine under load). Starting from the
-first plan's start (the policy's own swing-up from hanging at rest), the command is the
-:class:`TrajectoryStabilizer`'s along that plan.
+states; measured on this 2-core machine under load). Entered at a plan's start, the command is the
+:class:`TrajectoryStabilizer`'s along that plan. From hanging at rest that plan need not be the first one (the
+policy's own swing-up): a library whose grid holds hanging at rest (the 6 × 6 default) has a second plan from
+there, and the committed robustness library enters that one under either entry rule.
 
 Ports: input ``estimated_state`` (4); outputs ``acceleration_command`` (1) [rad/s²], ``reference_state`` (4) and
 ``active_plan`` (1: the plan followed, −1 while balancing, −2 while going home). Discrete state
