@@ -72,7 +72,12 @@ from scipy.spatial import cKDTree
 
 from fl_drake import _validation as v
 from fl_drake._sampling import step_index
-from fl_drake.controller._sampled_feedback import SampledFeedback, check_schedule_arrays, feedback_command
+from fl_drake.controller._sampled_feedback import (
+    SampledFeedback,
+    check_schedule_arrays,
+    feedback_command,
+    wrap_angle,
+)
 from fl_drake.controller.library_switching import LibrarySwitchingConfig
 from fl_drake.models import PendubotParameters
 from fl_drake.planning.residual_dynamics import PendubotDynamics
@@ -204,7 +209,7 @@ class LibraryStabilizer(LeafSystem):
         if found.size == 0:
             return None
         e = x - self._sample_states[found]
-        e[:, :2] = np.remainder(e[:, :2] + math.pi, _TWO_PI) - math.pi
+        e[:, :2] = wrap_angle(e[:, :2])
         d = np.sqrt(((e * self._weights) ** 2).sum(axis=1))
         inside = d <= radius
         if not inside.any():
